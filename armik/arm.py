@@ -1,0 +1,267 @@
+"""The arm: a MuJoCo model, the joints the IK may move, and its forward kinematics and Jacobian."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from armik import models
+from armik.errors import ArmikError
+
+_HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
+_BALL, _FREE = int(mujoco.mjtJoint.mjJNT_BALL), int(mujoco.mjtJoint.mjJNT_FREE)
+_OBJ_SITE, _OBJ_JOINT = mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_JOINT
+
+
+class Arm:
+    """A serial chain in a MuJoCo model, from its root to an endpoint site.
+
+    Attributes (angles in radians, lengths in metres):
+      joint_names  the joints the IK moves, root to tip;
+      lower, upper joint ranges (±inf for an unlimited joint);
+      q_home       the home posture (keyframe "home" if the model has one, else qpos0);
+      max_reach    an upper bound on the distance from `base` to the endpoint;
+      base         world position of the first joint (the shoulder);
+      task_dims    2 for a planar arm (all hinges about world z: the task is x, y), else 3;
+      model, data  the MuJoCo model and this arm's working data. Joints not in `joint_names`
+                   keep the values they have in `data.qpos` (the "home" key or qpos0).
+    """
+
+    def __init__(self, model: mujoco.MjModel, site: str = "hand", joints: Sequence[str] | None = None,
+                 name: str | None = None):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.name = name or model.names[: model.names.find(b"\0")].decode() or "arm"
+        self.site = site
+        self.site_id = mujoco.mj_name2id(model, _OBJ_SITE, site)
+        if self.site_id < 0:
+            sites = [mujoco.mj_id2name(model, _OBJ_SITE, i) for i in range(model.nsite)]
+            raise ArmikError(f"no site {site!r} in the model; sites: {', '.join(map(str, sites)) or '(none)'}")
+        chain = self._chain_joints()
+        if joints is None:
+            for j in chain:
+                if model.jnt_type[j] == _BALL:
+                    raise ArmikError(
+                        f"joint {_jname(model, j)!r} on the chain to site {site!r} is a ball joint; armik moves "
+                        "hinge and slide joints only: pass joints=[...] to choose them (the ball joint then "
+                        "keeps its value)")
+            ids = [j for j in chain if model.jnt_type[j] in (_HINGE, _SLIDE)]  # free joints: held fixed
+        else:
+            ids = []
+            for jn in joints:
+                j = mujoco.mj_name2id(model, _OBJ_JOINT, jn)
+                if j < 0:
+                    raise ArmikError(f"no joint {jn!r} in the model; joints: "
+                                     f"{', '.join(_jname(model, i) for i in range(model.njnt))}")
+                if model.jnt_type[j] not in (_HINGE, _SLIDE):
+                    raise ArmikError(f"joint {jn!r} is not a hinge or slide joint; armik moves only those")
+                if j not in chain:
+                    raise ArmikError(f"joint {jn!r} is not on the chain from the root to site {site!r}, "
+                                     "so it cannot move the endpoint")
+                ids.append(j)
+            ids = [j for j in chain if j in ids]  # root-to-tip order
+        if not ids:
+            raise ArmikError(f"no hinge or slide joint moves site {site!r}")
+        self.joint_ids = np.array(ids)
+        self.joint_names = tuple(_jname(model, j) for j in ids)
+        self.n = len(ids)
+        self.qpos_adr = model.jnt_qposadr[self.joint_ids].copy()
+        self.dof_adr = model.jnt_dofadr[self.joint_ids].copy()
+        limited = model.jnt_limited[self.joint_ids].astype(bool)
+        rng = model.jnt_range[self.joint_ids]
+        if np.any(limited & (rng[:, 0] >= rng[:, 1])):
+            bad = [self.joint_names[i] for i in np.flatnonzero(limited & (rng[:, 0] >= rng[:, 1]))]
+            raise ArmikError(f"joints with an empty range (low >= high): {', '.join(bad)}")
+        self.lower = np.where(limited, rng[:, 0], -np.inf)
+        self.upper = np.where(limited, rng[:, 1], np.inf)
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        if key >= 0:
+            self.data.qpos[:] = model.key_qpos[key]
+        self.q_home = np.clip(self.data.qpos[self.qpos_adr], self.lower, self.upper)
+        self._qpos_slice = _as_slice(self.qpos_adr)
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self.base, self.max_reach, self.task_dims = self._geometry()
+
+    # --- construction ------------------------------------------------------------------
+    @classmethod
+    def load(cls, name_or_path: str | Path = "planar", site: str = "hand", joints: Sequence[str] | None = None,
+             **options) -> "Arm":
+        """Load a bundled arm by name ("planar", "human") or any MJCF file.
+
+        Options for "planar": `lengths` (m) and `ranges` (deg) for an arbitrary chain, or `height`
+        (m) and `mass` (kg) for the human arm of another subject (see `armik.models.build_planar`).
+        Options for "human": `height`, `mass`, `sex`, `side` (see `armik.models.build_human`).
+        For a file: `site` names the endpoint site, `joints` the joints the IK may move (default:
+        the hinge and slide joints on the chain from the root to the site).
+        """
+        name = str(name_or_path)
+        if name in models.BUNDLED:
+            if options:
+                builder = models.BUILDERS.get(name)
+                if builder is None:
+                    raise ArmikError(f"model {name!r} takes no options")
+                try:
+                    spec = builder(**options)
+                except TypeError as exc:
+                    raise ArmikError(f"bad options for model {name!r}: {exc}") from None
+                except ValueError as exc:
+                    raise ArmikError(str(exc)) from None
+                return cls(spec.compile(), site=site, joints=joints, name=name)
+            path = models.bundled_path(name)
+            return cls(_compile_file(path), site=site, joints=joints, name=name)
+        path = Path(name)
+        if options:
+            raise ArmikError(f"options {sorted(options)} apply to bundled models only, not to a file")
+        if not path.suffix and not path.exists():
+            raise ArmikError(f"unknown model {name!r}; bundled models: {', '.join(models.BUNDLED)}; "
+                             "or give the path of an MJCF file")
+        return cls(_compile_file(path), site=site, joints=joints, name=path.stem)
+
+    def _chain_joints(self) -> list[int]:
+        m = self.model
+        body = int(m.site_bodyid[self.site_id])
+        bodies = []
+        while body > 0:
+            bodies.append(body)
+            body = int(m.body_parentid[body])
+        joints = []
+        for b in reversed(bodies):
+            joints.extend(range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]))
+        return joints
+
+    def _geometry(self) -> tuple[np.ndarray, float, int]:
+        """Base point, reach bound and task dimension, read off the model at q = 0."""
+        m, d = self.model, self.data
+        q_save = d.qpos.copy()
+        d.qpos[self.qpos_adr] = 0.0
+        mujoco.mj_kinematics(m, d)
+        anchors = d.xanchor[self.joint_ids].copy()
+        axes = d.xaxis[self.joint_ids].copy()
+        site = d.site_xpos[self.site_id].copy()
+        d.qpos[:] = q_save
+        mujoco.mj_kinematics(m, d)
+        points = np.vstack([anchors, site])
+        reach = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+        slides = m.jnt_type[self.joint_ids] == _SLIDE
+        if np.any(slides):  # a slide joint can lengthen the chain by its largest excursion from 0
+            ext = np.maximum(np.abs(self.lower[slides]), np.abs(self.upper[slides]))
+            reach += float(np.sum(np.where(np.isfinite(ext), ext, 0.0)))
+            if not np.all(np.isfinite(ext)):
+                reach = np.inf
+        hinge_z = np.abs(axes[:, 2]) > 1 - 1e-9
+        slide_xy = np.abs(axes[:, 2]) < 1e-9
+        planar = bool(np.all(np.where(slides, slide_xy, hinge_z)))
+        self.plane_z = float(site[2])  # a planar arm's endpoint stays at this height
+        return anchors[0], reach, 2 if planar else 3
+
+    # --- kinematics --------------------------------------------------------------------
+    def set_q(self, q: np.ndarray) -> None:
+        """Write q (rad) into `data.qpos` and update the kinematics (positions and frames)."""
+        self.data.qpos[self._qpos_slice] = q
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def endpoint(self) -> np.ndarray:
+        """The endpoint site's world position (m) for the q last set: a view, copy it to keep it."""
+        return self.data.site_xpos[self.site_id]
+
+    def forward(self, q: Sequence[float]) -> np.ndarray:
+        """Endpoint position (3,) in world coordinates (m) for joint angles q (rad)."""
+        self.set_q(self.check_q(q))
+        return self.endpoint().copy()
+
+    def site_rotation(self, q: Sequence[float]) -> np.ndarray:
+        """The endpoint site's orientation, a 3×3 rotation matrix (world from site)."""
+        self.set_q(self.check_q(q))
+        return self.data.site_xmat[self.site_id].reshape(3, 3).copy()
+
+    def jacobian_full(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position and rotation Jacobians (3, n) each at the q last set, from `mj_jacSite`."""
+        mujoco.mj_comPos(self.model, self.data)  # mj_jacSite needs mj_kinematics and mj_comPos
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.site_id)
+        return self._jacp[:, self.dof_adr], self._jacr[:, self.dof_adr]
+
+    def jacobian(self, q: Sequence[float]) -> np.ndarray:
+        """Task Jacobian (task_dims, n) at q (rad): d endpoint / d q in m/rad, from `mj_jacSite`."""
+        self.set_q(self.check_q(q))
+        return self.jacobian_full()[0][: self.task_dims].copy()
+
+    # --- input checking ----------------------------------------------------------------
+    def check_q(self, q: Sequence[float] | None, name: str = "q", within_limits: bool = False) -> np.ndarray:
+        """q as a float array of length n; raises ArmikError if it is not that (or out of range)."""
+        if q is None:
+            return self.q_home.copy()
+        try:
+            q = np.asarray(q, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ArmikError(f"{name} must be {self.n} numbers (rad), got {q!r}") from None
+        if q.shape != (self.n,):
+            raise ArmikError(f"{name} must have {self.n} values (one per joint: {', '.join(self.joint_names)}), "
+                             f"got {q.size}")
+        if not np.all(np.isfinite(q)):
+            raise ArmikError(f"{name} must be finite, got {q}")
+        if within_limits:
+            out = (q < self.lower - 1e-9) | (q > self.upper + 1e-9)
+            if np.any(out):
+                bad = ", ".join(f"{self.joint_names[i]}={np.degrees(q[i]):.2f} deg (range "
+                                f"{np.degrees(self.lower[i]):.1f}..{np.degrees(self.upper[i]):.1f})"
+                                for i in np.flatnonzero(out))
+                raise ArmikError(f"{name} is outside the joint ranges: {bad}")
+        return q
+
+    def check_target(self, target: Sequence[float]) -> np.ndarray:
+        """A target position as a (3,) array (m). A planar arm also takes (x, y)."""
+        try:
+            t = np.asarray(target, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ArmikError(f"target must be numbers (m), got {target!r}") from None
+        if self.task_dims == 2 and t.shape == (2,):
+            t = np.array([t[0], t[1], self.plane_z])
+        if t.shape != (3,):
+            want = "2 values (x, y) or 3" if self.task_dims == 2 else "3 values (x, y, z)"
+            raise ArmikError(f"target must have {want} in metres, got {t.size}")
+        if not np.all(np.isfinite(t)):
+            raise ArmikError(f"target must be finite, got {t}")
+        if self.task_dims == 2 and abs(t[2] - self.plane_z) > 1e-9:
+            raise ArmikError(f"this planar arm reaches in the plane z = {self.plane_z:g} m; got z = {t[2]:g} "
+                             "(give (x, y) only)")
+        return t
+
+    def random_q(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray:
+        """Uniform random postures within the ranges (±π for an unlimited hinge, ±1 m for a slide)."""
+        lo, hi = self.sample_bounds()
+        shape = (self.n,) if size is None else (size, self.n)
+        return rng.uniform(lo, hi, size=shape)
+
+    def sample_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Finite bounds to sample postures from: the ranges, or ±π (hinge) / ±1 m (slide)."""
+        slide = self.model.jnt_type[self.joint_ids] == _SLIDE
+        default = np.where(slide, 1.0, np.pi)
+        return np.where(np.isfinite(self.lower), self.lower, -default), np.where(np.isfinite(self.upper), self.upper, default)
+
+    def __repr__(self) -> str:
+        return f"Arm({self.name!r}, joints={list(self.joint_names)}, site={self.site!r}, max_reach={self.max_reach:.3f} m)"
+
+
+def _jname(model: mujoco.MjModel, j: int) -> str:
+    return mujoco.mj_id2name(model, _OBJ_JOINT, j) or f"joint{j}"
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """A slice when the indices are contiguous (faster to assign through), else the indices."""
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
+def _compile_file(path: Path) -> mujoco.MjModel:
+    if not path.is_file():
+        raise ArmikError(f"no MJCF file at {path}")
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        msg = " ".join(str(exc).split())
+        raise ArmikError(f"could not load MJCF file {path}: {msg}") from None

@@ -1,0 +1,444 @@
+"""The iterative Jacobian IK loop and its result.
+
+One iteration (Laczkó & Tibold; Buss 2004): J = Jacobian at θ (MuJoCo's `mj_jacSite`); Δe =
+target − endpoint, clamped to `clamp` metres; Δθ = inverse(J) Δe for the chosen method (see
+`armik.inverses`), with joints pinned at a limit dropped from J (clamping) and the step capped
+at `step_cap` rad per joint; θ ← clip(θ + Δθ) if that reduces the error (otherwise the step is
+halved, a backtracking line search); forward kinematics; repeat.
+
+How a solve ends (`Status`):
+- converged:    the endpoint error is ≤ tol (and the orientation error ≤ orientation_tol).
+- unreachable:  it stalled and the target is out of reach as far as the solver can tell: beyond
+                `arm.max_reach` from the shoulder (then the endpoint is at the closest point it
+                found), or, within reach, still stalled after every restart with no singularity
+                (the arm is pinned at its joint limits).
+- singular:     it stalled after every restart at a configuration whose smallest singular value
+                is below `singular_tol` although the target lies within reach.
+- max_iter:     it was still making progress when the `max_iter` step budget ran out.
+
+A stall is an attempt that makes no meaningful progress: the line search finds no step that
+reduces the error, the step is zero (e.g. Jᵀe = 0 at a stretched arm), or over the last
+`stall_window` steps the error fell by less than a fraction `stall_rtol` while the joints moved
+less than `stall_qtol` rad (a slow but real approach to the closest point is not a stall). Inside reach, a stall starts a
+seeded random restart (`restarts`, `seed`), deterministic for a given seed. `iterations`
+counts every step taken, across restarts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from armik import inverses, redundancy
+from armik.arm import Arm
+from armik.errors import ArmikError
+
+METHODS: tuple[str, ...] = (*inverses.METHOD_INFO, "mink")
+"""Every method `solve` takes: the armik inverses, then "mink" (the reference solver)."""
+
+DEFAULT_MAX_ITER = 500
+
+
+class Status(StrEnum):
+    """How a solve ended; see the module docstring for the rules."""
+
+    CONVERGED = "converged"
+    UNREACHABLE = "unreachable"
+    SINGULAR = "singular"
+    MAX_ITER = "max_iter"
+
+
+@dataclass(frozen=True, eq=False)
+class History:
+    """Per-row arrays of a solve; row 0 is the start, then one row per step taken.
+
+    q (rows, n) rad; endpoint (rows, 3) m; distance (rows,) m, from the endpoint to the target
+    (in the task plane for a planar arm); sigma_min (rows,) m/rad and manipulability (rows,) of
+    the position Jacobian; attempt (rows,) int: 0 for the first attempt, k after the k-th restart;
+    orientation_error (rows,) rad, only when an orientation was asked for. When a solve ends on a
+    worse attempt than its best, a last row repeats the best posture, so that the history always
+    ends at the returned q.
+    """
+
+    q: np.ndarray
+    endpoint: np.ndarray
+    distance: np.ndarray
+    sigma_min: np.ndarray
+    manipulability: np.ndarray
+    attempt: np.ndarray
+    orientation_error: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.distance)
+
+
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """The outcome of `armik.solve`.
+
+    status: a `Status`; q (n,) rad: the returned posture (within the joint ranges when limits
+    are on); error: endpoint distance to the target (m); iterations: steps taken in all;
+    restarts: restarts used; method; history: see `History`; target (3,) m; q0 (n,) rad: the
+    start; tol (m); orientation_error (rad) or None; joint_names; arm: the arm's name.
+    """
+
+    status: Status
+    q: np.ndarray
+    error: float
+    iterations: int
+    method: str
+    history: History
+    target: np.ndarray
+    q0: np.ndarray
+    tol: float
+    restarts: int = 0
+    orientation_error: float | None = None
+    joint_names: tuple[str, ...] = ()
+    arm: str = ""
+
+    @property
+    def converged(self) -> bool:
+        return self.status is Status.CONVERGED
+
+    @property
+    def endpoint(self) -> np.ndarray:
+        """Final endpoint position (3,) in m."""
+        return self.history.endpoint[-1]
+
+    def __repr__(self) -> str:
+        deg = ", ".join(f"{v:.1f}" for v in np.degrees(self.q))
+        return (f"IKResult(status={self.status.value!r}, method={self.method!r}, error={self.error:.3g} m, "
+                f"iterations={self.iterations}, restarts={self.restarts}, q=[{deg}] deg)")
+
+
+# --- input checking ----------------------------------------------------------------------
+
+def _check_nonneg(name: str, value: Any, positive: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ArmikError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise ArmikError(f"{name} must be {'positive' if positive else 'non-negative'} and finite, got {value!r}")
+    return v
+
+
+def method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
+    """The method's options with defaults filled in; raises ArmikError for unknown ones or bad values."""
+    if method not in inverses.METHOD_INFO:
+        raise ArmikError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
+    defaults = inverses.METHOD_INFO[method].options
+    unknown = sorted(set(options) - set(defaults))
+    if unknown:
+        valid = ", ".join(defaults) or "none"
+        raise ArmikError(f"unknown option(s) {', '.join(unknown)} for method {method!r}; its options: {valid}")
+    params = {**defaults, **options}
+    for k, v in params.items():
+        if v is None and k == "halving_tol":
+            continue
+        params[k] = _check_nonneg(k, v)
+    if method == "truncated" and params["threshold"] > 1:
+        raise ArmikError(f"threshold is a fraction of the largest singular value, in [0, 1]; got {params['threshold']}")
+    if method == "adaptive_dls" and params["epsilon"] == 0:
+        raise ArmikError("epsilon must be positive")
+    return params
+
+
+def _as_quat(orientation: Any) -> np.ndarray:
+    """A unit quaternion (w, x, y, z) from a quaternion or a 3×3 rotation matrix."""
+    try:
+        a = np.asarray(orientation, dtype=float)
+    except (TypeError, ValueError):
+        raise ArmikError("orientation must be a 3×3 rotation matrix or a quaternion (w, x, y, z)") from None
+    if not np.all(np.isfinite(a)):
+        raise ArmikError("orientation must be finite")
+    if a.shape == (3, 3):
+        if np.abs(a @ a.T - np.eye(3)).max() > 1e-6 or np.linalg.det(a) < 0:
+            raise ArmikError("orientation matrix is not a rotation (RRᵀ = I, det R = 1)")
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, a.reshape(-1))
+        return quat
+    if a.shape == (4,) and np.linalg.norm(a) > 1e-9:
+        return a / np.linalg.norm(a)
+    raise ArmikError("orientation must be a 3×3 rotation matrix or a quaternion (w, x, y, z)")
+
+
+# --- the loop ----------------------------------------------------------------------------
+
+class _Task:
+    """Error and Jacobian of the task at the arm's current q: position rows, then weighted rotation rows."""
+
+    def __init__(self, arm: Arm, target: np.ndarray, quat: np.ndarray | None, weight: float):
+        self.arm, self.target, self.quat, self.weight = arm, target, quat, weight
+        self.rows = arm.task_dims
+        self._cur, self._neg, self._dq, self._rot = np.empty(4), np.empty(4), np.empty(4), np.empty(3)
+
+    def error(self) -> tuple[np.ndarray, float, float]:
+        """(e, position error m, rotation error rad); e is what the inverse sees."""
+        e = self.target[: self.rows] - self.arm.endpoint()[: self.rows]
+        pos = float(np.linalg.norm(e))
+        if self.quat is None:
+            return e, pos, 0.0
+        # Rotation error as a world-frame rotation vector: q_err = q_target · q_current⁻¹.
+        mujoco.mju_mat2Quat(self._cur, self.arm.data.site_xmat[self.arm.site_id])
+        mujoco.mju_negQuat(self._neg, self._cur)
+        mujoco.mju_mulQuat(self._dq, self.quat, self._neg)
+        mujoco.mju_quat2Vel(self._rot, self._dq, 1.0)
+        return np.concatenate([e, self.weight * self._rot]), pos, float(np.linalg.norm(self._rot))
+
+    def jacobian(self) -> tuple[np.ndarray, np.ndarray]:
+        """(task J, position J) at the current q."""
+        jp, jr = self.arm.jacobian_full()
+        jp = jp[: self.rows]
+        if self.quat is None:
+            return jp, jp
+        return np.vstack([jp, self.weight * jr]), jp
+
+
+def _clamped_step(inverse, J: np.ndarray, e: np.ndarray, q: np.ndarray, lower: np.ndarray,
+                  upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse's step with joints pinned at a limit (and pushed outward) dropped from J.
+
+    Clipping alone leaves the other joints solving for a motion the pinned joint cannot make;
+    zeroing its column lets them solve for the whole task (Baerlocher & Boulic 2004, "clamping").
+    Returns (Δθ, free-joint mask).
+    """
+    free = np.ones(q.size, dtype=bool)
+    at_low, at_high = q <= lower, q >= upper
+    Jf = J
+    for _ in range(q.size):
+        dq = inverse(Jf, e)
+        push = free & ((at_low & (dq < 0)) | (at_high & (dq > 0)))
+        if not push.any():
+            break
+        free &= ~push
+        Jf = J * free
+    return np.where(free, dq, 0.0), free
+
+
+def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max_iter: int = DEFAULT_MAX_ITER, *,
+          limits: bool = True, restarts: int = 5, seed: int = 0, step_cap: float | None = None,
+          clamp: float | None = None, line_search: bool = True, orientation=None,
+          orientation_weight: float = 0.2, orientation_tol: float = 1e-3, secondary: str | None = None,
+          secondary_weight: float = 0.1, posture=None, singular_tol: float | None = None,
+          stall_window: int = 5, stall_rtol: float = 1e-6, stall_qtol: float = 1e-4,
+          **options) -> IKResult:
+    """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
+
+    Parameters (angles in radians, lengths in metres):
+      target      (3,) position, or (x, y) for a planar arm.
+      q0          start posture (default `arm.q_home`); must lie within the ranges.
+      method      one of `armik.METHODS`; method options (e.g. `damping` for "dls") go in **options,
+                  see `armik.inverses.METHOD_INFO` for each method's options and defaults.
+      tol         endpoint distance (m) that counts as converged (> 0).
+      max_iter    step budget across all attempts (>= 1).
+      limits      keep q within the joint ranges (clip and clamp); on by default.
+      restarts    seeded random restarts allowed after a stall within reach; `seed` fixes them.
+      step_cap    largest joint step per iteration (rad); default per method (Buss: transpose
+                  30°, pseudo-inverses 5°, DLS and SDLS 45°).
+      clamp       largest task error handed to the inverse per step (m; Buss's target clamping);
+                  default max_reach / 4.
+      line_search halve a step that does not reduce the error (default on); off shows each
+                  method's raw iteration, still capped and finite.
+      orientation target orientation of the site, 3×3 rotation or quaternion (w, x, y, z); adds
+                  the rotation rows of `mj_jacSite` weighted by `orientation_weight` (m/rad);
+                  converged also needs the rotation error ≤ `orientation_tol` (rad).
+      secondary   null-space objective: "posture" (toward `posture`, default q_home), "limits"
+                  or "manipulability" (see `armik.redundancy`), weight `secondary_weight`.
+      singular_tol  σ_min (m/rad) below which a stall counts as singular (default 1e-3·max_reach).
+      stall_window, stall_rtol, stall_qtol  the stall test: over the last stall_window steps
+                  the error fell by less than stall_rtol (relative) and the joints moved less than
+                  stall_qtol (rad, summed largest step).
+    Returns an `IKResult`. Raises `ArmikError` for bad input, before any work is done.
+    """
+    if method == "mink":
+        from armik import reference  # optional import: mink loads only when asked for
+
+        return reference.solve_mink(arm, target, q0=q0, tol=tol, max_iter=max_iter, orientation=orientation,
+                                    orientation_tol=orientation_tol, singular_tol=singular_tol, **options)
+    params = method_options(method, options)
+    info = inverses.METHOD_INFO[method]
+    target = arm.check_target(target)
+    q0 = arm.check_q(q0, "q0", within_limits=limits)
+    tol = _check_nonneg("tol", tol, positive=True)
+    if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
+        raise ArmikError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
+    if not isinstance(restarts, (int, np.integer)) or restarts < 0:
+        raise ArmikError(f"restarts must be a whole number >= 0, got {restarts!r}")
+    if not isinstance(stall_window, (int, np.integer)) or stall_window < 1:
+        raise ArmikError(f"stall_window must be a whole number >= 1, got {stall_window!r}")
+    stall_rtol = _check_nonneg("stall_rtol", stall_rtol)
+    stall_qtol = _check_nonneg("stall_qtol", stall_qtol)
+    cap = math.radians(info.step_cap_deg) if step_cap is None else _check_nonneg("step_cap", step_cap, positive=True)
+    clamp = arm.max_reach / 4 if clamp is None else _check_nonneg("clamp", clamp, positive=True)
+    singular_tol = 1e-3 * arm.max_reach if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
+    quat = None if orientation is None else _as_quat(orientation)
+    orientation_weight = _check_nonneg("orientation_weight", orientation_weight, positive=True)
+    orientation_tol = _check_nonneg("orientation_tol", orientation_tol, positive=True)
+    secondary_weight = _check_nonneg("secondary_weight", secondary_weight)
+    if secondary is not None and secondary not in redundancy.OBJECTIVES:
+        raise ArmikError(f"unknown secondary objective {secondary!r}; choose one of: {', '.join(redundancy.OBJECTIVES)}")
+    q_ref = arm.check_q(posture, "posture") if secondary == "posture" else arm.q_home
+    if quat is not None and method == "sdls":
+        params["effectors"] = 2  # position and rotation rows are two "end effectors" for SDLS
+    inverse = _bind(info.inverse, params)
+    lower, upper = (arm.lower, arm.upper) if limits else (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
+
+    task = _Task(arm, target, quat, orientation_weight)
+    rng = np.random.default_rng(seed)
+    within_reach = np.linalg.norm((target - arm.base)[: arm.task_dims]) <= arm.max_reach
+
+    rows: dict[str, list] = {k: [] for k in ("q", "endpoint", "distance", "rot", "sigma", "manip", "attempt")}
+
+    def record(q: np.ndarray, pos_err: float, rot_err: float, attempt: int) -> None:
+        rows["q"].append(q.copy())
+        rows["endpoint"].append(arm.endpoint().copy())
+        rows["distance"].append(pos_err)
+        rows["rot"].append(rot_err)
+        rows["attempt"].append(attempt)
+
+    def record_sigma(Jp: np.ndarray) -> None:
+        s = np.linalg.svd(Jp, compute_uv=False)
+        rows["sigma"].append(float(s[-1]) if Jp.shape[0] <= Jp.shape[1] else 0.0)
+        rows["manip"].append(float(np.prod(s)) if Jp.shape[0] <= Jp.shape[1] else 0.0)
+
+    def done(qd: np.ndarray, pos_err: float, rot_err: float) -> bool:
+        return pos_err <= tol and (quat is None or rot_err <= orientation_tol)
+
+    q = q0.copy()
+    arm.set_q(q)
+    e, pos_err, rot_err = task.error()
+    merit = float(np.linalg.norm(e))
+    record(q, pos_err, rot_err, 0)
+    best = (merit, q.copy(), 0, len(rows["q"]) - 1)
+    attempt, iterations, window = 0, 0, [(merit, 0.0)]
+    trust, prev_dq = cap, None
+    status = None
+    while status is None:
+        J, Jp = task.jacobian()
+        record_sigma(Jp)
+        if done(q, pos_err, rot_err):
+            status = Status.CONVERGED
+            break
+        if iterations >= max_iter:
+            status = Status.MAX_ITER
+            break
+        norm_e = float(np.linalg.norm(e))
+        e_step = e * (clamp / norm_e) if norm_e > clamp else e
+        dq, free = _clamped_step(inverse, J, e_step, q, lower, upper)
+        if secondary is not None and secondary_weight > 0:
+            direction = redundancy.objective_direction(secondary, q, arm.lower, arm.upper, q_ref,
+                                                       lambda qq: arm.jacobian(np.clip(qq, lower, upper)))
+            if secondary == "manipulability":
+                arm.set_q(q)  # the finite differences moved the arm
+            dq = dq + secondary_weight * redundancy.null_space_step(J * free, direction * free)
+        dq = inverses.clamp_max_abs(dq, trust)
+        stalled = not np.any(dq)
+        if not stalled:
+            for _ in range(11):  # the full step, then up to 10 halvings
+                q_try = np.clip(q + dq, lower, upper)
+                arm.set_q(q_try)
+                e_try, pos_try, rot_try = task.error()
+                merit_try = float(np.linalg.norm(e_try))
+                if merit_try < merit or not line_search:
+                    break
+                dq = 0.5 * dq
+            else:
+                stalled = True
+                arm.set_q(q)
+        if not stalled:
+            # A step that turns back on the previous one (> 120°) is the start of a 2-cycle (e.g. DLS
+            # with small λ, or a pseudo-inverse, at a stretched arm): shrink the step bound; grow it
+            # back while steps agree.
+            if prev_dq is not None and dq @ prev_dq < -0.5 * np.linalg.norm(dq) * np.linalg.norm(prev_dq):
+                trust = 0.5 * float(np.max(np.abs(dq)))
+            else:
+                trust = min(cap, 2.0 * trust)
+            prev_dq = dq
+            q, e, pos_err, rot_err, merit = q_try, e_try, pos_try, rot_try, merit_try
+            iterations += 1
+            record(q, pos_err, rot_err, attempt)
+            if merit < best[0]:
+                best = (merit, q.copy(), attempt, len(rows["q"]) - 1)
+            window.append((merit, float(np.max(np.abs(dq)))))
+            if len(window) > stall_window:
+                old = window[-1 - stall_window][0]
+                travel = sum(step for _, step in window[-stall_window:])
+                stalled = old - merit <= stall_rtol * old and travel <= stall_qtol
+            if len(window) > 4 * stall_window:  # moving, but going nowhere for long
+                old = window[-1 - 4 * stall_window][0]
+                stalled = stalled or old - merit <= stall_rtol * old
+        if stalled and not done(q, pos_err, rot_err):
+            if not within_reach:
+                status = Status.UNREACHABLE
+            elif attempt < restarts:
+                attempt += 1
+                q = arm.random_q(rng) if limits else arm.random_q(rng)
+                q = np.clip(q, lower, upper)
+                arm.set_q(q)
+                e, pos_err, rot_err = task.error()
+                merit = float(np.linalg.norm(e))
+                record(q, pos_err, rot_err, attempt)
+                if merit < best[0]:
+                    best = (merit, q.copy(), attempt, len(rows["q"]) - 1)
+                window = [(merit, 0.0)]
+                trust, prev_dq = cap, None
+            else:
+                status = None  # decided from the best attempt below
+                break
+    if status is None or (status is not Status.CONVERGED and best[0] < merit):
+        # Return the best posture found; the history's last row repeats it.
+        if best[0] < merit:
+            q = best[1]
+            arm.set_q(q)
+            e, pos_err, rot_err = task.error()
+            merit = best[0]
+            record(q, pos_err, rot_err, best[2])
+            J, Jp = task.jacobian()
+            record_sigma(Jp)
+        if status is None:
+            status = Status.SINGULAR if rows["sigma"][-1] < singular_tol else Status.UNREACHABLE
+    if len(rows["sigma"]) < len(rows["q"]):
+        record_sigma(task.jacobian()[1])
+    history = History(
+        q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]), distance=np.array(rows["distance"]),
+        sigma_min=np.array(rows["sigma"]), manipulability=np.array(rows["manip"]),
+        attempt=np.array(rows["attempt"], dtype=int),
+        orientation_error=np.array(rows["rot"]) if quat is not None else None)
+    return IKResult(status=status, q=q.copy(), error=pos_err, iterations=iterations, method=method, history=history,
+                    target=target, q0=q0, tol=tol, restarts=attempt,
+                    orientation_error=rot_err if quat is not None else None, joint_names=arm.joint_names,
+                    arm=arm.name)
+
+
+def _bind(inverse, params: dict[str, Any]):
+    if not params:
+        return inverse
+    return lambda J, e: inverse(J, e, **params)
+
+
+def velocity_ik(arm: Arm, q, endpoint_velocity, method: str = "dls", **options) -> np.ndarray:
+    """Joint velocities (n,) rad/s that give the endpoint velocity (task_dims or 3,) m/s at posture q (rad).
+
+    q̇ = J⁺ẋ with the method's inverse of the task Jacobian at q (the lecture's problem b);
+    e.g. "dls" gives Jᵀ(JJᵀ + λ²I)⁻¹ẋ. No step cap or limit handling: a velocity is not a step.
+    """
+    if method == "mink":
+        raise ArmikError("velocity_ik takes the armik methods only: " + ", ".join(inverses.METHOD_INFO))
+    params = method_options(method, options)
+    q = arm.check_q(q, "q")
+    try:
+        v = np.asarray(endpoint_velocity, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ArmikError(f"endpoint_velocity must be numbers (m/s), got {endpoint_velocity!r}") from None
+    if v.shape == (3,) and arm.task_dims == 2:
+        v = v[:2]
+    if v.shape != (arm.task_dims,) or not np.all(np.isfinite(v)):
+        raise ArmikError(f"endpoint_velocity must be {arm.task_dims} finite numbers (m/s), got {endpoint_velocity!r}")
+    J = arm.jacobian(q)
+    return inverses.METHOD_INFO[method].inverse(J, v, **params)
