@@ -1,0 +1,152 @@
+"""Human upper-limb anthropometry and joint ranges: every coefficient of the arm models, with its source.
+
+Nothing else in armik holds a body-segment number. Lengths are fractions of body height H,
+masses fractions of body mass, centre-of-mass (COM) positions and radii of gyration fractions
+of the segment length L. Inertia about the COM is I = m·(Rg·L)².
+
+Sources
+-------
+- Winter, D. A. (2009). *Biomechanics and Motor Control of Human Movement*, 4th ed., Wiley.
+  Table 4.1 (after Dempster 1955) for masses, COM and radii of gyration; Fig. 4.1 (after
+  Drillis & Contini 1966) for segment lengths as fractions of height. Used by the planar arm.
+- de Leva, P. (1996). Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters.
+  J. Biomech. 29(9):1223-1230, Tables 1 and 4. Used by the 3D human arm.
+- Norkin, C. C. & White, D. J. *Measurement of Joint Motion*, Table A.1, AAOS column
+  (American Academy of Orthopaedic Surgeons) for normative ranges of motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One body segment's coefficients.
+
+    length: L / body height; mass: m / body mass; com: COM distance from the proximal joint / L;
+    rg: radius of gyration about the COM / L, about the (sagittal, transverse, longitudinal) axes.
+    """
+
+    length: float
+    mass: float
+    com: float
+    rg: tuple[float, float, float]
+
+    def inertia(self, length_m: float, mass_kg: float) -> np.ndarray:
+        """Principal moments about the COM (kg·m²), ordered (sagittal, transverse, longitudinal)."""
+        return mass_kg * (np.asarray(self.rg) * length_m) ** 2
+
+
+# --- Winter (2009), Table 4.1 and Fig. 4.1: the planar arm --------------------------------
+# Table 4.1 gives one radius of gyration about the COM, for rotation about an axis across the
+# segment; the planar arm only rotates about such an axis (vertical), so only that one matters.
+# The longitudinal value is not in the table: we use a slender-cylinder guess (Rg_long = 0.3 ·
+# Rg_across); it affects no planar motion and only keeps the inertia tensor physical.
+_WINTER_LONG = 0.3
+WINTER_UPPER_ARM = Segment(length=0.186, mass=0.028, com=0.436, rg=(0.322, 0.322, 0.322 * _WINTER_LONG))
+WINTER_FOREARM = Segment(length=0.146, mass=0.016, com=0.430, rg=(0.303, 0.303, 0.303 * _WINTER_LONG))
+# Fig. 4.1's hand length runs wrist -> tip of the middle finger (0.108 H) while Table 4.1's COM
+# and Rg fractions refer to wrist -> knuckle II of the middle finger, about half of that
+# (see shared notes, arm_data.md §1a). We scale them by WINTER_HAND_KNUCKLE_FRACTION.
+WINTER_HAND_KNUCKLE_FRACTION = 0.5
+WINTER_HAND = Segment(
+    length=0.108,
+    mass=0.006,
+    com=0.506 * WINTER_HAND_KNUCKLE_FRACTION,
+    rg=tuple(r * WINTER_HAND_KNUCKLE_FRACTION for r in (0.297, 0.297, 0.297 * _WINTER_LONG)),
+)
+WINTER_ARM = (WINTER_UPPER_ARM, WINTER_FOREARM, WINTER_HAND)
+
+# --- Normative ranges of motion (AAOS), degrees ----------------------------------------------
+# Planar arm in the horizontal plane (KINARM-style manipulandum), angles measured from the
+# segment pointing straight out laterally:
+#   shoulder: horizontal abduction 45 deg ... horizontal adduction 135 deg (clinical horizontal
+#             ranges 40-55 / 130-140 deg; adduction past that is blocked by the trunk);
+#   elbow:    0 (straight) ... 150 deg flexion (AAOS);
+#   wrist:    70 deg extension ... 80 deg flexion (AAOS), forearm in neutral (thumb up).
+PLANAR_RANGES_DEG = {
+    "shoulder": (-45.0, 135.0),
+    "elbow": (0.0, 150.0),
+    "wrist": (-70.0, 80.0),
+}
+
+REFERENCE_HEIGHT_M = 1.75
+REFERENCE_MASS_KG = 75.0
+
+# --- de Leva (1996): the 3D human arm (armik.models.build_human) ------------------------------
+# de Leva, P. (1996), J. Biomech. 29:1223-1230. Segments run between joint centres: upper arm
+# SJC -> EJC (shoulder to elbow joint centre), forearm EJC -> WJC (wrist joint centre), hand
+# WJC -> MET3 (head of the third metacarpal, the middle-finger knuckle).
+#   length: Table 1 mean segment length / mean stature of the sample (male 1741 mm, 73.0 kg;
+#           female 1735 mm, 61.9 kg). Transcribed by Gurchiek (2018) `deleva.m` [S] and listed in
+#           the shared notes (arm_data.md §1b); the two agree.
+#   mass, com, rg: Table 4 (adjusted Zatsiorsky-Seluyanov values), via BMClab/BMC
+#           `BSPmale_ZdeLeva.txt` / `BSPfemale_ZdeLeva.txt` [S]. COM from the proximal joint.
+#   rg = (sagittal, transverse, longitudinal): radii of gyration about the segment's
+#           antero-posterior axis, its medio-lateral axis and its long axis, in the anatomical
+#           position. (The table does not say which of the first two is which; the larger trunk
+#           value under "sagittal" implies the antero-posterior axis. Gurchiek 2018 reads it the
+#           same way. The two differ by < 25 % for the arm segments.)
+DELEVA_STATURE_MM = {"male": 1741.0, "female": 1735.0}
+DELEVA_ARM: dict[str, dict[str, Segment]] = {
+    "male": {
+        "upper_arm": Segment(length=281.7 / 1741.0, mass=0.0271, com=0.5772, rg=(0.285, 0.269, 0.158)),
+        "forearm": Segment(length=268.9 / 1741.0, mass=0.0162, com=0.4574, rg=(0.276, 0.265, 0.121)),
+        "hand": Segment(length=86.2 / 1741.0, mass=0.0061, com=0.7900, rg=(0.628, 0.513, 0.401)),
+    },
+    "female": {
+        "upper_arm": Segment(length=275.1 / 1735.0, mass=0.0255, com=0.5754, rg=(0.278, 0.260, 0.148)),
+        "forearm": Segment(length=264.3 / 1735.0, mass=0.0138, com=0.4559, rg=(0.261, 0.257, 0.094)),
+        # Hand Rg sagittal 0.531 (BMC); the Visual3D wiki's 0.631 looks like a typo (arm_data.md §1b).
+        "hand": Segment(length=78.0 / 1735.0, mass=0.0056, com=0.7474, rg=(0.531, 0.454, 0.335)),
+    },
+}
+SEXES = tuple(DELEVA_ARM)
+
+# --- Torso landmarks for placing the shoulder, Winter (2009) Fig. 4.1 (Drillis & Contini 1966) --
+# Heights above the floor and widths, as fractions of body height H [S: arm_data.md §1a, and
+# many independent code transcriptions of the figure].
+ACROMION_HEIGHT = 0.818      # shoulder (acromion) height
+BIACROMIAL_WIDTH = 0.259     # acromion to acromion
+ELBOW_HEIGHT = 0.630         # elbow, arm hanging
+WRIST_HEIGHT = 0.485         # wrist, arm hanging
+HIP_HEIGHT = 0.530           # greater trochanter (for the torso picture only)
+HIP_WIDTH = 0.191            # (for the torso picture only)
+HEAD_LENGTH = 0.130          # chin to vertex (for the head picture only)
+# The glenohumeral joint centre lies below the acromion. We put it one de Leva upper-arm length
+# above Winter's elbow height, so that the hanging arm's elbow is at 0.630 H: 0.792 H (male),
+# 4.6 cm below the acromion at 1.75 m; then the hanging wrist is at 0.475 H (Winter: 0.485 H).
+# Laterally it is put under the acromion, half the biacromial width from the mid-sagittal plane.
+
+
+def shoulder_height(sex: str) -> float:
+    """Height of the glenohumeral joint centre above the floor, as a fraction of body height."""
+    return ELBOW_HEIGHT + DELEVA_ARM[sex]["upper_arm"].length
+
+
+# --- Normative ranges of motion for the 7-DoF arm, degrees -------------------------------------
+# AAOS column of Norkin & White, Table A.1, mapped onto the ISB joint sequence (arm_data.md §3b):
+#   shoulder_elv_plane  -90 (extension plane) ... 130 (40 deg past the flexion plane, toward the
+#                       midline). Not an AAOS number: the plane-of-elevation range of MoBL-ARMS
+#                       as used by User-in-the-Box (-90...130; MyoArm -95...130). 0 = abduction
+#                       in the frontal plane, 90 = flexion in the sagittal plane.
+#   shoulder_elevation  0 ... 180 (AAOS flexion 180, abduction 180). The AAOS extension limit of
+#                       60 deg would couple elevation to the plane; joint coupling is not modelled.
+#   shoulder_rotation   -90 (external) ... 70 (internal) (AAOS lateral 90 / medial 70).
+#   elbow_flexion       0 ... 150 (AAOS).
+#   forearm_pronation   -80 (supination) ... 80 (pronation) about neutral, thumb forward with the
+#                       arm hanging (AAOS 80 / 80, both measured from neutral).
+#   wrist_flexion       -70 (extension) ... 80 (flexion) (AAOS).
+#   wrist_deviation     -20 (radial) ... 30 (ulnar) (AAOS).
+HUMAN_RANGES_DEG = {
+    "shoulder_elv_plane": (-90.0, 130.0),
+    "shoulder_elevation": (0.0, 180.0),
+    "shoulder_rotation": (-90.0, 70.0),
+    "elbow_flexion": (0.0, 150.0),
+    "forearm_pronation": (-80.0, 80.0),
+    "wrist_flexion": (-70.0, 80.0),
+    "wrist_deviation": (-20.0, 30.0),
+}
