@@ -10,6 +10,7 @@ checks), give a model of the same structure. All segment coefficients come from
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -127,5 +128,175 @@ def build_planar(
     return spec
 
 
+# --- The 3D 7-DoF human arm -------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class HumanJoint:
+    """One hinge of the 7-DoF arm.
+
+    body: the body it moves; axis: right arm, in that body's frame with the arm hanging at q = 0
+    (= in world axes: x forward, y left, z up); damping (N·m·s/rad) and armature (kg·m²) keep the
+    simulation calm; torque: the actuator limit (N·m) for the reference 1.75 m, 75 kg subject.
+    """
+
+    name: str
+    body: str
+    axis: tuple[float, float, float]
+    damping: float
+    armature: float
+    torque: float
+
+
+# ISB sequence (Wu et al. 2005; axes as in arm_data.md §3b): shoulder Y-X-Y (plane of elevation
+# about the thorax vertical, elevation about the rotated -x, axial rotation about the humerus),
+# elbow flexion about the humeral medio-lateral axis, pronation about the forearm, then wrist
+# flexion and deviation. Zero pose: arm hanging, forearm in neutral (thumb forward, palm facing
+# the thigh), so that at q = 0 the wrist flexion axis is +x and the deviation axis +y (in the
+# anatomical, supinated pose they are -y and +x, as in arm_data.md). Positive = the named motion.
+# Torque limits: round numbers of the order of adult peak isometric joint torques (shoulder
+# 60-100, elbow 70, forearm 12, wrist 15-18 N·m); not from a cited table. They are >= 5x the
+# largest gravity torque in any posture (tests/test_human_model.py checks it).
+# Armature: 0.01 kg·m² at shoulder and elbow; 0.001 at forearm and wrist, whose own inertias are
+# only ~0.002-0.004 kg·m² (0.01 would triple them).
+HUMAN_JOINTS = (
+    HumanJoint("shoulder_elv_plane", "upper_arm", (0.0, 0.0, 1.0), 0.5, 0.01, 80.0),
+    HumanJoint("shoulder_elevation", "upper_arm", (-1.0, 0.0, 0.0), 0.5, 0.01, 100.0),
+    HumanJoint("shoulder_rotation", "upper_arm", (0.0, 0.0, 1.0), 0.5, 0.01, 60.0),
+    HumanJoint("elbow_flexion", "forearm", (0.0, -1.0, 0.0), 0.3, 0.01, 70.0),
+    HumanJoint("forearm_pronation", "forearm", (0.0, 0.0, 1.0), 0.1, 0.001, 12.0),
+    HumanJoint("wrist_flexion", "hand", (1.0, 0.0, 0.0), 0.1, 0.001, 18.0),
+    HumanJoint("wrist_deviation", "hand", (0.0, 1.0, 0.0), 0.1, 0.001, 15.0),
+)
+
+# Home: hand in front of the lower chest, elbow bent, forearm neutral (thumb up), wrist straight.
+# Elevation 50 deg keeps the shoulder away from the Y-X-Y gimbal lock at elevation 0.
+HUMAN_HOME_DEG = {
+    "shoulder_elv_plane": 70.0, "shoulder_elevation": 50.0, "shoulder_rotation": -10.0,
+    "elbow_flexion": 90.0, "forearm_pronation": 0.0, "wrist_flexion": 0.0, "wrist_deviation": 0.0,
+}
+
+_SKIN = [0.87, 0.72, 0.6, 1.0]
+_SHIRT = [0.35, 0.45, 0.6, 1.0]
+
+
+def build_human(height: float = anth.REFERENCE_HEIGHT_M, mass: float = anth.REFERENCE_MASS_KG,
+                sex: str = "male", side: str = "right") -> mujoco.MjSpec:
+    """The 7-DoF human arm on a fixed torso, as an `MjSpec`; `models/human_arm.xml` is the default.
+
+    height (m) and mass (kg) scale lengths and masses by de Leva (1996) (columns chosen by `sex`,
+    "male" or "female"); inertias follow as m·(Rg·L)². `side` "right" or "left": the left arm is
+    the mirror image across the sagittal plane (y -> -y, axis (ax, ay, az) -> (-ax, ay, -az)), so
+    the same q puts its hand at the mirror image of the right hand.
+
+    World frame: origin on the floor under the mid-point between the shoulders, x forward, y left,
+    z up. Joints as in `HUMAN_JOINTS`, ranges `anthropometry.HUMAN_RANGES_DEG`. The endpoint site
+    `hand` is at the head of the third metacarpal (middle-finger knuckle), the distal end of de
+    Leva's hand segment. Torque limits scale with mass × height (as gravity torques do).
+    """
+    if not (isinstance(height, (int, float)) and np.isfinite(height) and height > 0):
+        raise ValueError(f"height must be a positive number of metres, got {height!r}")
+    if not (isinstance(mass, (int, float)) and np.isfinite(mass) and mass > 0):
+        raise ValueError(f"mass must be a positive number of kilograms, got {mass!r}")
+    if sex not in anth.DELEVA_ARM:
+        raise ValueError(f"sex must be one of {', '.join(anth.SEXES)}, got {sex!r}")
+    if side not in ("right", "left"):
+        raise ValueError(f"side must be 'right' or 'left', got {side!r}")
+    H, M = float(height), float(mass)
+    ym = 1.0 if side == "right" else -1.0    # y of a point given for the right side
+    s = H / anth.REFERENCE_HEIGHT_M          # scale of the picture-only geoms
+    torque_scale = (M / anth.REFERENCE_MASS_KG) * s
+
+    def axis(a: tuple[float, float, float]) -> list[float]:
+        # An axis given for the right arm; the reflection y -> -y also flips the sense of rotation.
+        return list(a) if side == "right" else [-a[0], a[1], -a[2]]
+
+    seg = anth.DELEVA_ARM[sex]
+    L = {k: v.length * H for k, v in seg.items()}
+    m = {k: v.mass * M for k, v in seg.items()}
+
+    spec = mujoco.MjSpec()
+    spec.modelname = "human_arm" if side == "right" else "human_arm_left"
+    spec.compiler.degree = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.option.timestep = 0.002
+    world = spec.worldbody
+    world.add_light(pos=[1.5, -1.0, 3.0], dir=[-0.5, 0.35, -1.0])
+
+    # Torso and head, fixed, for context only (no mass, no collisions).
+    torso = world.add_body(name="torso")
+    z_acr, z_hip, w = anth.ACROMION_HEIGHT * H, anth.HIP_HEIGHT * H, anth.BIACROMIAL_WIDTH * H
+    z_chin = z_acr + 0.052 * H
+    visual = dict(contype=0, conaffinity=0, group=1)
+    torso.add_geom(name="chest", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos=[-0.01 * s, 0, z_acr - 0.2 * s],
+                   size=[0.105 * s, 0.165 * s, 0.25 * s], rgba=_SHIRT, **visual)
+    torso.add_geom(name="abdomen", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos=[-0.01 * s, 0, z_hip + 0.1 * s],
+                   size=[0.095 * s, 0.9 * anth.HIP_WIDTH * H / 2, 0.16 * s], rgba=_SHIRT, **visual)
+    torso.add_geom(name="shoulders", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.055 * s, 0, 0],
+                   fromto=[-0.01 * s, -(w / 2 - 0.06 * s), z_acr - 0.05 * s, -0.01 * s, w / 2 - 0.06 * s, z_acr - 0.05 * s],
+                   rgba=_SHIRT, **visual)
+    torso.add_geom(name="neck", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.05 * s, 0, 0],
+                   fromto=[-0.01 * s, 0, z_acr - 0.03 * s, -0.01 * s, 0, z_chin + 0.02 * s], rgba=_SKIN, **visual)
+    head_c = [0.0, 0.0, z_chin + anth.HEAD_LENGTH * H / 2]
+    torso.add_geom(name="head", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos=head_c,
+                   size=[0.1 * s, 0.078 * s, anth.HEAD_LENGTH * H / 2], rgba=_SKIN, **visual)
+    torso.add_geom(name="nose", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.018 * s, 0, 0],
+                   pos=[0.1 * s, 0, head_c[2] - 0.01 * s], rgba=_SKIN, **visual)
+
+    # The arm: upper_arm -> forearm -> hand, each body at its proximal joint centre.
+    shoulder = [0.0, -ym * w / 2, anth.shoulder_height(sex) * H]
+    bodies = {}
+    parent, pos = torso, shoulder
+    for name in ("upper_arm", "forearm", "hand"):
+        body = parent.add_body(name=name, pos=pos)
+        I = seg[name].inertia(L[name], m[name])  # (sagittal, transverse, longitudinal)
+        body.mass = m[name]
+        body.ipos = [0.0, 0.0, -seg[name].com * L[name]]
+        # Upper arm: anatomical axes = body axes. Forearm and hand are in neutral at q = 0, turned
+        # 90 deg about their long axis from the anatomical pose: the sagittal axis is body y.
+        body.inertia = [I[0], I[1], I[2]] if name == "upper_arm" else [I[1], I[0], I[2]]
+        body.explicitinertial = True
+        bodies[name] = body
+        parent, pos = body, [0.0, 0.0, -L[name]]
+    for j in HUMAN_JOINTS:
+        lo, hi = anth.HUMAN_RANGES_DEG[j.name]
+        bodies[j.body].add_joint(name=j.name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis(j.axis),
+                                 range=np.deg2rad([lo, hi]), limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                                 damping=j.damping, armature=j.armature)
+
+    # Looks: capsules for the segments, ellipsoids for the palm and fingers (no mass, no contacts).
+    cap, ell = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_ELLIPSOID
+    ua, fa, hd = bodies["upper_arm"], bodies["forearm"], bodies["hand"]
+    ua.add_geom(name="upper_arm", type=cap, fromto=[0, 0, 0, 0, 0, -L["upper_arm"]], size=[0.048 * s, 0, 0],
+                rgba=_SKIN, **visual)
+    fa.add_geom(name="forearm", type=cap, fromto=[0, 0, 0, 0, 0, -L["forearm"]], size=[0.032 * s, 0, 0],
+                rgba=_SKIN, **visual)
+    fa.add_geom(name="forearm_muscle", type=ell, pos=[0, 0, -0.3 * L["forearm"]],
+                size=[0.042 * s, 0.04 * s, 0.1 * s], rgba=_SKIN, **visual)
+    # Neutral forearm: thumb side +x, palm facing the body (+y for the right hand, -y for the left).
+    hd.add_geom(name="palm", type=ell, pos=[0, 0, -0.55 * L["hand"]],
+                size=[0.04 * s, 0.014 * s, 0.6 * L["hand"]], rgba=_SKIN, **visual)
+    # Fingers from the knuckle row (index on the thumb side), straight; lengths for looks only.
+    for i, (x, length) in enumerate(zip((0.024, 0.008, -0.008, -0.023), (0.075, 0.085, 0.078, 0.062))):
+        hd.add_geom(name=f"finger{i + 2}", type=cap, size=[0.0085 * s, 0, 0],
+                    fromto=[x * s, 0, -L["hand"] + 0.005 * s, x * s, 0, -L["hand"] - length * s], rgba=_SKIN,
+                    **visual)
+    hd.add_geom(name="thumb", type=cap, size=[0.01 * s, 0, 0],
+                fromto=[0.03 * s, ym * 0.006 * s, -0.015 * s, 0.058 * s, ym * 0.022 * s, -0.07 * s],
+                rgba=_SKIN, **visual)
+    hd.add_site(name="hand", pos=[0, 0, -L["hand"]], size=[0.012 * s, 0, 0], rgba=[0.9, 0.2, 0.2, 1])
+
+    for j in HUMAN_JOINTS:
+        # A torque motor per joint (ctrl in N·m), limited to the joint's torque.
+        tau = j.torque * torque_scale
+        act = spec.add_actuator(name=j.name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_motor()
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [-tau, tau]
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-tau, tau]
+    spec.add_key(name="home", qpos=np.deg2rad([HUMAN_HOME_DEG[j.name] for j in HUMAN_JOINTS]))
+    return spec
+
+
 # Builders by bundled name: Arm.load(name, **options) calls these.
-BUILDERS = {"planar": build_planar}
+BUILDERS = {"planar": build_planar, "human": build_human}
