@@ -193,12 +193,11 @@ def build_human(height: float = anth.REFERENCE_HEIGHT_M, mass: float = anth.REFE
     `hand` is at the head of the third metacarpal (middle-finger knuckle), the distal end of de
     Leva's hand segment. Torque limits scale with mass × height (as gravity torques do).
     """
-    if not (isinstance(height, (int, float)) and np.isfinite(height) and height > 0):
-        raise ValueError(f"height must be a positive number of metres, got {height!r}")
-    if not (isinstance(mass, (int, float)) and np.isfinite(mass) and mass > 0):
-        raise ValueError(f"mass must be a positive number of kilograms, got {mass!r}")
+    for what, value, unit in (("height", height, "metres"), ("mass", mass, "kilograms")):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{what} must be a positive, finite number of {unit}, got {value!r}")
     if sex not in anth.DELEVA_ARM:
-        raise ValueError(f"sex must be one of {', '.join(anth.SEXES)}, got {sex!r}")
+        raise ValueError(f"sex must be one of {', '.join(map(repr, anth.SEXES))}, got {sex!r}")
     if side not in ("right", "left"):
         raise ValueError(f"side must be 'right' or 'left', got {side!r}")
     H, M = float(height), float(mass)
