@@ -103,13 +103,18 @@ def dls(J: np.ndarray, e: np.ndarray, damping: float = 0.05) -> np.ndarray:
     misprint (it adds m/rad to m²); the factor is σᵢ/(σᵢ² + λ²). `dls_svd` is the filter form.
     """
     m = J.shape[0]
-    return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(m), e)
+    try:
+        return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(m), e)
+    except np.linalg.LinAlgError:  # λ = 0 at a singularity: JJᵀ is singular, the filter form is not
+        return dls_svd(J, e, damping)
 
 
 def dls_svd(J: np.ndarray, e: np.ndarray, damping: float = 0.05) -> np.ndarray:
-    """DLS in its SVD filter form, Σ σᵢ/(σᵢ² + λ²) vᵢuᵢᵀΔe: the reference the tests hold `dls` to."""
+    """DLS in its SVD filter form, Σ σᵢ/(σᵢ² + λ²) vᵢuᵢᵀΔe (a zero σᵢ contributes nothing)."""
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    return Vt.T @ (s / (s**2 + damping**2) * (U.T @ e))
+    nonzero = s > _RANK_EPS * (s[0] if s.size else 0.0)
+    filt = np.divide(s, s**2 + damping**2, out=np.zeros_like(s), where=nonzero)
+    return Vt.T @ (filt * (U.T @ e))
 
 
 def chiaverini_damping(sigma_min: float, damping_max: float, epsilon: float) -> float:
@@ -169,6 +174,7 @@ class MethodInfo:
     inverse: Inverse
     options: dict[str, float | None] = field(default_factory=dict)
     step_cap_deg: float = 45.0
+    damping_option: str | None = None  # the option the solve loop may raise when steps oscillate
 
 
 # Step caps from Buss's code: transpose 30 deg, pseudo-inverses 5 deg, DLS and SDLS 45 deg.
@@ -177,7 +183,7 @@ METHOD_INFO: dict[str, MethodInfo] = {
     "pinv": MethodInfo(pinv, {"halving_tol": 1e-4}, 5.0),
     "svd": MethodInfo(svd, {"rcond": 1e-12}, 5.0),
     "truncated": MethodInfo(truncated, {"threshold": 0.01}, 5.0),
-    "dls": MethodInfo(dls, {"damping": 0.05}, 45.0),
-    "adaptive_dls": MethodInfo(adaptive_dls, {"damping_max": 0.1, "epsilon": 0.05}, 45.0),
+    "dls": MethodInfo(dls, {"damping": 0.05}, 45.0, "damping"),
+    "adaptive_dls": MethodInfo(adaptive_dls, {"damping_max": 0.1, "epsilon": 0.05}, 45.0, "damping_max"),
     "sdls": MethodInfo(sdls, {"gamma_max": float(np.pi / 4)}, 45.0),
 }

@@ -9,6 +9,7 @@ checks), give a model of the same structure. All segment coefficients come from
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +36,10 @@ def bundled_path(name: str) -> Path:
         raise ValueError(f"unknown model {name!r}; bundled models: {', '.join(sorted(BUNDLED))}")
     return MODELS_DIR / BUNDLED[name]
 
+
+# Peak joint torques (N·m) of the planar arm's motors: of the order of adult isometric strength
+# (horizontal shoulder flexion ~ 60-90 N·m, elbow flexion ~ 60-70 N·m, wrist ~ 10-20 N·m).
+PLANAR_TORQUE_LIMITS_NM = (80.0, 60.0, 20.0)
 
 # A comfortable planar posture in front of the body: shoulder 30 deg, elbow 90 deg, wrist 0.
 PLANAR_HOME_DEG = (30.0, 90.0, 0.0)
@@ -120,9 +125,18 @@ def build_planar(
                       contype=0, conaffinity=0, rgba=[0.85, 0.7, 0.6, 1], mass=0)
         parent = body
     parent.add_site(name="hand", pos=[lengths[-1], 0, 0], size=[0.01, 0, 0])
-    for name in names:
-        # A torque motor per joint (ctrl in N·m); the simulation chooses the control law.
-        spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    # A torque motor per joint (ctrl in N·m); the simulation chooses the control law. Limits: the
+    # human arm's from PLANAR_TORQUE_LIMITS_NM; a generic chain gets enough to swing its links
+    # at 100 rad/s² about the base (a generous bound: the limits only guard against blow-ups).
+    for i, name in enumerate(names):
+        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if human:
+            limit = PLANAR_TORQUE_LIMITS_NM[i]
+        else:
+            outer = sum(masses[i:]) * sum(lengths[i:]) ** 2
+            limit = float(np.ceil(100.0 * outer))
+        act.ctrlrange = [-limit, limit]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     if q_home is not None:
         spec.add_key(name="home", qpos=np.asarray(q_home, float))
     return spec

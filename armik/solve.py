@@ -19,7 +19,10 @@ How a solve ends (`Status`):
 A stall is an attempt that makes no meaningful progress: the line search finds no step that
 reduces the error, the step is zero (e.g. Jᵀe = 0 at a stretched arm), or over the last
 `stall_window` steps the error fell by less than a fraction `stall_rtol` while the joints moved
-less than `stall_qtol` rad (a slow but real approach to the closest point is not a stall). Inside reach, a stall starts a
+less than `stall_qtol` rad (a slow but real approach to the closest point is not a stall), or,
+over 4 × `stall_window` steps, the error fell by less than 100 × `stall_rtol`, or by less than
+1 % while the steps kept turning back (moving, but going nowhere: e.g. a pseudo-inverse
+dithering at a stretched arm). See `_stalled`. Inside reach, a stall starts a
 seeded random restart (`restarts`, `seed`), deterministic for a given seed. `iterations`
 counts every step taken, across restarts.
 """
@@ -42,6 +45,7 @@ METHODS: tuple[str, ...] = (*inverses.METHOD_INFO, "mink")
 """Every method `solve` takes: the armik inverses, then "mink" (the reference solver)."""
 
 DEFAULT_MAX_ITER = 500
+_ARMIJO = 0.1  # fraction of the linearly predicted decrease a step must achieve
 
 
 class Status(StrEnum):
@@ -222,7 +226,7 @@ def _clamped_step(inverse, J: np.ndarray, e: np.ndarray, q: np.ndarray, lower: n
 
 
 def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max_iter: int = DEFAULT_MAX_ITER, *,
-          limits: bool = True, restarts: int = 5, seed: int = 0, step_cap: float | None = None,
+          limits: bool = True, restarts: int = 10, seed: int = 0, step_cap: float | None = None,
           clamp: float | None = None, line_search: bool = True, orientation=None,
           orientation_weight: float = 0.2, orientation_tol: float = 1e-3, secondary: str | None = None,
           secondary_weight: float = 0.1, posture=None, singular_tol: float | None = None,
@@ -295,17 +299,19 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
 
     rows: dict[str, list] = {k: [] for k in ("q", "endpoint", "distance", "rot", "sigma", "manip", "attempt")}
 
-    def record(q: np.ndarray, pos_err: float, rot_err: float, attempt: int) -> None:
+    def record(q: np.ndarray, pos_err: float, rot_err: float, attempt: int) -> tuple[np.ndarray, np.ndarray]:
+        """Append a history row for the arm's current posture q; returns its (task J, position J)."""
         rows["q"].append(q.copy())
         rows["endpoint"].append(arm.endpoint().copy())
         rows["distance"].append(pos_err)
         rows["rot"].append(rot_err)
         rows["attempt"].append(attempt)
-
-    def record_sigma(Jp: np.ndarray) -> None:
+        J, Jp = task.jacobian()
         s = np.linalg.svd(Jp, compute_uv=False)
-        rows["sigma"].append(float(s[-1]) if Jp.shape[0] <= Jp.shape[1] else 0.0)
-        rows["manip"].append(float(np.prod(s)) if Jp.shape[0] <= Jp.shape[1] else 0.0)
+        full_rank_possible = Jp.shape[0] <= Jp.shape[1]
+        rows["sigma"].append(float(s[-1]) if full_rank_possible else 0.0)
+        rows["manip"].append(float(np.prod(s)) if full_rank_possible else 0.0)
+        return J, Jp
 
     def done(qd: np.ndarray, pos_err: float, rot_err: float) -> bool:
         return pos_err <= tol and (quat is None or rot_err <= orientation_tol)
@@ -314,14 +320,12 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     arm.set_q(q)
     e, pos_err, rot_err = task.error()
     merit = float(np.linalg.norm(e))
-    record(q, pos_err, rot_err, 0)
+    J, Jp = record(q, pos_err, rot_err, 0)
     best = (merit, q.copy(), 0, len(rows["q"]) - 1)
-    attempt, iterations, window = 0, 0, [(merit, 0.0)]
-    trust, prev_dq = cap, None
+    attempt, iterations, window = 0, 0, [(merit, 0.0, False)]
+    trust, boost, prev_dq = cap, 1.0, None
     status = None
     while status is None:
-        J, Jp = task.jacobian()
-        record_sigma(Jp)
         if done(q, pos_err, rot_err):
             status = Status.CONVERGED
             break
@@ -330,7 +334,9 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
             break
         norm_e = float(np.linalg.norm(e))
         e_step = e * (clamp / norm_e) if norm_e > clamp else e
-        dq, free = _clamped_step(inverse, J, e_step, q, lower, upper)
+        step_inverse = inverse if boost == 1.0 else _bind(info.inverse, _boosted(params, info.damping_option, boost,
+                                                                               1e-3 * arm.max_reach))
+        dq, free = _clamped_step(step_inverse, J, e_step, q, lower, upper)
         if secondary is not None and secondary_weight > 0:
             direction = redundancy.objective_direction(secondary, q, arm.lower, arm.upper, q_ref,
                                                        lambda qq: arm.jacobian(np.clip(qq, lower, upper)))
@@ -340,39 +346,44 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
         dq = inverses.clamp_max_abs(dq, trust)
         stalled = not np.any(dq)
         if not stalled:
+            # Armijo's sufficient decrease on f = ½‖e‖²: accept a step only if it achieves a fraction
+            # ARMIJO of the decrease its linearisation promises, eᵀJΔθ. A Gauss-Newton step that
+            # overshoots (the 2-cycle of DLS with small λ at an out-of-reach target) is halved instead.
+            slope = float(e @ (J @ dq))
             for _ in range(11):  # the full step, then up to 10 halvings
                 q_try = np.clip(q + dq, lower, upper)
                 arm.set_q(q_try)
                 e_try, pos_try, rot_try = task.error()
                 merit_try = float(np.linalg.norm(e_try))
-                if merit_try < merit or not line_search:
+                if not line_search or (merit_try < merit and
+                                       0.5 * (merit**2 - merit_try**2) >= _ARMIJO * max(slope, 0.0)):
                     break
-                dq = 0.5 * dq
+                dq, slope = 0.5 * dq, 0.5 * slope
             else:
                 stalled = True
                 arm.set_q(q)
         if not stalled:
-            # A step that turns back on the previous one (> 120°) is the start of a 2-cycle (e.g. DLS
-            # with small λ, or a pseudo-inverse, at a stretched arm): shrink the step bound; grow it
+            # A step that turns back on the previous one (> 120°) starts a 2-cycle: Gauss-Newton
+            # ignores the residual's curvature at an out-of-reach target, so DLS with small λ and the
+            # pseudo-inverses overshoot (see ik_methods notes). Methods with a damping λ get it raised
+            # (x4, Levenberg-Marquardt style), the others a smaller step bound (x0.5); both relax
             # back while steps agree.
-            if prev_dq is not None and dq @ prev_dq < -0.5 * np.linalg.norm(dq) * np.linalg.norm(prev_dq):
-                trust = 0.5 * float(np.max(np.abs(dq)))
+            reversed_ = prev_dq is not None and dq @ prev_dq < -0.5 * np.linalg.norm(dq) * np.linalg.norm(prev_dq)
+            if reversed_:
+                if info.damping_option:
+                    boost *= 4.0
+                else:
+                    trust = 0.5 * float(np.max(np.abs(dq)))
             else:
-                trust = min(cap, 2.0 * trust)
+                boost, trust = max(1.0, 0.5 * boost), min(cap, 1.5 * trust)
             prev_dq = dq
             q, e, pos_err, rot_err, merit = q_try, e_try, pos_try, rot_try, merit_try
             iterations += 1
-            record(q, pos_err, rot_err, attempt)
+            J, Jp = record(q, pos_err, rot_err, attempt)
             if merit < best[0]:
                 best = (merit, q.copy(), attempt, len(rows["q"]) - 1)
-            window.append((merit, float(np.max(np.abs(dq)))))
-            if len(window) > stall_window:
-                old = window[-1 - stall_window][0]
-                travel = sum(step for _, step in window[-stall_window:])
-                stalled = old - merit <= stall_rtol * old and travel <= stall_qtol
-            if len(window) > 4 * stall_window:  # moving, but going nowhere for long
-                old = window[-1 - 4 * stall_window][0]
-                stalled = stalled or old - merit <= stall_rtol * old
+            window.append((merit, float(np.max(np.abs(dq))), reversed_))
+            stalled = _stalled(window, stall_window, stall_rtol, stall_qtol)
         if stalled and not done(q, pos_err, rot_err):
             if not within_reach:
                 status = Status.UNREACHABLE
@@ -383,11 +394,11 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                 arm.set_q(q)
                 e, pos_err, rot_err = task.error()
                 merit = float(np.linalg.norm(e))
-                record(q, pos_err, rot_err, attempt)
+                J, Jp = record(q, pos_err, rot_err, attempt)
                 if merit < best[0]:
                     best = (merit, q.copy(), attempt, len(rows["q"]) - 1)
-                window = [(merit, 0.0)]
-                trust, prev_dq = cap, None
+                window = [(merit, 0.0, False)]
+                trust, boost, prev_dq = cap, 1.0, None
             else:
                 status = None  # decided from the best attempt below
                 break
@@ -399,12 +410,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
             e, pos_err, rot_err = task.error()
             merit = best[0]
             record(q, pos_err, rot_err, best[2])
-            J, Jp = task.jacobian()
-            record_sigma(Jp)
         if status is None:
             status = Status.SINGULAR if rows["sigma"][-1] < singular_tol else Status.UNREACHABLE
-    if len(rows["sigma"]) < len(rows["q"]):
-        record_sigma(task.jacobian()[1])
     history = History(
         q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]), distance=np.array(rows["distance"]),
         sigma_min=np.array(rows["sigma"]), manipulability=np.array(rows["manip"]),
@@ -414,6 +421,32 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                     target=target, q0=q0, tol=tol, restarts=attempt,
                     orientation_error=rot_err if quat is not None else None, joint_names=arm.joint_names,
                     arm=arm.name)
+
+
+def _stalled(window: list[tuple[float, float, bool]], w: int, rtol: float, qtol: float) -> bool:
+    """The stall test on an attempt's (error, largest joint step, step reversed) rows.
+
+    Stalled: over the last w steps the error fell by less than rtol (relative) and the joints
+    moved less than qtol rad in all; or over the last 4w steps the error fell by less than
+    100·rtol; or it fell by less than 1 % while the steps kept turning back (at least two
+    reversals): moving, but going nowhere (e.g. a pseudo-inverse dithering at a stretched arm).
+    """
+    merit = window[-1][0]
+    if len(window) > w:
+        old = window[-1 - w][0]
+        if old - merit <= rtol * old and sum(step for _, step, _ in window[-w:]) <= qtol:
+            return True
+    if len(window) > 4 * w:
+        old = window[-1 - 4 * w][0]
+        reversals = sum(rev for _, _, rev in window[-4 * w:])
+        if old - merit <= 100 * rtol * old or (reversals >= 2 and old - merit <= 1e-2 * old):
+            return True
+    return False
+
+
+def _boosted(params: dict[str, Any], option: str, boost: float, floor: float) -> dict[str, Any]:
+    """params with the damping option multiplied by boost (from at least `floor`, m, when it is 0)."""
+    return {**params, option: max(params[option], floor) * boost}
 
 
 def _bind(inverse, params: dict[str, Any]):

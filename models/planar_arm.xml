@@ -45,10 +45,11 @@
     </body>
   </worldbody>
   <actuator>
-    <!-- torque motors, ctrl in N m; the simulation chooses the control law -->
-    <motor name="shoulder" joint="shoulder"/>
-    <motor name="elbow" joint="elbow"/>
-    <motor name="wrist" joint="wrist"/>
+    <!-- torque motors, ctrl in N m; the simulation chooses the control law. Limits of the order
+         of adult isometric strength (horizontal shoulder flexion 60-90, elbow 60-70, wrist 10-20) -->
+    <motor name="shoulder" joint="shoulder" ctrlrange="-80 80" ctrllimited="true"/>
+    <motor name="elbow" joint="elbow" ctrlrange="-60 60" ctrllimited="true"/>
+    <motor name="wrist" joint="wrist" ctrlrange="-20 20" ctrllimited="true"/>
   </actuator>
   <keyframe>
     <!-- home: shoulder 30 deg, elbow 90 deg, wrist 0 (radians in qpos) -->
