@@ -1,0 +1,225 @@
+"""Joint controllers: desired joint state (q_d, q̇_d, q̈_d) -> joint torques (N·m) for torque motors.
+
+A controller is bound once to an arm and its MuJoCo model (`bind`), which returns a control law
+`law(data, q, qvel, q_d, qvel_d, qacc_d) -> τ` (n,) N·m, evaluated after `mj_step1` has computed
+the position- and velocity-dependent quantities (mass matrix, `qfrc_bias`, `qfrc_passive`) at
+the current state. Joint angles in rad, velocities rad/s, accelerations rad/s².
+
+- `ComputedTorque` (default): inverse dynamics of the commanded acceleration
+      a = q̈_d + Kp (q_d − q) + Kd (q̇_d − q̇)
+      τ = (M(q) + h B) a + c(q, q̇) + g(q) − τ_passive(q, q̇)
+  with M from `mj_mulM`, c + g = `qfrc_bias`, τ_passive = `qfrc_passive` (joint damping −B q̇),
+  and h B the joint damping that MuJoCo's Euler integrator applies implicitly (the step solves
+  (M + h B) q̈ = f, see `mj_EulerSkip`): with it the arm's acceleration is exactly a, and the
+  error obeys ë + Kd ė + Kp e = 0 per joint. Kp in 1/s², Kd in 1/s (the model's inertia
+  supplies the N·m): default ω = 30 rad/s, critically damped: Kp = ω² = 900, Kd = 2ω = 60.
+- `JointPD`: τ = Kp (q_d − q) + Kd (q̇_d − q̇) + g(q) (gravity compensation, optional), a
+  position servo per joint with no model of the arm's inertia; Kp in N·m/rad, Kd in N·m·s/rad.
+  Default gains from the inertia the joint sees at the start posture: Kp_i = ω² M_ii(q0),
+  Kd_i = 2ζω M_ii(q0), ω = 20 rad/s, ζ = 1.
+- `NoControl` ("off"): zero torque; the arm moves only under gravity and its passive damping.
+
+Torques are clipped to the motors' limits by `Motors`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from armik.arm import Arm
+from armik.errors import ArmikError
+
+Law = Callable[[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+class Motors:
+    """The torque motor on each of the arm's joints: torque -> `ctrl`, clipped to the limits.
+
+    Each arm joint needs exactly one actuator with a joint transmission, fixed gain and no bias
+    or activation dynamics (a `<motor>`). `limit_low`, `limit_high` (n,) N·m: the joint torques
+    the motors can give (ctrlrange and forcerange times gear; ±inf when unlimited).
+    """
+
+    def __init__(self, arm: Arm, model: mujoco.MjModel):
+        ids = []
+        for name, j in zip(arm.joint_names, arm.joint_ids):
+            acts = [a for a in range(model.nu)
+                    if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j]
+            if len(acts) != 1:
+                raise ArmikError(f"joint {name!r} needs exactly one torque motor (an actuator on the joint) to be "
+                                 f"simulated, found {len(acts)}")
+            a = acts[0]
+            if (model.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
+                    or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE
+                    or model.actuator_dyntype[a] != mujoco.mjtDyn.mjDYN_NONE):
+                raise ArmikError(f"the actuator on joint {name!r} is not a plain torque motor (fixed gain, no bias, "
+                                 "no activation dynamics); the controllers here compute torques")
+            ids.append(a)
+        self.ids = np.array(ids)
+        gain = model.actuator_gainprm[self.ids, 0]
+        gear = model.actuator_gear[self.ids, 0]
+        if np.any(gain * gear == 0):
+            raise ArmikError("a motor with zero gain or gear cannot apply torque")
+        self.scale = gain * gear  # joint torque per unit ctrl (N·m)
+        lo, hi = np.full(arm.n, -np.inf), np.full(arm.n, np.inf)
+        for lim, rng in ((model.actuator_ctrllimited[self.ids], model.actuator_ctrlrange[self.ids] * gain[:, None]),
+                         (model.actuator_forcelimited[self.ids], model.actuator_forcerange[self.ids])):
+            on = lim.astype(bool)
+            lo[on] = np.maximum(lo[on], rng[on, 0])
+            hi[on] = np.minimum(hi[on], rng[on, 1])
+        # actuator force in [lo, hi] times gear; a negative gear swaps the ends
+        self.limit_low = np.minimum(lo * gear, hi * gear)
+        self.limit_high = np.maximum(lo * gear, hi * gear)
+        self._slice = _as_slice(self.ids)
+
+    def apply(self, data: mujoco.MjData, tau: np.ndarray) -> np.ndarray:
+        """Write the clipped torque into `data.ctrl`; returns the joint torque applied (N·m)."""
+        tau = np.clip(tau, self.limit_low, self.limit_high)
+        data.ctrl[self._slice] = tau / self.scale
+        return tau
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """A slice when the indices are contiguous (assignment through a slice is faster)."""
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
+def implicit_damping(model: mujoco.MjModel) -> np.ndarray:
+    """h·B (nv,) N·m·s/rad·s: the joint damping the integrator treats implicitly in one step.
+
+    Euler (and RK4, which `mj_step2` runs as Euler) solves (M + h·diag(B)) q̈ = f unless the
+    eulerdamp or damper flag is off; implicitfast/implicit put −h·∂f/∂q̇ = h B there too.
+    """
+    opt = model.opt
+    euler_like = opt.integrator in (mujoco.mjtIntegrator.mjINT_EULER, mujoco.mjtIntegrator.mjINT_RK4)
+    if (opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
+            or (euler_like and opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_EULERDAMP))):
+        return np.zeros(model.nv)
+    return opt.timestep * model.dof_damping.copy()
+
+
+def gravity_torque_law(model: mujoco.MjModel, dof: np.ndarray) -> Callable[[mujoco.MjData], np.ndarray]:
+    """g(q): the joint torques (N·m) that hold the current posture against gravity.
+
+    τ_g = −(Σ_b m_b J_b)ᵀ g_vec = −M_total J_comᵀ g_vec, with J_com the Jacobian of the centre of
+    mass of the whole model (`mj_jacSubtreeCom` of the world body); needs `mj_comPos` (done by
+    `mj_step1`).
+    """
+    jac = np.zeros((3, model.nv))
+    mass = float(model.body_subtreemass[0])
+
+    def g(data: mujoco.MjData) -> np.ndarray:
+        mujoco.mj_jacSubtreeCom(model, data, jac, 0)
+        return -mass * (model.opt.gravity @ jac[:, dof])
+
+    return g
+
+
+@dataclass(frozen=True)
+class ComputedTorque:
+    """Computed-torque control: τ = (M + hB)(q̈_d + Kp e + Kd ė) + qfrc_bias − qfrc_passive.
+
+    kp (1/s²) and kd (1/s): scalars or one per joint; the closed loop per joint is
+    ë + Kd ė + Kp e = 0 (default ω = 30 rad/s, ζ = 1: Kp = 900, Kd = 60).
+    """
+
+    kp: float | Sequence[float] = 900.0
+    kd: float | Sequence[float] = 60.0
+    name: str = "computed_torque"
+
+    def bind(self, arm: Arm, model: mujoco.MjModel, q0: np.ndarray) -> Law:
+        kp, kd = _gains("kp", self.kp, arm.n), _gains("kd", self.kd, arm.n)
+        dof = arm.dof_adr
+        hB = implicit_damping(model)
+        a_full, Ma = np.zeros(model.nv), np.zeros(model.nv)
+
+        def law(data, q, qvel, q_d, qvel_d, qacc_d):
+            a_full[dof] = qacc_d + kp * (q_d - q) + kd * (qvel_d - qvel)
+            mujoco.mj_mulM(model, data, Ma, a_full)
+            return (Ma + hB * a_full + data.qfrc_bias - data.qfrc_passive)[dof]
+
+        return law
+
+
+@dataclass(frozen=True)
+class JointPD:
+    """Joint-space PD servo: τ = Kp (q_d − q) + Kd (q̇_d − q̇) [+ g(q)].
+
+    kp (N·m/rad), kd (N·m·s/rad): scalars or one per joint; None: Kp_i = ω² M_ii(q0),
+    Kd_i = 2ζω M_ii(q0) from the joint-space inertia at the start posture (ω rad/s, ζ).
+    gravity_compensation adds g(q), the torque that holds the current posture.
+    """
+
+    kp: float | Sequence[float] | None = None
+    kd: float | Sequence[float] | None = None
+    omega: float = 20.0
+    zeta: float = 1.0
+    gravity_compensation: bool = True
+    name: str = "pd"
+
+    def bind(self, arm: Arm, model: mujoco.MjModel, q0: np.ndarray) -> Law:
+        dof = arm.dof_adr
+        if self.kp is None or self.kd is None:
+            inertia = joint_inertia(arm, model, q0)
+        kp = _gains("kp", self.kp, arm.n) if self.kp is not None else self.omega**2 * inertia
+        kd = _gains("kd", self.kd, arm.n) if self.kd is not None else 2 * self.zeta * self.omega * inertia
+        gravity = gravity_torque_law(model, dof) if self.gravity_compensation else None
+
+        def law(data, q, qvel, q_d, qvel_d, qacc_d):
+            tau = kp * (q_d - q) + kd * (qvel_d - qvel)
+            return tau + gravity(data) if gravity is not None else tau
+
+        return law
+
+
+@dataclass(frozen=True)
+class NoControl:
+    """No control: zero torque (the arm falls under gravity, slowed only by joint damping)."""
+
+    name: str = "off"
+
+    def bind(self, arm: Arm, model: mujoco.MjModel, q0: np.ndarray) -> Law:
+        zero = np.zeros(arm.n)
+        return lambda data, q, qvel, q_d, qvel_d, qacc_d: zero
+
+
+Controller = ComputedTorque | JointPD | NoControl
+CONTROLLERS: dict[str, type] = {"computed_torque": ComputedTorque, "pd": JointPD, "off": NoControl}
+
+
+def make_controller(controller: str | Controller) -> Controller:
+    """A controller from its name (see `CONTROLLERS`) or as given. Raises ArmikError for an unknown one."""
+    if isinstance(controller, str):
+        if controller not in CONTROLLERS:
+            raise ArmikError(f"unknown controller {controller!r}; choose one of: {', '.join(CONTROLLERS)}")
+        return CONTROLLERS[controller]()
+    if hasattr(controller, "bind") and hasattr(controller, "name"):
+        return controller
+    raise ArmikError(f"controller must be one of {', '.join(CONTROLLERS)} or a controller object, got {controller!r}")
+
+
+def joint_inertia(arm: Arm, model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
+    """Diagonal of the joint-space inertia M_ii(q) (kg·m² for hinges, armature included) at posture q."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = arm.data.qpos
+    data.qpos[arm.qpos_adr] = q
+    mujoco.mj_fwdPosition(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    return np.diag(M)[arm.dof_adr].copy()
+
+
+def _gains(name: str, value, n: int) -> np.ndarray:
+    try:
+        g = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise ArmikError(f"{name} must be a number or {n} numbers, got {value!r}") from None
+    if not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise ArmikError(f"{name} must be non-negative and finite, got {value!r}")
+    return g

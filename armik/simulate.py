@@ -1,0 +1,471 @@
+"""Reaching in physics: planned hand path -> IK at every control step -> torques -> `mj_step`.
+
+`simulate_reach` runs the lecture's top-down chain in MuJoCo's forward dynamics:
+
+1. Plan: a minimum-jerk straight hand path from the hand at `q0` to the target (`armik.path`),
+   or a path you give. A target out of reach is first solved with `armik.solve`; when it is
+   `unreachable` the path ends at the closest reachable point that solve found.
+2. Joint targets (`joint_trajectory`): at every control step `armik.solve` brings the hand to the
+   path's point, warm-started from the previous step's solution moved on by its velocity
+   (q_prev + q̇_prev·dt, clipped to the ranges; restarts off, so the joints never jump), and
+   `armik.velocity_ik` gives the feed-forward joint velocity for the path's hand velocity.
+   The joint acceleration is the central difference of those velocities. The IK does not
+   depend on the simulated state, so it runs for all steps before the physics.
+3. Physics (`track`): on a separate `MjData`, at every step `mj_step1` (state-dependent terms),
+   the controller's torque (`armik.control`) clipped to the motors' limits into `ctrl`,
+   `mj_step2` (actuation, acceleration, integration). The reach starts at rest at `q0`.
+
+After the movement (`duration`) the record goes on for a settling hold (`hold`, default
+0.3 s) with the desired posture held at the path's end.
+
+Gravity: the human arm moves under gravity (−z); the planar arm moves in the horizontal plane,
+supported like a manipulandum, so gravity acts along its hinge axes and does no work on it: its
+gravity torques are zero and its torques are all inertial, Coriolis and damping.
+`inverse_dynamics` gives the torques a joint trajectory needs, split into the gravitational part
+and the rest. Units: m, s, rad, N·m.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from armik import control, inverses
+from armik.arm import Arm
+from armik.errors import ArmikError
+from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
+from armik.solve import IKResult, Status, method_options, solve, velocity_ik
+
+HOLD_S = 0.3
+"""Default settling hold after the movement (s)."""
+
+SETTLE_TOL_M = 1e-3
+"""Default final hand distance (m) to a reachable target that counts as `converged`."""
+
+STEP_IK_DEFAULTS: dict[str, Any] = {"tol": 1e-5, "max_iter": 20, "restarts": 0}
+"""The per-step IK's tolerance (m), step budget and restarts, unless given in **ik_options."""
+
+VELOCITY_METHOD = "adaptive_dls"
+"""The feed-forward velocity IK: adaptive DLS (Chiaverini 1997) is the exact J⁺ẋ away from
+singularities and damped near them. Plain DLS (λ = 0.05 m) delivers only σ²/(σ² + λ²) of the
+hand velocity along each singular direction; as feed-forward that costs 1-2 mm of tracking
+(measured: 1.6-2.0 mm largest tracking error with "dls", 0.1-0.25 mm with "adaptive_dls")."""
+
+MIN_STEPS = 10
+"""A movement needs at least this many control steps."""
+
+START_TOL_M = 1e-3
+"""A user-given path must start this close to the hand at q0 (m)."""
+
+
+@dataclass(frozen=True, eq=False)
+class JointTrajectory:
+    """Desired joint states over time from the IK, one row per control step.
+
+    time (N,) s; q (N, n) rad; qvel (N, n) rad/s; qacc (N, n) rad/s²; hand (N, 3) m: the hand
+    path the IK followed (then held); ik_error (N,) m: the IK's distance to it at each step.
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    hand: np.ndarray
+    ik_error: np.ndarray
+
+    @property
+    def dt(self) -> float:
+        return float(self.time[1] - self.time[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Tracked:
+    """What the simulated arm did: q (N, n) rad, qvel (N, n) rad/s, endpoint (N, 3) m, torque (N, n) N·m."""
+
+    q: np.ndarray
+    qvel: np.ndarray
+    endpoint: np.ndarray
+    torque: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """The outcome of `simulate_reach`: per-step arrays (row k at time k·dt) and a summary.
+
+    time (N,) s, from 0 to duration + hold; q, qvel (N, n) rad, rad/s: the simulated joints;
+    q_desired, qvel_desired, qacc_desired (N, n): what the IK asked for; endpoint (N, 3) m: the
+    simulated hand; endpoint_desired (N, 3) m: the planned hand path (held after the movement);
+    distance (N,) m: hand to target; torque (N, n) N·m: the joint torques the motors applied
+    (after clipping to their limits) from row k to row k+1.
+    status: `converged` (final distance ≤ settle_tol), `unreachable` (the target is out of reach:
+    the plan ended at the closest reachable point, `reach_point`), `singular` (solve stalled at
+    a singularity for the target and the hand did not get there), `max_iter` (reachable, but the
+    hand was not within settle_tol at the end of the hold).
+    method, controller (names); target (3,) m; reach_point (3,) m: the planned end; joint_names;
+    arm (name); duration, hold, dt (s); path: the planned `HandPath`; torque_low, torque_high
+    (n,) N·m: the motors' limits; ik: the `IKResult` of solving for the target.
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    qvel: np.ndarray
+    q_desired: np.ndarray
+    qvel_desired: np.ndarray
+    qacc_desired: np.ndarray
+    endpoint: np.ndarray
+    endpoint_desired: np.ndarray
+    distance: np.ndarray
+    torque: np.ndarray
+    status: Status
+    method: str
+    controller: str
+    target: np.ndarray
+    reach_point: np.ndarray
+    joint_names: tuple[str, ...]
+    arm: str
+    duration: float
+    hold: float
+    dt: float
+    path: HandPath
+    torque_low: np.ndarray
+    torque_high: np.ndarray
+    ik: IKResult
+
+    @property
+    def moving(self) -> np.ndarray:
+        """Boolean mask (N,) of the rows of the movement (t ≤ duration), without the hold."""
+        return self.time <= self.duration + 1e-9
+
+    @property
+    def final_distance(self) -> float:
+        """Hand to target at the end of the record (m)."""
+        return float(self.distance[-1])
+
+    @property
+    def hand_velocity(self) -> np.ndarray:
+        """Simulated hand velocity (N, 3) m/s (second-order finite differences of `endpoint`)."""
+        return np.gradient(self.endpoint, self.dt, axis=0, edge_order=2)
+
+    @property
+    def hand_speed(self) -> np.ndarray:
+        return np.linalg.norm(self.hand_velocity, axis=1)
+
+    @property
+    def peak_speed(self) -> float:
+        """Largest simulated hand speed (m/s)."""
+        return float(self.hand_speed.max())
+
+    @property
+    def mean_speed(self) -> float:
+        """Straight-line distance the hand covered (start to end of the record) / duration (m/s)."""
+        return float(np.linalg.norm(self.endpoint[-1] - self.endpoint[0]) / self.duration)
+
+    @property
+    def path_deviation(self) -> float:
+        """Largest distance (m) of the simulated hand from the straight line start -> reach_point."""
+        return float(line_deviation(self.endpoint, self.endpoint[0], self.reach_point).max())
+
+    @property
+    def peak_torque(self) -> np.ndarray:
+        """Largest |torque| per joint (n,) N·m."""
+        return np.abs(self.torque).max(axis=0)
+
+    def __repr__(self) -> str:
+        return (f"SimResult(status={self.status.value!r}, arm={self.arm!r}, controller={self.controller!r}, "
+                f"final_distance={self.final_distance:.3g} m, peak_speed={self.peak_speed:.3g} m/s, "
+                f"peak_torque=[{', '.join(f'{v:.2f}' for v in self.peak_torque)}] N·m)")
+
+
+def line_deviation(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance (m) of each point (N, 3) from the straight line through a and b (from a, if a = b)."""
+    d = b - a
+    rel = points - a
+    L = float(np.linalg.norm(d))
+    if L == 0:
+        return np.linalg.norm(rel, axis=1)
+    u = d / L
+    return np.linalg.norm(rel - np.outer(rel @ u, u), axis=1)
+
+
+# --- the steps ---------------------------------------------------------------------------
+
+def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dls", hold_steps: int = 0,
+                     velocity_method: str = VELOCITY_METHOD, **ik_options) -> JointTrajectory:
+    """Desired joint states for a hand path (3-D positions): IK at every step, then `hold_steps` rows held.
+
+    Each step: q = solve(arm, x(t), q0=clip(q_prev + q̇_prev·dt), method, tol, max_iter,
+    restarts=0).q; q̇ = velocity_ik(arm, q, ẋ(t), velocity_method) (a joint pinned at a limit
+    gets no velocity pushing it outward); q̈ = central differences of q̇. `ik_options`: method
+    options (e.g. damping) and `solve` options (defaults `STEP_IK_DEFAULTS`) for the position
+    IK; the velocity IK gets the method options only when velocity_method == method.
+    Leaves `arm.data` at the last posture.
+    """
+    solve_opts = {**STEP_IK_DEFAULTS, **ik_options}
+    vel_opts = ({k: v for k, v in ik_options.items() if k in inverses.METHOD_INFO[method].options}
+                if velocity_method == method else {})
+    dt = path.dt
+    n_move, n = len(path), len(path) + hold_steps
+    q, qvel = np.zeros((n, arm.n)), np.zeros((n, arm.n))
+    err = np.zeros(n)
+    q_prev, v_prev = np.asarray(q0, dtype=float), np.zeros(arm.n)
+    lower, upper = arm.lower, arm.upper
+    for k in range(n_move):
+        guess = np.clip(q_prev + v_prev * dt, lower, upper)
+        r = solve(arm, path.position[k], q0=guess, method=method, **solve_opts)
+        v = velocity_ik(arm, r.q, path.velocity[k], method=velocity_method, **vel_opts)
+        pinned = ((r.q <= lower) & (v < 0)) | ((r.q >= upper) & (v > 0))
+        v[pinned] = 0.0
+        q[k], qvel[k], err[k] = r.q, v, r.error
+        q_prev, v_prev = r.q, v
+    q[n_move:] = q[n_move - 1]
+    qvel[n_move:] = 0.0  # the hold: at rest at the end posture
+    err[n_move:] = err[n_move - 1]
+    hand = np.vstack([path.position, np.repeat(path.position[-1:], hold_steps, axis=0)])
+    qacc = np.gradient(qvel, dt, axis=0, edge_order=2) if n >= 3 else np.zeros_like(qvel)
+    time = np.arange(n) * dt
+    return JointTrajectory(time, q, qvel, qacc, hand, err)
+
+
+def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Controller = "computed_torque",
+          q0: np.ndarray | None = None) -> Tracked:
+    """Simulate the arm following `trajectory` with `controller`, from rest at q0 (default its first row).
+
+    The physics runs on its own `MjData` (the model's timestep set to the trajectory's dt on a
+    copy of the model when they differ); `arm.data` is not touched. One `mj_step1` + control +
+    `mj_step2` per row; the last row records the state and torque without stepping on.
+    """
+    ctrl = control.make_controller(controller)
+    dt = trajectory.dt
+    model = arm.model
+    if abs(model.opt.timestep - dt) > 1e-12:
+        model = copy.copy(model)
+        model.opt.timestep = dt
+    motors = control.Motors(arm, model)
+    q0 = trajectory.q[0] if q0 is None else np.asarray(q0, dtype=float)
+    law = ctrl.bind(arm, model, q0)
+    data = mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if key >= 0:
+        data.qpos[:] = model.key_qpos[key]  # joints outside the arm start at the home key
+    data.qpos[arm.qpos_adr] = q0
+    data.qvel[:] = 0.0
+    qa, da, site = _index(arm.qpos_adr), _index(arm.dof_adr), arm.site_id
+    N = len(trajectory.time)
+    Q, V = np.empty((N, arm.n)), np.empty((N, arm.n))
+    E, T = np.empty((N, 3)), np.empty((N, arm.n))
+    qd, vd, ad = trajectory.q, trajectory.qvel, trajectory.qacc
+    step1, step2, apply = mujoco.mj_step1, mujoco.mj_step2, motors.apply
+    for k in range(N):
+        step1(model, data)
+        Q[k] = data.qpos[qa]
+        V[k] = data.qvel[da]
+        E[k] = data.site_xpos[site]
+        T[k] = apply(data, law(data, Q[k], V[k], qd[k], vd[k], ad[k]))
+        if k < N - 1:
+            step2(model, data)
+    bad = [w for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                       mujoco.mjtWarning.mjWARN_BADQACC) if data.warning[w].number > 0]
+    if bad or not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
+        raise RuntimeError(f"the simulation went unstable (MuJoCo warnings: {[str(w) for w in bad]}); "
+                           "try a smaller dt or lower gains")
+    return Tracked(Q, V, E, T)
+
+
+def _index(idx: np.ndarray) -> slice | np.ndarray:
+    return control._as_slice(np.asarray(idx))
+
+
+# --- the whole reach ---------------------------------------------------------------------
+
+def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method: str = "dls",
+                   controller: str | control.Controller = "computed_torque", dt: float | None = None,
+                   hold: float = HOLD_S, path: PathLike | None = None, via=None,
+                   settle_tol: float = SETTLE_TOL_M, velocity_method: str = VELOCITY_METHOD,
+                   **ik_options) -> SimResult:
+    """Simulate a reach in MuJoCo: plan, IK at every control step, control, `mj_step`.
+
+    arm         an `armik.Arm` with a torque motor on each joint.
+    target      (3,) m, or (x, y) for a planar arm; may be None when `path` is given (then its end).
+    duration    movement time of the planned path (s, > 0).
+    q0          start posture (rad, default `arm.q_home`), at rest.
+    method      IK method (`armik.METHOD_INFO`) for the target and the per-step position IK.
+    controller  "computed_torque" (default), "pd", "off", or a controller object from
+                `armik.control` (e.g. `ComputedTorque(kp=400, kd=40)`) for other gains.
+    dt          control and physics step (s); default the model's timestep (2 ms for the
+                bundled arms). Must divide `duration` and `hold` into whole numbers of steps,
+                at least `MIN_STEPS` for the movement.
+    hold        settling time recorded after the movement (s, default 0.3).
+    path        a user hand path instead of the minimum-jerk line: an (N, d) array of positions
+                over [0, duration], a function of time t (s) -> position (m), or a `HandPath`;
+                it must start at the hand's position at q0.
+    via         via points (k, d) m for the planned path (`armik.path.plan_path`).
+    settle_tol  final distance (m) to a reachable target that counts as converged.
+    velocity_method  the method of the feed-forward velocity IK (default "adaptive_dls", see
+                `VELOCITY_METHOD`).
+    ik_options  method options (e.g. damping=0.05 for "dls") and `solve` options (limits,
+                step_cap, ...) for all IK; tol, max_iter, restarts only for the per-step IK
+                (defaults `STEP_IK_DEFAULTS`).
+
+    The planar arm moves in a horizontal plane: gravity does no work on it. The human arm moves
+    under gravity. Raises ArmikError for bad input, before anything is simulated.
+    """
+    # --- check everything first ---
+    for name, m in (("method", method), ("velocity_method", velocity_method)):
+        if m not in inverses.METHOD_INFO:
+            raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
+                             f"{', '.join(inverses.METHOD_INFO)}")
+    ctrl = control.make_controller(controller)
+    dt = float(arm.model.opt.timestep) if dt is None else dt
+    grid = time_grid(duration, dt)
+    duration, dt = float(duration), float(dt)
+    if len(grid) - 1 < MIN_STEPS:
+        raise ArmikError(f"dt = {dt:g} s gives only {len(grid) - 1} control steps for a {duration:g} s movement; "
+                         f"use dt <= {duration / MIN_STEPS:g} s")
+    hold_steps = _hold_steps(hold, dt)
+    settle_tol = _positive_float("settle_tol", settle_tol)
+    q0 = arm.check_q(q0, "q0", within_limits=ik_options.get("limits", True))
+    method_opts = {k: v for k, v in ik_options.items() if k in inverses.METHOD_INFO[method].options}
+    method_options(method, method_opts)  # validates them
+    motors = control.Motors(arm, arm.model)
+    x_start = arm.forward(q0)
+    user_path = None
+    if path is not None:
+        if via is not None:
+            raise ArmikError("give either a path or via points, not both")
+        user_path = _arm_path(arm, as_path(path, duration, dt), x_start)
+        if target is None:
+            target = user_path.end
+    if target is None:
+        raise ArmikError("simulate_reach needs a target (or a path)")
+    target = arm.check_target(target)
+
+    # --- plan: the target, or the closest reachable point ---
+    target_opts = {k: v for k, v in ik_options.items() if k not in STEP_IK_DEFAULTS}
+    ik = solve(arm, target, q0=q0, method=method, **target_opts)
+    reach_point = ik.endpoint.copy() if ik.status is Status.UNREACHABLE else target
+    if user_path is None:
+        hand_path = plan_path(x_start, reach_point, duration, dt, via=via)
+        if via is not None:
+            hand_path = _arm_path(arm, hand_path, x_start)
+    else:
+        hand_path = user_path
+        reach_point = hand_path.end.copy()
+
+    # --- joint targets by IK at every step, then physics ---
+    traj = joint_trajectory(arm, hand_path, q0, method=method, hold_steps=hold_steps,
+                            velocity_method=velocity_method, **ik_options)
+    sim = track(arm, traj, ctrl, q0=q0)
+    distance = np.linalg.norm(sim.endpoint - target, axis=1)
+    if ik.status is Status.UNREACHABLE:
+        status = Status.UNREACHABLE
+    elif distance[-1] <= settle_tol:
+        status = Status.CONVERGED
+    elif ik.status is Status.SINGULAR:
+        status = Status.SINGULAR
+    else:
+        status = Status.MAX_ITER
+    return SimResult(
+        time=traj.time, q=sim.q, qvel=sim.qvel, q_desired=traj.q, qvel_desired=traj.qvel,
+        qacc_desired=traj.qacc, endpoint=sim.endpoint, endpoint_desired=traj.hand, distance=distance,
+        torque=sim.torque, status=status, method=method, controller=ctrl.name, target=target,
+        reach_point=np.asarray(reach_point, dtype=float), joint_names=arm.joint_names, arm=arm.name,
+        duration=duration, hold=hold_steps * dt, dt=dt, path=hand_path, torque_low=motors.limit_low,
+        torque_high=motors.limit_high, ik=ik)
+
+
+def _arm_path(arm: Arm, path: HandPath, x_start: np.ndarray) -> HandPath:
+    """The path in 3-D world coordinates for this arm (a planar arm's (x, y) get z = plane height)."""
+    pos, vel, acc = path.position, path.velocity, path.acceleration
+    if arm.task_dims == 2 and pos.shape[1] == 2:
+        z = np.full((len(pos), 1), arm.plane_z)
+        pos = np.hstack([pos, z])
+        vel, acc = np.hstack([vel, 0 * z]), np.hstack([acc, 0 * z])
+    if pos.shape[1] != 3:
+        raise ArmikError(f"the path must have 3 coordinates per point{' (or 2 for this planar arm)' if arm.task_dims == 2 else ''}, "
+                         f"got {pos.shape[1]}")
+    if arm.task_dims == 2 and np.abs(pos[:, 2] - arm.plane_z).max() > 1e-9:
+        raise ArmikError(f"this planar arm reaches in the plane z = {arm.plane_z:g} m; the path leaves it")
+    gap = float(np.linalg.norm(pos[0] - x_start))
+    if gap > START_TOL_M:
+        raise ArmikError(f"the path must start at the hand's position at q0, {np.round(x_start, 4).tolist()} m; "
+                         f"it starts {gap * 1000:.1f} mm away")
+    return HandPath(path.time, pos, vel, acc, kind=path.kind, via=path.via)
+
+
+def _hold_steps(hold: float, dt: float) -> int:
+    try:
+        h = float(hold)
+    except (TypeError, ValueError):
+        raise ArmikError(f"hold must be a number of seconds, got {hold!r}") from None
+    if not np.isfinite(h) or h < 0:
+        raise ArmikError(f"hold must be >= 0 and finite (s), got {hold!r}")
+    steps = int(round(h / dt))
+    if abs(h / dt - steps) > 1e-6 * max(1.0, h / dt):
+        raise ArmikError(f"dt = {dt:g} s must divide the hold {h:g} s into a whole number of steps")
+    return steps
+
+
+def _positive_float(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ArmikError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v <= 0:
+        raise ArmikError(f"{name} must be positive and finite, got {value!r}")
+    return v
+
+
+# --- inverse dynamics ----------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class InverseDynamics:
+    """Joint torques (N, n) N·m that a joint trajectory needs, split in two.
+
+    total = gravity + dynamic. gravity: the torque that holds each posture still against gravity
+    (`mj_inverse` at zero velocity and acceleration); dynamic: the rest, inertial (M q̈),
+    Coriolis and centrifugal, and the joints' passive damping (B q̇).
+    """
+
+    total: np.ndarray
+    gravity: np.ndarray
+    dynamic: np.ndarray
+
+
+def inverse_dynamics(arm: Arm, q, qvel=None, qacc=None) -> InverseDynamics:
+    """The joint torques (N·m) that produce the motion (q, q̇, q̈), rows over time (N, n) or one (n,).
+
+    `mj_inverse` per row: τ = M(q) q̈ + c(q, q̇) + g(q) + B q̇ (continuous time: MuJoCo's
+    discrete-time correction stays off), with joint-limit constraints disabled (the torque the
+    motors need, not what a limit would carry). qvel, qacc default to zero (a static posture).
+    Joints outside the arm are held at their values in `arm.data` with zero velocity.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    qvel = np.zeros_like(q) if qvel is None else np.atleast_2d(np.asarray(qvel, dtype=float))
+    qacc = np.zeros_like(q) if qacc is None else np.atleast_2d(np.asarray(qacc, dtype=float))
+    if q.shape[1] != arm.n or qvel.shape != q.shape or qacc.shape != q.shape:
+        raise ArmikError(f"q, qvel and qacc must all be (N, {arm.n}) arrays (one column per joint), got "
+                         f"{q.shape}, {qvel.shape}, {qacc.shape}")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qvel)) and np.all(np.isfinite(qacc))):
+        raise ArmikError("q, qvel and qacc must be finite")
+    model = copy.copy(arm.model)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    data = mujoco.MjData(model)
+    data.qpos[:] = arm.data.qpos
+    qa, da = arm.qpos_adr, arm.dof_adr
+    total, gravity = np.empty_like(q), np.empty_like(q)
+    for k in range(len(q)):
+        data.qpos[qa] = q[k]
+        data.qvel[:] = 0.0
+        data.qacc[:] = 0.0
+        mujoco.mj_inverse(model, data)
+        gravity[k] = data.qfrc_inverse[da]
+        data.qvel[da] = qvel[k]
+        data.qacc[da] = qacc[k]
+        mujoco.mj_inverse(model, data)
+        total[k] = data.qfrc_inverse[da]
+    return InverseDynamics(total, gravity, total - gravity)
