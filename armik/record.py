@@ -1,0 +1,545 @@
+"""Rerun recordings of IK solves and simulated reaches, laid out for the viewer.
+
+    >>> armik.record([r_dls, r_mink], "compare.rrd")        # two IK solves, overlaid
+    >>> armik.record(sim, "reach.rrd", arm=arm)            # a simulated reach on a user MJCF arm
+
+Entity layout, for each run under a root named by its label (default: the method name, made
+unique when repeated: `dls`, `dls_2`, ...):
+
+    <label>/joints/<joint>       joint angle (deg), one scalar series per joint
+    <label>/distance             endpoint-to-target distance (m)
+    <label>/sigma_min            smallest singular value of the position Jacobian (m/rad), IK runs
+    <label>/manipulability       product of its singular values, IK runs
+    <label>/torque/<joint>       joint torque (N·m), simulated reaches
+    <label>/arm/<body>           world pose of each MuJoCo body with geoms (Transform3D per step)
+    <label>/arm/<body>/<geom>    its geoms in the body frame (static): capsules, spheres,
+                                 ellipsoids, boxes, cylinders, meshes (planes and height fields
+                                 are left out; only geom groups 0-2, as MuJoCo's viewer shows)
+    <label>/endpoint/path        the endpoint's trail (m, static line strip)
+    <label>/endpoint/desired     the desired endpoint trail of a simulated reach (static)
+    <label>/status               a text log entry with the final status, at the last step
+    target                       the target point(s) (m, static)
+
+Timelines: `iteration` (sequence: the row of `IKResult.history`, 0 = the start) for IK runs,
+`time` (duration, the simulation's seconds) for simulated reaches. Every per-step series is sent
+as one column with `send_columns`. The file carries a default blueprint: the joint angles, the
+distance and (for simulations) the torques as time series, and the arm and target in 3D; several
+runs share these views, trace by trace.
+
+A run is duck-typed: one with a `history` is an IK solve (`armik.IKResult`), one with a `time`
+array is a simulated reach (`armik.simulate.SimResult`: `time` s, `q` rad, `endpoint` m,
+`distance` m, `torque` N·m, optionally `endpoint_desired`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import uuid
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from armik.arm import Arm
+from armik.errors import ArmikError
+
+APP_ID = "armik"
+
+# Series colours (RGB). Joint k of the first run gets JOINT_COLORS[k]; later runs get the same hue,
+# lighter (`_shade`), so that one joint's traces from two solvers sit side by side. Runs (distance,
+# trail) get RUN_COLORS. Saturated colours that the viewer's own dark-grey UI does not use.
+JOINT_COLORS: tuple[tuple[int, int, int], ...] = (
+    (230, 57, 70), (42, 185, 120), (70, 120, 245), (250, 160, 40), (160, 90, 230), (0, 200, 220),
+    (240, 90, 180), (180, 200, 40), (150, 110, 80), (255, 255, 255),
+)
+RUN_COLORS: tuple[tuple[int, int, int], ...] = (
+    (255, 220, 50), (0, 190, 250), (255, 110, 200), (120, 230, 90), (255, 140, 70), (200, 160, 255),
+)
+TARGET_COLOR = (255, 60, 60)
+
+_LABEL_OK = re.compile(r"[A-Za-z0-9_.\-]+")
+_RESERVED = {"target"}
+# MuJoCo geom types drawn with a Rerun archetype; the rest (plane, hfield, sdf, ...) are skipped.
+_G = mujoco.mjtGeom
+_DRAWN = {int(_G.mjGEOM_CAPSULE), int(_G.mjGEOM_SPHERE), int(_G.mjGEOM_ELLIPSOID), int(_G.mjGEOM_BOX),
+          int(_G.mjGEOM_CYLINDER), int(_G.mjGEOM_MESH)}
+
+
+@dataclass
+class _Run:
+    """One run, checked and reduced to arrays: what is recorded for it."""
+
+    label: str
+    kind: str                       # "ik" or "sim"
+    method: str
+    status: str
+    arm: Arm
+    joint_names: tuple[str, ...]
+    ticks: np.ndarray               # the run's timeline: sequence ints (IK) or timedelta64[ns] (sim)
+    q: np.ndarray                   # (T, n) rad
+    distance: np.ndarray            # (T,) m
+    endpoint: np.ndarray            # (T, 3) m
+    target: np.ndarray              # (3,) m
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # sigma_min, manipulability, torque, ...
+
+    @property
+    def timeline(self) -> str:
+        return "iteration" if self.kind == "ik" else "time"
+
+    def index(self, row: int | None = None) -> rr.TimeColumn:
+        """The timeline column of every step, or of one row."""
+        ticks = self.ticks if row is None else self.ticks[[row]]
+        if self.kind == "ik":
+            return rr.TimeColumn("iteration", sequence=ticks)
+        return rr.TimeColumn("time", duration=ticks)
+
+
+# --- public API ----------------------------------------------------------------------------
+
+def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[str] | None = None,
+           spawn: bool = False, arm: Arm | Sequence[Arm] | None = None) -> Path:
+    """Record IK solves and simulated reaches in one Rerun `.rrd` file; returns its path.
+
+    runs    one result or a list of them: `armik.IKResult` (has `history`) and simulated reaches
+            (have `time`), in any mix; each gets a root entity named by its label.
+    path    where to write the file. It is written to a temporary file in the same directory and
+            renamed into place, so that a failure leaves no partial file and never replaces an
+            existing one. None with spawn=True: a temporary file.
+    labels  one per run (letters, digits, `_ . -`; unique; not "target"); default: the method
+            name, with `_2`, `_3`, ... appended when repeated.
+    spawn   also open the file in the Rerun viewer (a separate process, listening on 127.0.0.1).
+    arm     the `armik.Arm` the runs come from (one for all, or one per run), for the 3D geometry;
+            default: `Arm.load(run.arm)` for a bundled model name. Pass it for an MJCF file or a
+            bundled model built with options (e.g. `Arm.load("planar", lengths=[1, 1])`).
+    Raises `ArmikError` (nothing written) for an empty list, a run with no steps, labels of the
+    wrong number or form, a missing/mismatched arm, or a path that cannot be written.
+    """
+    items = list(runs) if isinstance(runs, (list, tuple)) else [runs]
+    if not items:
+        raise ArmikError("record needs at least one run (an IK result or a simulated reach); got an empty list")
+    arms = _arms_for(items, arm)
+    names = _labels(items, labels)
+    prepared = [_prepare(run, i, names[i], arms[i]) for i, run in enumerate(items)]
+    if path is None:
+        if not spawn:
+            raise ArmikError("record needs a path to write to, or spawn=True to open the viewer")
+        fd, tmp = tempfile.mkstemp(prefix="armik-", suffix=".rrd")
+        os.close(fd)
+        out = Path(tmp)
+    else:
+        out = _check_writable(Path(path))
+    blueprint = _blueprint(prepared)
+    _write_atomic(out, prepared, blueprint)
+    if spawn:
+        view(out)
+    return out
+
+
+def view(path: str | os.PathLike, wait: bool = False) -> subprocess.Popen:
+    """Open a `.rrd` file in the native Rerun viewer (listening on 127.0.0.1 only).
+
+    Returns the viewer process; with wait=True, waits until the viewer is closed.
+    Raises `ArmikError` if there is no such file.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ArmikError(f"no recording at {p}")
+    proc = subprocess.Popen(_rerun_cmd("--bind", "127.0.0.1", str(p)), start_new_session=not wait)
+    if wait:
+        proc.wait()
+    return proc
+
+
+def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int, int] = (1600, 900),
+               timeout: float = 180.0, env: Mapping[str, str] | None = None) -> Path:
+    """Open a recording in the real Rerun viewer, headless, and save a screenshot (PNG) to `out`.
+
+    size: the window in logical points (the PNG may have 2x as many pixels). The viewer needs a
+    Vulkan driver (on Debian: `mesa-vulkan-drivers`, CPU rendering via llvmpipe). Raises
+    `ArmikError` when the viewer fails or writes no screenshot within `timeout` seconds.
+    """
+    out = Path(out)
+    out.unlink(missing_ok=True)
+    cmd = _rerun_cmd("--headless", "--new", "--bind", "127.0.0.1", "--hide-welcome-screen",
+                     "--window-size", f"{size[0]}x{size[1]}", "--screenshot-to", str(out), str(path))
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                              env=None if env is None else dict(env))
+    except subprocess.TimeoutExpired:
+        raise ArmikError(f"the Rerun viewer took more than {timeout:g} s to take a screenshot") from None
+    if done.returncode != 0 or not out.is_file():
+        tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-5:])
+        raise ArmikError(f"the Rerun viewer failed (exit code {done.returncode}) and wrote no screenshot: {tail}")
+    return out
+
+
+# --- checking the runs ---------------------------------------------------------------------
+
+def _rerun_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "rerun", *args]
+
+
+def _kind(run: Any, i: int) -> str:
+    if hasattr(run, "history"):
+        return "ik"
+    if hasattr(run, "time"):
+        return "sim"
+    raise ArmikError(f"run {i} ({type(run).__name__}) is neither an IK result (with a history) "
+                     "nor a simulated reach (with a time array)")
+
+
+def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
+    """The Arm of each run: the one given, one per run, or loaded by the run's bundled model name."""
+    if isinstance(arm, Arm):
+        return [arm] * len(items)
+    if arm is not None:
+        arm = list(arm)
+        if len(arm) != len(items) or not all(isinstance(a, Arm) for a in arm):
+            raise ArmikError(f"arm must be one armik.Arm or one per run ({len(items)}), got {len(arm)} items")
+        return arm
+    from armik import models
+
+    loaded: dict[str, Arm] = {}
+    out = []
+    for i, run in enumerate(items):
+        name = str(getattr(run, "arm", "") or "")
+        if name not in models.BUNDLED:
+            raise ArmikError(f"run {i} comes from arm {name!r}, not a bundled model "
+                             f"({', '.join(models.BUNDLED)}): pass arm=armik.Arm.load(...) for its geometry")
+        if name not in loaded:
+            loaded[name] = Arm.load(name)
+        out.append(loaded[name])
+    return out
+
+
+def _labels(items: list[Any], labels: Sequence[str] | None) -> list[str]:
+    if labels is not None:
+        labels = list(labels)
+        if len(labels) != len(items):
+            raise ArmikError(f"labels must have one entry per run: {len(items)} runs, {len(labels)} labels")
+        for lb in labels:
+            if not isinstance(lb, str) or not _LABEL_OK.fullmatch(lb) or lb in _RESERVED or lb.startswith("__"):
+                raise ArmikError(f"bad label {lb!r}: use letters, digits and _ . - (not 'target')")
+        if len(set(labels)) != len(labels):
+            raise ArmikError(f"labels must be unique, got {labels}")
+        return labels
+    out: list[str] = []
+    for run in items:
+        base = re.sub(r"[^A-Za-z0-9_.\-]", "_", str(getattr(run, "method", "") or "run"))
+        if base in _RESERVED or base.startswith("__"):
+            base = f"run_{base.strip('_')}"
+        label, k = base, 1
+        while label in out:
+            k += 1
+            label = f"{base}_{k}"
+        out.append(label)
+    return out
+
+
+def _array(run: Any, name: str, i: int, shape: tuple[int | None, ...]) -> np.ndarray:
+    """run.<name> as a float array of the given shape (None: any length)."""
+    try:
+        a = np.asarray(getattr(run, name), dtype=float)
+    except AttributeError:
+        raise ArmikError(f"run {i} has no {name}") from None
+    except (TypeError, ValueError):
+        raise ArmikError(f"run {i}: {name} is not an array of numbers") from None
+    if a.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, a.shape)):
+        want = "×".join("T" if s is None else str(s) for s in shape)
+        raise ArmikError(f"run {i}: {name} has shape {a.shape}, expected ({want})")
+    return a
+
+
+def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
+    kind = _kind(run, i)
+    src = run.history if kind == "ik" else run
+    try:
+        steps = len(src.distance) if kind == "ik" else len(run.time)
+    except TypeError:
+        steps = 0
+    if steps == 0:
+        what = "an empty history" if kind == "ik" else "no simulation steps"
+        raise ArmikError(f"run {i} ({label}) has {what}: nothing to record")
+    n = arm.n
+    q = _array(src, "q", i, (steps, n))
+    names = tuple(getattr(run, "joint_names", ()) or arm.joint_names)
+    if names != arm.joint_names:
+        raise ArmikError(f"run {i} ({label}) moves joints {list(names)} but the arm has {list(arm.joint_names)}: "
+                         "pass the arm it comes from as arm=")
+    distance = _array(src, "distance", i, (steps,))
+    endpoint = _array(src, "endpoint", i, (steps, 3))
+    target = arm.check_target(np.asarray(run.target, dtype=float)) if np.size(run.target) == 2 else \
+        _array(run, "target", i, (3,))
+    extra: dict[str, np.ndarray] = {}
+    if kind == "ik":
+        ticks = np.arange(steps, dtype=np.int64)
+        for key in ("sigma_min", "manipulability"):
+            if getattr(src, key, None) is not None:
+                extra[key] = _array(src, key, i, (steps,))
+    else:
+        t = _array(run, "time", i, (steps,))
+        if not np.all(np.isfinite(t)):
+            raise ArmikError(f"run {i} ({label}): time must be finite")
+        ns = np.round(t * 1e9).astype(np.int64)  # the viewer's durations are integer nanoseconds
+        ticks = ns.astype("timedelta64[ns]")
+        if getattr(run, "torque", None) is not None:
+            extra["torque"] = _array(run, "torque", i, (steps, n))
+        if getattr(run, "endpoint_desired", None) is not None:
+            extra["endpoint_desired"] = _array(run, "endpoint_desired", i, (steps, 3))
+    status = getattr(run, "status", "")
+    return _Run(label=label, kind=kind, method=str(getattr(run, "method", "")),
+                status=str(getattr(status, "value", status)), arm=arm, joint_names=names, ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra)
+
+
+def _check_writable(path: Path) -> Path:
+    if path.is_dir():
+        raise ArmikError(f"cannot write the recording to {path}: it is a directory")
+    parent = path.parent
+    if not parent.is_dir():
+        raise ArmikError(f"cannot write the recording to {path}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ArmikError(f"cannot write the recording to {path}: directory {parent} is not writable")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ArmikError(f"cannot write the recording to {path}: the file is read-only")
+    return path
+
+
+# --- writing -------------------------------------------------------------------------------
+
+def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> None:
+    """Write the recording to a temporary file beside `path`, check it, then rename it into place."""
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise ArmikError(f"cannot write the recording to {path}: {exc.strerror or exc}") from None
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+        rec.save(tmp, default_blueprint=blueprint)
+        _send(rec, runs)
+        rec.flush()
+        rec.disconnect()  # closes the file sink: writes the footer
+        _check_file(tmp)
+        mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ArmikError(f"cannot write the recording to {path}: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _check_file(path: Path) -> None:
+    """The file holds a recording and a blueprint (it was written to the end)."""
+    from rerun.chunk import RrdReader
+
+    try:
+        reader = RrdReader(path)
+        ok = bool(reader.recordings()) and bool(reader.blueprints())
+    except Exception as exc:  # a truncated or unreadable file
+        raise OSError(f"the written recording is unreadable ({exc})") from None
+    if not ok:
+        raise OSError("the written recording is incomplete")
+
+
+def _send(rec: rr.RecordingStream, runs: list[_Run]) -> None:
+    rec.send_recording_name("armik: " + ", ".join(r.label for r in runs))
+    rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    targets = np.unique(np.array([r.target for r in runs]), axis=0)
+    scale = _scale(runs)
+    rec.log("target", rr.Points3D(targets, radii=0.035 * scale, colors=[TARGET_COLOR]), static=True)
+    several = len(runs) > 1
+    for k, run in enumerate(runs):
+        _send_run(rec, run, k, several, scale)
+
+
+def _scale(runs: list[_Run]) -> float:
+    reach = max(r.arm.max_reach for r in runs)
+    return float(reach) if np.isfinite(reach) and reach > 0 else 1.0
+
+
+def _shade(rgb: tuple[int, int, int], k: int) -> list[int]:
+    """The k-th run's variant of a colour: lighter for every later run."""
+    f = min(0.6, 0.3 * k)
+    return [round(c + (255 - c) * f) for c in rgb]
+
+
+def _series(rec: rr.RecordingStream, entity: str, index: rr.TimeColumn, values: np.ndarray, name: str,
+            color: Sequence[int]) -> None:
+    rec.log(entity, rr.SeriesLines(names=[name], colors=[color], widths=[2.0]), static=True)
+    rec.send_columns(entity, indexes=[index], columns=rr.Scalars.columns(scalars=values))
+
+
+def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: float) -> None:
+    lb, idx = run.label, run.index()
+    degrees = np.degrees(run.q)
+    for j, jn in enumerate(run.joint_names):
+        color = _shade(JOINT_COLORS[j % len(JOINT_COLORS)], k)
+        name = f"{jn} ({lb})" if several else jn
+        part = rr.escape_entity_path_part(jn)
+        _series(rec, f"{lb}/joints/{part}", idx, degrees[:, j], name, color)
+        if "torque" in run.extra:
+            _series(rec, f"{lb}/torque/{part}", idx, run.extra["torque"][:, j], name, color)
+    run_color = list(RUN_COLORS[k % len(RUN_COLORS)])
+    _series(rec, f"{lb}/distance", idx, run.distance, lb, run_color)
+    for key in ("sigma_min", "manipulability"):
+        if key in run.extra:
+            _series(rec, f"{lb}/{key}", idx, run.extra[key], lb, run_color)
+    rec.log(f"{lb}/endpoint/path", rr.LineStrips3D([run.endpoint], radii=0.003 * scale, colors=[run_color]),
+            static=True)
+    if "endpoint_desired" in run.extra:
+        rec.log(f"{lb}/endpoint/desired", rr.LineStrips3D([run.extra["endpoint_desired"]], radii=0.002 * scale,
+                                                          colors=[_shade(tuple(run_color), 2)]), static=True)
+    _send_arm(rec, run, f"{lb}/arm")
+    steps = len(run.distance)
+    what = f"{steps - 1} iterations" if run.kind == "ik" else f"{steps} steps"
+    text = f"{lb}: {run.status or 'done'} ({run.method}, {what}, final distance {run.distance[-1]:.3g} m)"
+    level = "INFO" if run.status in ("converged", "reached", "") else "WARN"
+    rec.send_columns(f"{lb}/status", indexes=[run.index(-1)], columns=rr.TextLog.columns(text=[text], level=[level]))
+
+
+# --- the arm in 3D -------------------------------------------------------------------------
+
+def body_poses(arm: Arm, q: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World positions (T, nb, 3) in m and quaternions (T, nb, 4) as (x, y, z, w) of `bodies` for each
+    row of q (T, n) rad; the arm's other joints keep their values in `arm.data.qpos`."""
+    m = arm.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = arm.data.qpos
+    pos = np.empty((len(q), len(bodies), 3))
+    quat = np.empty((len(q), len(bodies), 4))
+    adr = arm.qpos_adr
+    qpos, xpos, xquat = d.qpos, d.xpos, d.xquat
+    for t, row in enumerate(q):
+        qpos[adr] = row
+        mujoco.mj_kinematics(m, d)
+        pos[t] = xpos[bodies]
+        quat[t] = xquat[bodies]
+    return pos, quat[..., [1, 2, 3, 0]]
+
+
+def _visible_geoms(m: mujoco.MjModel) -> dict[int, list[int]]:
+    """Geoms to draw, by body: the drawable types, in groups 0-2, not fully transparent."""
+    out: dict[int, list[int]] = {}
+    for g in range(m.ngeom):
+        rgba = m.mat_rgba[m.geom_matid[g]] if m.geom_matid[g] >= 0 else m.geom_rgba[g]
+        if int(m.geom_type[g]) in _DRAWN and m.geom_group[g] <= 2 and rgba[3] > 0:
+            out.setdefault(int(m.geom_bodyid[g]), []).append(g)
+    return out
+
+
+def _send_arm(rec: rr.RecordingStream, run: _Run, root: str) -> None:
+    m = run.arm.model
+    geoms = _visible_geoms(m)
+    bodies = np.array(sorted(geoms), dtype=int)
+    if bodies.size == 0:
+        return
+    pos, quat = body_poses(run.arm, run.q, bodies)
+    for b_i, b in enumerate(bodies):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(b)) or f"body{b}"
+        entity = f"{root}/{rr.escape_entity_path_part(name)}"
+        p, qt = pos[:, b_i], quat[:, b_i]
+        if np.ptp(p, axis=0).max() == 0 and np.ptp(qt, axis=0).max() == 0:
+            rec.log(entity, rr.Transform3D(translation=p[0], quaternion=qt[0]), static=True)
+        else:
+            rec.send_columns(entity, indexes=[run.index()],
+                             columns=rr.Transform3D.columns(translation=p, quaternion=qt))
+        for g in geoms[int(b)]:
+            gname = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+            rec.log(f"{entity}/{rr.escape_entity_path_part(gname)}", _geom_archetype(m, g), static=True)
+
+
+def _geom_archetype(m: mujoco.MjModel, g: int) -> Any:
+    """A Rerun archetype drawing MuJoCo geom g in its body's frame."""
+    t = int(m.geom_type[g])
+    size, p = m.geom_size[g], m.geom_pos[g]
+    w, x, y, z = m.geom_quat[g]
+    qt = rr.Quaternion(xyzw=[x, y, z, w])
+    rgba = m.mat_rgba[m.geom_matid[g]] if m.geom_matid[g] >= 0 else m.geom_rgba[g]
+    color = [np.round(np.clip(rgba, 0, 1) * 255).astype(np.uint8)]
+    solid = rr.components.FillMode.Solid
+    if t == _G.mjGEOM_CAPSULE:  # MuJoCo: centred, half-length size[1] along z; Rerun: from one end along +z
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+        end = p - rot.reshape(3, 3)[:, 2] * size[1]
+        return rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[end], quaternions=[qt],
+                             colors=color, fill_mode=solid)
+    if t == _G.mjGEOM_CYLINDER:
+        return rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[p], quaternions=[qt],
+                              colors=color, fill_mode=solid)
+    if t == _G.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[size], centers=[p], quaternions=[qt], colors=color, fill_mode=solid)
+    if t in (_G.mjGEOM_SPHERE, _G.mjGEOM_ELLIPSOID):
+        half = [size[0]] * 3 if t == _G.mjGEOM_SPHERE else size
+        return rr.Ellipsoids3D(half_sizes=[half], centers=[p], quaternions=[qt], colors=color, fill_mode=solid)
+    # A mesh: its vertices are in the mesh frame, which geom_pos/geom_quat place in the body.
+    mid = int(m.geom_dataid[g])
+    v0, nv = m.mesh_vertadr[mid], m.mesh_vertnum[mid]
+    f0, nf = m.mesh_faceadr[mid], m.mesh_facenum[mid]
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, m.geom_quat[g])
+    verts = m.mesh_vert[v0:v0 + nv] @ rot.reshape(3, 3).T + p
+    return rr.Mesh3D(vertex_positions=verts, triangle_indices=m.mesh_face[f0:f0 + nf], albedo_factor=color[0])
+
+
+# --- the default blueprint -----------------------------------------------------------------
+
+def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
+    """Joint angles, distance (and torques, σ_min, manipulability, status) as time series; the arm in 3D."""
+    labels = [r.label for r in runs]
+    angles = rrb.TimeSeriesView(name="Joint angles (deg)", origin="/", contents=[f"/{lb}/joints/**" for lb in labels])
+    dist = rrb.TimeSeriesView(name="Distance to target (m)", origin="/", contents=[f"/{lb}/distance" for lb in labels])
+    more: list[rrb.View] = []
+    sims = [r.label for r in runs if "torque" in r.extra]
+    if sims:
+        more.append(rrb.TimeSeriesView(name="Torque (N·m)", origin="/", contents=[f"/{lb}/torque/**" for lb in sims]))
+    for key, title in (("sigma_min", "σ_min (m/rad)"), ("manipulability", "Manipulability")):
+        have = [r.label for r in runs if key in r.extra]
+        if have:
+            more.append(rrb.TimeSeriesView(name=title, origin="/", contents=[f"/{lb}/{key}" for lb in have]))
+    more.append(rrb.TextLogView(name="Status", origin="/", contents=[f"/{lb}/status" for lb in labels]))
+    plots = rrb.Vertical(angles, dist, rrb.Tabs(*more), row_shares=[3, 2, 2])
+    contents = ["/target", *(f"/{lb}/arm/**" for lb in labels), *(f"/{lb}/endpoint/**" for lb in labels)]
+    space = rrb.Spatial3DView(name="Arm", origin="/", contents=contents, eye_controls=_eye(runs))
+    timeline = runs[0].timeline
+    return rrb.Blueprint(rrb.Horizontal(plots, space, column_shares=[3, 2]),
+                         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+                         rrb.TimePanel(state="collapsed", timeline=timeline))
+
+
+def _eye(runs: list[_Run]) -> rrb.EyeControls3D:
+    """A camera on everything drawn (the geoms at the first and last step, the trails, the targets):
+    from above for planar arms, from the front-right otherwise."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for r in runs:
+        m = r.arm.model
+        d = mujoco.MjData(m)
+        d.qpos[:] = r.arm.data.qpos
+        geoms = [g for gs in _visible_geoms(m).values() for g in gs]
+        for row in (r.q[0], r.q[-1]):
+            d.qpos[r.arm.qpos_adr] = row
+            mujoco.mj_kinematics(m, d)
+            rad = m.geom_rbound[geoms, None]
+            lo = np.minimum(lo, (d.geom_xpos[geoms] - rad).min(axis=0, initial=np.inf))
+            hi = np.maximum(hi, (d.geom_xpos[geoms] + rad).max(axis=0, initial=-np.inf))
+        pts = np.vstack([r.endpoint, r.target[None]])
+        lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
+    centre = 0.5 * (lo + hi)
+    span = max(float(np.max(hi - lo)), 0.1)
+    if all(r.arm.task_dims == 2 for r in runs):
+        eye = centre + np.array([0.0, -0.3, 1.6]) * span
+    else:
+        eye = centre + np.array([1.4, -1.1, 0.5]) * span
+    return rrb.EyeControls3D(position=eye, look_target=centre, eye_up=[0.0, 0.0, 1.0])
