@@ -1,0 +1,223 @@
+"""mink as the reference solver: `armik.solve(arm, target, method="mink")`.
+
+One iteration: mink's `solve_ik` builds and solves the quadratic program
+
+    min_Δq ½‖W_f (J_f Δq + e_f)‖² + ½‖w_p (Δq + (q − q_home))‖² + ½ (d + μ) ‖Δq‖²
+    s.t.   0.95 (q_min − q) ≤ Δq ≤ 0.95 (q_max − q)   (ConfigurationLimit: a step closes ≤ 95 % of the gap)
+           Δq_j = 0 for every dof not in `arm.joint_names` (DofFreezingTask as an equality constraint)
+
+with daqp (primal tolerance `DAQP_SETTINGS`), and `integrate_inplace` applies Δq = v·dt. The FrameTask on the endpoint site (e_f: the
+SE(3) error of the site, position cost W_f, orientation cost only when an orientation is asked for)
+is the task; the PostureTask toward `q_home` (cost w_p, small) resolves the redundancy; d is the
+global Levenberg-Marquardt `damping`, μ = `lm_damping`·‖W_f e_f‖² the FrameTask's own.
+
+Position-only targets: the FrameTask's target orientation is set to the site's current orientation
+before every step, so that its error is exactly the position error (in the site frame) and the
+SE(3) logarithm never wraps at a 180° orientation difference. On a planar arm the error and the
+Jacobian have no z part, so the same task is the 2-D (x, y) task.
+
+Defaults (measured on the planar and the human arm, 200 random reachable targets each, from q_home):
+- `damping` 1e-3 (the value mink's examples use in their convergence loops). With mink's own
+  default 1e-12 a posture cost makes a full Gauss-Newton step toward q_home in the null space on
+  every iteration (its curvature there is w_p² only), which 2-cycles: 88 % (planar) and 79 %
+  (human) converged, against 99 % and 94 % with 1e-3.
+- `posture_cost` 1e-3 (1e-2 kept most solves from converging in a prototype: it biases the answer).
+- `lm_damping` 0 (FrameTask's default), `dt` 1 s (Δq = v·dt: without velocity limits dt cancels),
+  `position_cost` 1, `orientation_cost` 1 (with `orientation` only).
+
+The loop, its stall test and its statuses are armik's (see `armik.solve`): the same tolerance,
+step budget, history rows (row 0 = q0, then one row per step; `sigma_min` and `manipulability` of
+armik's position Jacobian), and the same rules: converged (error ≤ tol), unreachable (stalled with
+the target beyond `max_reach`, or stalled within reach without a singularity: pinned at the joint
+limits or in a local minimum), singular (stalled within reach with σ_min < `singular_tol`),
+max_iter. mink has no restarts (`restarts` = 0, `attempt` = 0) and no line search: it returns its
+last iterate, which for an unreachable target may be worse than the best one it passed.
+"""
+
+from __future__ import annotations
+
+import inspect
+import weakref
+from dataclasses import dataclass
+from typing import Any
+
+import mink
+import mujoco
+import numpy as np
+
+from armik.arm import Arm
+from armik.errors import ArmikError
+from armik.solve import History, IKResult, Status, _as_quat, _check_nonneg, _stalled, _Task, solve
+
+SOLVER = "daqp"
+# daqp's default primal tolerance (1e-6) let a step overshoot a joint limit by up to 2e-7 rad
+# (measured from a start at the elbow's limit); 1e-12 keeps every iterate within the ranges.
+DAQP_SETTINGS: dict[str, float] = {"primal_tol": 1e-12}
+_HINGE_SLIDE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
+MINK_OPTIONS: dict[str, float] = {
+    "damping": 1e-3,          # global Levenberg-Marquardt damping d of solve_ik (m²/rad²·cost²)
+    "lm_damping": 0.0,        # FrameTask's error-scaled damping μ/‖W_f e_f‖² (unitless)
+    "dt": 1.0,                # integration step (s); Δq = v·dt
+    "posture_cost": 1e-3,     # PostureTask cost w_p (1/rad)
+    "position_cost": 1.0,     # FrameTask position cost (1/m)
+    "orientation_cost": 1.0,  # FrameTask orientation cost (1/rad), used only with `orientation`
+}
+"""mink's options that `solve(..., method="mink", **options)` passes through, with their defaults."""
+
+# armik's stall test and orientation weight, read from `solve`'s signature so there is one source.
+_SOLVE_DEFAULTS = {k: p.default for k, p in inspect.signature(solve).parameters.items()}
+_STALL_WINDOW: int = _SOLVE_DEFAULTS["stall_window"]
+_STALL_RTOL: float = _SOLVE_DEFAULTS["stall_rtol"]
+_STALL_QTOL: float = _SOLVE_DEFAULTS["stall_qtol"]
+_ORIENTATION_WEIGHT: float = _SOLVE_DEFAULTS["orientation_weight"]
+
+
+@dataclass
+class _MinkArm:
+    """What mink needs per arm, built once: the Configuration, the joint limit and the frozen dofs."""
+
+    configuration: mink.Configuration
+    limit: mink.ConfigurationLimit
+    freeze: list[mink.DofFreezingTask]
+    frozen_limited: np.ndarray  # limited hinge and slide joints the IK must not move (joint ids)
+
+
+_CACHE: weakref.WeakKeyDictionary[Arm, _MinkArm] = weakref.WeakKeyDictionary()
+
+
+def mink_setup(arm: Arm) -> _MinkArm:
+    """The arm's mink Configuration, ConfigurationLimit and DofFreezingTask (cached per Arm object)."""
+    cached = _CACHE.get(arm)
+    if cached is None:
+        m = arm.model
+        other = sorted(set(range(m.nv)) - set(int(d) for d in arm.dof_adr))
+        arm_joints = set(int(j) for j in arm.joint_ids)
+        frozen_limited = np.array([j for j in range(m.njnt) if j not in arm_joints and m.jnt_limited[j]
+                                   and m.jnt_type[j] in _HINGE_SLIDE], dtype=int)
+        cached = _MinkArm(configuration=mink.Configuration(m), limit=mink.ConfigurationLimit(m),
+                          freeze=[mink.DofFreezingTask(m, dof_indices=other)] if other else [],
+                          frozen_limited=frozen_limited)
+        _CACHE[arm] = cached
+    return cached
+
+
+def mink_options(options: dict[str, Any], orientation: bool) -> dict[str, float]:
+    """mink's options with defaults filled in; ArmikError for an unknown option or a bad value."""
+    unknown = sorted(set(options) - set(MINK_OPTIONS))
+    if unknown:
+        raise ArmikError(f"unknown option(s) {', '.join(unknown)} for method 'mink'; its options: "
+                         f"{', '.join(MINK_OPTIONS)}")
+    if "orientation_cost" in options and not orientation:
+        raise ArmikError("orientation_cost applies only with an orientation target (orientation=...)")
+    params = {k: _check_nonneg(k, v) for k, v in {**MINK_OPTIONS, **options}.items()}
+    for k in ("dt", "position_cost"):
+        if params[k] == 0:
+            raise ArmikError(f"{k} must be positive, got {params[k]!r}")
+    return params
+
+
+def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500, orientation=None,
+               orientation_tol: float = 1e-3, singular_tol: float | None = None, **options) -> IKResult:
+    """Solve the IK with mink (see the module docstring); same arguments and result as `armik.solve`.
+
+    target (3,) or (x, y) m; q0 (n,) rad within the ranges (default q_home); tol m; max_iter steps;
+    orientation a 3×3 rotation or quaternion (w, x, y, z) with orientation_tol rad; singular_tol
+    m/rad (default 1e-3·max_reach); options: `MINK_OPTIONS`.
+    """
+    target = arm.check_target(target)
+    q0 = arm.check_q(q0, "q0", within_limits=True)
+    tol = _check_nonneg("tol", tol, positive=True)
+    if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
+        raise ArmikError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
+    singular_tol = 1e-3 * arm.max_reach if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
+    orientation_tol = _check_nonneg("orientation_tol", orientation_tol, positive=True)
+    quat = None if orientation is None else _as_quat(orientation)
+    params = mink_options(options, quat is not None)
+
+    setup = mink_setup(arm)
+    m = arm.model
+    qpos = arm.data.qpos.copy()  # joints the IK does not move keep their values
+    rng = m.jnt_range[setup.frozen_limited]
+    held = qpos[m.jnt_qposadr[setup.frozen_limited]]
+    if np.any((held < rng[:, 0]) | (held > rng[:, 1])):
+        raise ArmikError("a joint the IK holds fixed is outside its range in arm.data.qpos; mink's "
+                         "ConfigurationLimit cannot hold it there")
+    qpos[arm.qpos_adr] = arm.q_home
+    posture = mink.PostureTask(m, cost=params["posture_cost"])
+    posture.set_target(qpos)
+    frame = mink.FrameTask(arm.site, "site", position_cost=params["position_cost"],
+                           orientation_cost=params["orientation_cost"] if quat is not None else 0.0,
+                           lm_damping=params["lm_damping"])
+    if quat is not None:
+        frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(wxyz=quat), target))
+    qpos[arm.qpos_adr] = q0
+    cfg = setup.configuration
+    cfg.update(qpos)
+    site_xmat = cfg.data.site_xmat[arm.site_id]
+    dt, solve_kw = params["dt"], dict(damping=params["damping"], limits=[setup.limit],
+                                      constraints=setup.freeze or None, **DAQP_SETTINGS)
+
+    task = _Task(arm, target, quat, _ORIENTATION_WEIGHT)
+    rows: dict[str, list] = {k: [] for k in ("q", "endpoint", "distance", "rot", "sigma", "manip")}
+
+    def record(q: np.ndarray) -> tuple[float, float, float]:
+        """Append a history row for q; returns (merit, position error m, rotation error rad)."""
+        arm.set_q(q)
+        e, pos_err, rot_err = task.error()
+        rows["q"].append(q.copy())
+        rows["endpoint"].append(arm.endpoint().copy())
+        rows["distance"].append(pos_err)
+        rows["rot"].append(rot_err)
+        s = np.linalg.svd(task.jacobian()[1], compute_uv=False)
+        full_rank = arm.task_dims <= arm.n
+        rows["sigma"].append(float(s[-1]) if full_rank else 0.0)
+        rows["manip"].append(float(np.prod(s)) if full_rank else 0.0)
+        return float(np.linalg.norm(e)), pos_err, rot_err
+
+    within_reach = np.linalg.norm((target - arm.base)[: arm.task_dims]) <= arm.max_reach
+    q = q0.copy()
+    merit, pos_err, rot_err = record(q)
+    window = [(merit, 0.0, False)]  # (merit, largest joint step rad, step turned back) per row
+    iterations, prev_dq = 0, None
+    while True:
+        if pos_err <= tol and (quat is None or rot_err <= orientation_tol):
+            status = Status.CONVERGED
+            break
+        if iterations >= max_iter:
+            status = Status.MAX_ITER
+            break
+        if quat is None:  # the target orientation follows the site: the error is the position error
+            frame.set_target(mink.SE3.from_rotation_and_translation(
+                mink.SO3.from_matrix(site_xmat.reshape(3, 3)), target))
+        v = mink.solve_ik(cfg, [frame, posture], dt, SOLVER, **solve_kw)
+        cfg.integrate_inplace(v, dt)
+        q_new = cfg.data.qpos[arm.qpos_adr].copy()
+        dq = q_new - q
+        stalled = not np.any(dq)  # e.g. Jᵀe = 0 at a stretched arm with nothing else pulling
+        if not stalled:
+            reversed_ = prev_dq is not None and dq @ prev_dq < -0.5 * np.linalg.norm(dq) * np.linalg.norm(prev_dq)
+            q, prev_dq = q_new, dq
+            iterations += 1
+            merit, pos_err, rot_err = record(q)
+            window.append((merit, float(np.max(np.abs(dq))), reversed_))
+            stalled = (_stalled(window, _STALL_WINDOW, _STALL_RTOL, _STALL_QTOL)
+                       and not (pos_err <= tol and (quat is None or rot_err <= orientation_tol)))
+        if stalled:
+            if not within_reach:
+                status = Status.UNREACHABLE
+            else:
+                status = Status.SINGULAR if rows["sigma"][-1] < singular_tol else Status.UNREACHABLE
+            break
+
+    history = History(q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]),
+                      distance=np.array(rows["distance"]), sigma_min=np.array(rows["sigma"]),
+                      manipulability=np.array(rows["manip"]), attempt=np.zeros(len(rows["q"]), dtype=int),
+                      orientation_error=np.array(rows["rot"]) if quat is not None else None)
+    return IKResult(status=status, q=q.copy(), error=pos_err, iterations=iterations, method="mink",
+                    history=history, target=target, q0=q0, tol=tol, restarts=0,
+                    orientation_error=rot_err if quat is not None else None, joint_names=arm.joint_names,
+                    arm=arm.name)
+
+
+__all__ = ["MINK_OPTIONS", "SOLVER", "mink_options", "mink_setup", "solve_mink"]
