@@ -1,0 +1,497 @@
+"""armik's methods against mink: the same arms, targets, tolerance and step budget, one table.
+
+    python scripts/compare_mink.py --arm planar --n 500          # or: armik compare ...
+    rows = armik.compare.compare(["planar"], n=50, out="cmp.csv", progress=False)
+
+Task suites (seeded: the same `seed` gives the same targets, so the same rows apart from times):
+- reachable:   n targets from forward kinematics of uniform random postures within the ranges;
+               start q_home. Success: converged.
+- unreachable: n targets 1.2 × max_reach from the shoulder, in directions the stretched arm can
+               point to; start q_home. Success: status unreachable with the endpoint within 1 mm
+               of the closest reachable point (the stretched arm, 0.2 × max_reach from the target).
+- stretched:   n singular starts: a stretched posture (the joints that bend the arm at 0, the others
+               random within range) with a reachable target on the arm's line, 0.3–0.9 × max_reach
+               from the shoulder, where Jᵀe = 0 (to rounding). A target is kept only if armik's dls
+               reaches it from q_home (so it is reachable within the ranges). Success: converged.
+- lecture:     the lecture's 2D example (planar 3-joint arm only): start (10°, 20°, 30°), target
+               (0.5, 0.5) m. Success: converged.
+
+Columns of a row (one per arm, suite and method): see `COLUMNS`. Times are wall-clock per
+`armik.solve` call, on a shared machine: compare them within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime
+import importlib.metadata
+import importlib.util
+import json
+import os
+import platform
+import re
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armik.arm import Arm
+from armik.errors import ArmikError
+from armik.solve import DEFAULT_MAX_ITER, METHODS, IKResult, Status, method_options, solve
+
+SUITES: tuple[str, ...] = ("reachable", "unreachable", "stretched", "lecture")
+ARMS: tuple[str, ...] = ("planar", "human")
+DEFAULT_N = 500
+LECTURE_Q0_DEG = (10.0, 20.0, 30.0)
+LECTURE_TARGET = (0.5, 0.5)
+UNREACHABLE_FACTOR = 1.2
+UNREACHABLE_SLACK_M = 1e-3
+RANGE_TOL_RAD = 1e-9
+
+COLUMNS: dict[str, str] = {
+    "arm": "arm name",
+    "suite": "task suite",
+    "method": "IK method",
+    "n": "number of tasks",
+    "success_rate": "fraction of tasks solved as the suite asks (see the suite), in [0, 1]",
+    "converged": "tasks that ended converged",
+    "unreachable": "tasks that ended unreachable",
+    "singular": "tasks that ended singular",
+    "max_iter": "tasks that ended max_iter",
+    "iter_median": "steps taken (IKResult.iterations), median",
+    "iter_p95": "steps taken, 95th percentile",
+    "time_ms_median": "wall-clock time of one solve (ms), median",
+    "time_ms_p95": "wall-clock time of one solve (ms), 95th percentile",
+    "error_median_m": "final endpoint distance to the target (m), median",
+    "error_max_m": "final endpoint distance to the target (m), largest",
+    "range_violations": f"tasks with a history posture outside the joint ranges by more than {RANGE_TOL_RAD:g} rad",
+    "max_violation_deg": "largest excursion of any history posture beyond a joint range (deg), 0 if none",
+    "posture_diff_deg_median": "largest joint-angle difference from mink's solution (deg), median over the "
+                               "tasks where both converged (empty for the mink reference row or without mink)",
+    "posture_diff_n": "tasks where both this method and mink converged",
+}
+TIME_COLUMNS = ("time_ms_median", "time_ms_p95")
+
+
+@dataclass(frozen=True)
+class ReachTask:
+    """One task: reach `target` (3,) m from posture `q0` (n,) rad."""
+
+    target: np.ndarray
+    q0: np.ndarray
+
+
+@dataclass(frozen=True)
+class Run:
+    """One solve of a task: the result and its wall-clock time (s)."""
+
+    result: IKResult
+    seconds: float
+
+
+# --- task suites -------------------------------------------------------------------------
+
+def suite_rng(seed: int, suite: str) -> np.random.Generator:
+    """The generator of one suite: independent of the other suites and of the order they run in."""
+    return np.random.default_rng([seed, SUITES.index(suite)])
+
+
+def bending_joints(arm: Arm) -> np.ndarray:
+    """Mask (n,) of the joints whose motion from q = 0 shortens the arm (elbow, wrist); the others
+    (shoulder rotations, pronation) keep a stretched arm stretched. Needs q = 0 to be stretched."""
+    lo, hi = arm.sample_bounds()
+    if np.any((lo > 0) | (hi < 0)):
+        raise ArmikError(f"arm {arm.name!r}: q = 0 is outside the joint ranges, so it has no stretched posture")
+    zero = np.zeros(arm.n)
+    if np.linalg.norm(arm.forward(zero) - arm.base) < arm.max_reach * (1 - 1e-9):
+        raise ArmikError(f"arm {arm.name!r} is not stretched at q = 0, so the stretched suites do not apply")
+    bend = np.zeros(arm.n, dtype=bool)
+    for i in range(arm.n):
+        for d in (0.1, -0.1):
+            q = zero.copy()
+            q[i] = np.clip(d, lo[i], hi[i])
+            if q[i] != 0 and np.linalg.norm(arm.forward(q) - arm.base) < arm.max_reach * (1 - 1e-6):
+                bend[i] = True
+    return bend
+
+
+def stretched_postures(arm: Arm, rng: np.random.Generator, n: int) -> np.ndarray:
+    """n stretched postures (n, arm.n): the bending joints at 0, the others uniform within range."""
+    q = arm.random_q(rng, n)
+    q[:, bending_joints(arm)] = 0.0
+    return q
+
+
+def _direction(arm: Arm, q: np.ndarray) -> np.ndarray:
+    d = arm.forward(q) - arm.base
+    return d / np.linalg.norm(d)
+
+
+def _in_plane(arm: Arm, p: np.ndarray) -> np.ndarray:
+    if arm.task_dims == 2:
+        p = p.copy()
+        p[2] = arm.plane_z
+    return p
+
+
+def make_tasks(arm: Arm, suite: str, n: int = DEFAULT_N, seed: int = 0) -> list[ReachTask]:
+    """The tasks of one suite on `arm` (see the module docstring); [] for `lecture` on another arm."""
+    if suite not in SUITES:
+        raise ArmikError(f"unknown suite {suite!r}; choose from: {', '.join(SUITES)}")
+    rng = suite_rng(seed, suite)
+    if suite == "reachable":
+        return [ReachTask(arm.forward(q), arm.q_home.copy()) for q in arm.random_q(rng, n)]
+    if suite == "unreachable":
+        return [ReachTask(_in_plane(arm, arm.base + UNREACHABLE_FACTOR * arm.max_reach * _direction(arm, q)),
+                          arm.q_home.copy()) for q in stretched_postures(arm, rng, n)]
+    if suite == "stretched":
+        tasks: list[ReachTask] = []
+        for _ in range(50 * n):
+            if len(tasks) == n:
+                break
+            q0 = stretched_postures(arm, rng, 1)[0]
+            r = rng.uniform(0.3, 0.9) * arm.max_reach
+            target = _in_plane(arm, arm.base + r * _direction(arm, q0))
+            if solve(arm, target, method="dls").converged:  # reachable within the ranges
+                tasks.append(ReachTask(target, q0))
+        return tasks
+    q0 = np.radians(LECTURE_Q0_DEG)
+    target = np.array([*LECTURE_TARGET, arm.plane_z])
+    if (arm.task_dims != 2 or arm.n != 3 or np.any((q0 < arm.lower) | (q0 > arm.upper))
+            or np.linalg.norm(target[:2] - arm.base[:2]) > arm.max_reach):
+        return []
+    return [ReachTask(target, q0)]
+
+
+def success(suite: str, arm: Arm, result: IKResult) -> bool:
+    """Whether a solve did what its suite asks (see the module docstring)."""
+    if suite == "unreachable":
+        closest = (UNREACHABLE_FACTOR - 1.0) * arm.max_reach
+        return result.status is Status.UNREACHABLE and result.error <= closest + UNREACHABLE_SLACK_M
+    return result.converged
+
+
+# --- running and summarising -------------------------------------------------------------
+
+def run_method(arm: Arm, tasks: Sequence[ReachTask], method: str, tol: float = 1e-4,
+               max_iter: int = DEFAULT_MAX_ITER, tick: Callable[[], None] | None = None) -> list[Run]:
+    """Solve every task with `method` (a spec, see `parse_method`), timing each `armik.solve` call."""
+    name, options = parse_method(method)
+    runs = []
+    for task in tasks:
+        t0 = time.perf_counter()
+        result = solve(arm, task.target, q0=task.q0, method=name, tol=tol, max_iter=max_iter, **options)
+        runs.append(Run(result, time.perf_counter() - t0))
+        if tick is not None:
+            tick()
+    return runs
+
+
+def _excursion(arm: Arm, q: np.ndarray) -> float:
+    """Largest distance (rad) of the postures q (rows, n) beyond the joint ranges; 0 inside."""
+    return float(max(0.0, np.max(arm.lower - q), np.max(q - arm.upper)))
+
+
+def summarize(arm: Arm, suite: str, method: str, runs: Sequence[Run],
+              reference: Sequence[Run] | None = None) -> dict[str, Any]:
+    """One table row (see `COLUMNS`) from a method's runs; `reference` are mink's runs of the same tasks."""
+    res = [r.result for r in runs]
+    its = np.array([r.iterations for r in res], dtype=float)
+    ms = np.array([1e3 * r.seconds for r in runs])
+    err = np.array([r.error for r in res])
+    statuses = [r.status for r in res]
+    diff = []
+    is_reference = reference is not None and runs is reference
+    if reference is not None and not is_reference:
+        for mine, ref in zip(res, (r.result for r in reference)):
+            if mine.converged and ref.converged:
+                diff.append(float(np.degrees(np.max(np.abs(mine.q - ref.q)))))
+    return {
+        "arm": arm.name, "suite": suite, "method": method, "n": len(res),
+        "success_rate": float(np.mean([success(suite, arm, r) for r in res])),
+        **{s.value: statuses.count(s) for s in Status},
+        "iter_median": float(np.median(its)), "iter_p95": float(np.percentile(its, 95)),
+        "time_ms_median": float(np.median(ms)), "time_ms_p95": float(np.percentile(ms, 95)),
+        "error_median_m": float(np.median(err)), "error_max_m": float(np.max(err)),
+        "range_violations": sum(_excursion(arm, r.history.q) > RANGE_TOL_RAD for r in res),
+        "max_violation_deg": float(np.degrees(max(_excursion(arm, r.history.q) for r in res))),
+        "posture_diff_deg_median": float(np.median(diff)) if diff else None,
+        "posture_diff_n": len(diff) if reference is not None and not is_reference else None,
+    }
+
+
+# --- output ------------------------------------------------------------------------------
+
+def versions() -> dict[str, str]:
+    """Versions of Python and the packages the numbers depend on."""
+    out = {"python": platform.python_version()}
+    for pkg in ("armik", "mujoco", "mink", "daqp", "qpsolvers", "numpy"):
+        try:
+            out[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def machine() -> dict[str, Any]:
+    """The machine the times were measured on."""
+    return {"platform": platform.platform(), "machine": platform.machine(),
+            "processor": platform.processor() or "unknown", "cpu_count": os.cpu_count()}
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    """Write to a temporary file beside `path`, then rename it into place (never a half-written file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text, newline="")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def csv_text(rows: Sequence[dict[str, Any]]) -> str:
+    """The rows as CSV with every column of `COLUMNS` (an undefined value is empty)."""
+    import io
+
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(COLUMNS), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: "" if row[k] is None else (f"{row[k]:.12g}" if isinstance(row[k], float) else row[k])
+                         for k in COLUMNS})
+    return buf.getvalue()
+
+
+def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, settings: dict[str, Any],
+                  complete: bool) -> tuple[Path, Path]:
+    """Write the CSV at `out` and the JSON (settings, versions, machine, rows) beside it, atomically."""
+    csv_path = Path(out)
+    json_path = csv_path.with_suffix(".json")
+    _atomic_write(csv_path, csv_text(rows))
+    doc = {"complete": complete, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+           "settings": settings, "versions": versions(), "machine": machine(), "columns": COLUMNS,
+           "suites": {s: _SUITE_DOC[s] for s in settings["suites"]}, "rows": list(rows)}
+    _atomic_write(json_path, json.dumps(doc, indent=1) + "\n")
+    return csv_path, json_path
+
+
+_SUITE_DOC = {
+    "reachable": "FK of uniform random postures within the ranges; start q_home; success = converged",
+    "unreachable": f"{UNREACHABLE_FACTOR} x max_reach in directions the stretched arm can point to; start "
+                   f"q_home; success = unreachable within {UNREACHABLE_SLACK_M * 1e3:g} mm of the closest point",
+    "stretched": "stretched start, reachable target on the arm's line (0.3-0.9 x max_reach, J^T e = 0); "
+                 "success = converged",
+    "lecture": "lecture 2D example: q0 = (10, 20, 30) deg, target (0.5, 0.5) m; success = converged",
+}
+
+
+def format_table(rows: Sequence[dict[str, Any]]) -> str:
+    """A fixed-width text table of the rows, for the terminal."""
+    head = ["arm", "suite", "method", "n", "success", "conv/unr/sing/maxit", "iter med/p95", "ms med/p95",
+            "err med/max (m)", "viol", "dq° vs mink"]
+    lines = []
+    for r in rows:
+        pd = "" if r["posture_diff_deg_median"] is None else f"{r['posture_diff_deg_median']:.2f} (n={r['posture_diff_n']})"
+        lines.append([r["arm"], r["suite"], r["method"], str(r["n"]), f"{r['success_rate']:.3f}",
+                      f"{r['converged']}/{r['unreachable']}/{r['singular']}/{r['max_iter']}",
+                      f"{r['iter_median']:g}/{r['iter_p95']:g}",
+                      f"{r['time_ms_median']:.2f}/{r['time_ms_p95']:.2f}",
+                      f"{r['error_median_m']:.2g}/{r['error_max_m']:.2g}",
+                      f"{r['range_violations']} ({r['max_violation_deg']:.1g}°)" if r["range_violations"] else "0", pd])
+    widths = [max(len(h), *(len(line[i]) for line in lines)) if lines else len(h) for i, h in enumerate(head)]
+    fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    return "\n".join([fmt(head), fmt(["-" * w for w in widths]), *map(fmt, lines)])
+
+
+# --- the comparison ----------------------------------------------------------------------
+
+def load_arms(names: Sequence[str] | None) -> list[Arm]:
+    """The arms by name; with None, every bundled arm that loads (a missing one is skipped with a note)."""
+    if names is not None:
+        return [Arm.load(name) for name in names]
+    arms = []
+    for name in ARMS:
+        try:
+            arms.append(Arm.load(name))
+        except ArmikError as exc:
+            sys.stderr.write(f"compare: skipping arm {name!r}: {exc}\n")
+    return arms
+
+
+def parse_method(spec: str) -> tuple[str, dict[str, float]]:
+    """A method spec "name" or "name:option=value,option=value" (e.g. "mink:lm_damping=1") as
+    (name, options); ArmikError for an unknown method, option or value."""
+    name, _, rest = spec.partition(":")
+    if name not in METHODS:
+        raise ArmikError(f"unknown method {name!r}; choose from: {', '.join(METHODS)}")
+    options: dict[str, float] = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, value = item.partition("=")
+        try:
+            options[key] = float(value)
+        except ValueError:
+            raise ArmikError(f"method spec {spec!r}: write options as option=number, got {item!r}") from None
+        if not eq:
+            raise ArmikError(f"method spec {spec!r}: write options as option=number, got {item!r}")
+    if name == "mink":
+        from armik.reference import mink_options
+
+        mink_options(options, orientation=False)
+    else:
+        method_options(name, options)
+    return name, options
+
+
+def _order_methods(specs: Sequence[str]) -> list[str]:
+    """Unique specs, checked, mink's first, plain "mink" leading: the reference of the posture difference."""
+    specs = list(dict.fromkeys(specs))
+    for spec in specs:
+        parse_method(spec)
+    minks = sorted((s for s in specs if parse_method(s)[0] == "mink"), key=lambda s: s != "mink")
+    return minks + [s for s in specs if s not in minks]
+
+
+def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, methods: Sequence[str] = METHODS,
+            n: int = DEFAULT_N, seed: int = 0, out: str | Path | None = None, tol: float = 1e-4,
+            max_iter: int = DEFAULT_MAX_ITER, progress: bool = True, record: str | Path | None = None,
+            examples: int = 1) -> list[dict[str, Any]]:
+    """Run every method on every suite of every arm; one row per (arm, suite, method).
+
+    mink runs first in each suite so that the others' posture difference can be taken. With `out`
+    the CSV (and the JSON beside it) is rewritten after every finished row; on Ctrl-C the finished
+    rows stay written (marked incomplete) and KeyboardInterrupt is raised again. `record` writes a
+    Rerun recording of the first `examples` tasks of each suite (all methods overlaid).
+    """
+    from tqdm import tqdm
+
+    suites = list(dict.fromkeys(suites))
+    for s in suites:
+        if s not in SUITES:
+            raise ArmikError(f"unknown suite {s!r}; choose from: {', '.join(SUITES)}")
+    methods = _order_methods(methods)
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise ArmikError(f"n must be a whole number >= 1, got {n!r}")
+    if record is not None:
+        _recorder()  # fail before the work, not after it
+    arm_objs = load_arms(arms)
+    if not arm_objs:
+        raise ArmikError("no arm to compare")
+    settings = {"arms": [a.name for a in arm_objs], "suites": suites, "methods": methods, "n": int(n),
+                "seed": int(seed), "tol": tol, "max_iter": max_iter,
+                "mink_options": _mink_defaults() if "mink" in methods else None}
+
+    plan = [(arm, suite, make_tasks(arm, suite, n, seed)) for arm in arm_objs for suite in suites]
+    plan = [(arm, suite, tasks) for arm, suite, tasks in plan if tasks]
+    rows: list[dict[str, Any]] = []
+    examples_runs: dict[str, list[tuple[str, IKResult]]] = {}
+    bar = tqdm(total=sum(len(t) for _, _, t in plan) * len(methods), file=sys.stderr, disable=not progress,
+               unit="solve", dynamic_ncols=True)
+    try:
+        for arm, suite, tasks in plan:
+            reference = None
+            for method in methods:
+                bar.set_description(f"{arm.name}/{suite}/{method}")
+                runs = run_method(arm, tasks, method, tol, max_iter, tick=bar.update)
+                if method == "mink" or (reference is None and parse_method(method)[0] == "mink"):
+                    reference = runs
+                rows.append(summarize(arm, suite, method, runs, reference))
+                for i, run in enumerate(runs[:examples]):
+                    label = re.sub(r"[^A-Za-z0-9_.\-]", "_", f"{suite}{i}.{method}")
+                    examples_runs.setdefault(arm.name, []).append((label, run.result))
+                if out is not None:
+                    write_outputs(rows, out, settings, complete=False)
+    except KeyboardInterrupt:
+        bar.close()
+        if out is not None:
+            csv_path, _ = write_outputs(rows, out, settings, complete=False)
+            sys.stderr.write(f"compare: interrupted; {len(rows)} finished row(s) written to {csv_path} "
+                             "(and .json, marked incomplete)\n")
+        else:
+            sys.stderr.write(f"compare: interrupted after {len(rows)} finished row(s)\n")
+        raise
+    bar.close()
+    if out is not None:
+        write_outputs(rows, out, settings, complete=True)
+    if record is not None:
+        write_recording(record, examples_runs, {a.name: a for a in arm_objs})
+    return rows
+
+
+def _mink_defaults() -> dict[str, float]:
+    from armik.reference import MINK_OPTIONS
+
+    return dict(MINK_OPTIONS)
+
+
+def _recorder():
+    """armik.record's `record` function, or ArmikError if this checkout does not have it yet."""
+    if importlib.util.find_spec("armik.record") is None:
+        raise ArmikError("--record needs the Rerun recording module armik.record, which this armik does not "
+                         "have yet; run without --record")
+    from armik.record import record
+
+    return record
+
+
+def write_recording(path: str | Path, runs: dict[str, list[tuple[str, IKResult]]], arms: dict[str, Arm]) -> list[Path]:
+    """One Rerun recording per arm (`path`, or `<stem>_<arm>.rrd` for several arms) overlaying the example runs."""
+    record = _recorder()
+    path = Path(path)
+    written = []
+    for name, labelled in runs.items():
+        p = path if len(runs) == 1 else path.with_name(f"{path.stem}_{name}{path.suffix or '.rrd'}")
+        record([r for _, r in labelled], p, labels=[label for label, _ in labelled], arm=arms[name])
+        written.append(p)
+    return written
+
+
+# --- command line ------------------------------------------------------------------------
+
+def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The comparison's options (shared by scripts/compare_mink.py and `armik compare`)."""
+    p.add_argument("--arm", nargs="+", default=None, metavar="ARM",
+                   help=f"arms to compare: bundled names or MJCF paths (default: {' '.join(ARMS)}, those available)")
+    p.add_argument("--suite", nargs="+", default=list(SUITES), choices=SUITES, metavar="SUITE",
+                   help=f"task suites: {', '.join(SUITES)} (default: all)")
+    p.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD",
+                   help=f"methods (default: all): {', '.join(METHODS)}; a method may carry options, "
+                        "e.g. mink:lm_damping=1 or dls:damping=0.1")
+    p.add_argument("--n", type=int, default=DEFAULT_N, help=f"tasks per suite (default: {DEFAULT_N}; lecture has 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the task suites (default: 0)")
+    p.add_argument("--tol", type=float, default=1e-4, help="tolerance in metres (default: 1e-4)")
+    p.add_argument("--max-iter", type=int, default=DEFAULT_MAX_ITER, help=f"step budget (default: {DEFAULT_MAX_ITER})")
+    p.add_argument("--out", default="compare_mink.csv",
+                   help="CSV file to write; the JSON goes beside it (default: compare_mink.csv)")
+    p.add_argument("--record", default=None, metavar="PATH",
+                   help="also write a Rerun recording (.rrd) of a few example targets, all methods overlaid")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run the comparison from parsed `add_arguments` options; prints the table. Returns 0."""
+    rows = compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed, out=args.out,
+                   tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress, record=args.record)
+    print(format_table(rows))
+    print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}"
+          + (f" and {args.record}" if args.record else ""))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """scripts/compare_mink.py: exit 0 when done, 2 for a usage error, 130 when interrupted."""
+    parser = add_arguments(argparse.ArgumentParser(prog="compare_mink", description=__doc__.split("\n")[0]))
+    args = parser.parse_args(argv)
+    try:
+        return run_from_args(args)
+    except ArmikError as exc:
+        sys.stderr.write(f"compare_mink: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        return 130

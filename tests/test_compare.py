@@ -1,0 +1,161 @@
+"""The mink comparison: task suites, table rows, CSV/JSON, determinism, Ctrl-C, the script."""
+
+import csv
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import armik
+from armik import compare as C
+
+ROOT = Path(__file__).resolve().parent.parent
+FAST_METHODS = ["mink", "dls", "sdls", "pinv"]
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp") / "cmp.csv"
+    rows = C.compare(arms=["planar"], n=6, seed=3, out=out, progress=False)
+    return rows, out
+
+
+def test_csv_has_every_column_with_plausible_values(small_run):
+    rows, out = small_run
+    table = read_csv(out)
+    assert list(table[0]) == list(C.COLUMNS)
+    assert len(table) == len(rows) == 4 * len(armik.METHODS)  # 4 suites × every method, one arm
+    assert {(r["suite"], r["method"]) for r in table} == {(s, m) for s in C.SUITES for m in armik.METHODS}
+    for r in table:
+        n = int(r["n"])
+        assert n == (1 if r["suite"] == "lecture" else 6)
+        assert 0.0 <= float(r["success_rate"]) <= 1.0
+        assert sum(int(r[s.value]) for s in armik.Status) == n
+        assert float(r["time_ms_median"]) > 0 and float(r["time_ms_p95"]) >= float(r["time_ms_median"])
+        assert 0 <= float(r["iter_median"]) <= float(r["iter_p95"]) <= armik.DEFAULT_MAX_ITER
+        assert 0 <= float(r["error_median_m"]) <= float(r["error_max_m"]) < 2.0
+        assert int(r["range_violations"]) == 0 and float(r["max_violation_deg"]) == 0.0
+        if r["method"] == "mink":
+            assert r["posture_diff_deg_median"] == "" and r["posture_diff_n"] == ""
+        else:
+            assert 0 <= int(r["posture_diff_n"]) <= n
+            if int(r["posture_diff_n"]):
+                assert 0.0 <= float(r["posture_diff_deg_median"]) <= 360.0
+    by = {(r["suite"], r["method"]): r for r in table}
+    assert float(by["lecture", "mink"]["success_rate"]) == 1.0
+    assert float(by["reachable", "dls"]["success_rate"]) == 1.0
+    assert float(by["unreachable", "dls"]["success_rate"]) == 1.0  # ends unreachable at the closest point
+    for s in ("reachable", "stretched", "lecture"):  # success there means converged
+        for m in armik.METHODS:
+            assert float(by[s, m]["success_rate"]) == pytest.approx(int(by[s, m]["converged"]) / int(by[s, m]["n"]))
+
+
+def test_json_has_settings_versions_machine(small_run):
+    rows, out = small_run
+    doc = json.loads(out.with_suffix(".json").read_text())
+    assert doc["complete"] is True
+    assert doc["settings"]["n"] == 6 and doc["settings"]["seed"] == 3 and doc["settings"]["arms"] == ["planar"]
+    assert doc["settings"]["mink_options"]["posture_cost"] <= 1e-3
+    for pkg in ("python", "armik", "mujoco", "mink", "numpy", "daqp"):
+        assert doc["versions"][pkg]
+    assert doc["machine"]["cpu_count"] >= 1
+    assert len(doc["rows"]) == len(rows) and set(doc["columns"]) == set(C.COLUMNS)
+
+
+def strip_times(rows):
+    return [{k: v for k, v in r.items() if k not in C.TIME_COLUMNS} for r in rows]
+
+
+def test_same_seed_same_rows_apart_from_times(tmp_path):
+    kw = dict(arms=["planar", "human"], suites=["reachable", "stretched", "unreachable"], methods=FAST_METHODS,
+              n=4, progress=False)
+    a = C.compare(seed=5, out=tmp_path / "a.csv", **kw)
+    b = C.compare(seed=5, out=tmp_path / "b.csv", **kw)
+    assert strip_times(a) == strip_times(b)
+    strip = lambda p: [{k: v for k, v in r.items() if k not in C.TIME_COLUMNS} for r in read_csv(p)]  # noqa: E731
+    assert strip(tmp_path / "a.csv") == strip(tmp_path / "b.csv")
+    c = C.compare(seed=6, out=tmp_path / "c.csv", **kw)
+    assert strip_times(c) != strip_times(a)
+
+
+def test_suites(planar):
+    human = armik.Arm.load("human")
+    for arm in (planar, human):
+        reach = C.make_tasks(arm, "reachable", 5, seed=0)
+        assert len(reach) == 5 and all(np.array_equal(t.q0, arm.q_home) for t in reach)
+        assert [t.target.tolist() for t in reach] == [t.target.tolist() for t in C.make_tasks(arm, "reachable", 5, 0)]
+        for t in C.make_tasks(arm, "unreachable", 5, seed=0):
+            assert np.linalg.norm(t.target - arm.base) == pytest.approx(1.2 * arm.max_reach)
+        for t in C.make_tasks(arm, "stretched", 5, seed=0):
+            tip = arm.forward(t.q0)
+            assert np.linalg.norm(tip - arm.base) == pytest.approx(arm.max_reach)  # stretched
+            assert np.all((t.q0 >= arm.lower) & (t.q0 <= arm.upper))
+            u = (tip - arm.base) / arm.max_reach
+            d = t.target - arm.base
+            assert np.linalg.norm(d - (d @ u) * u) < 1e-12 and 0.3 * arm.max_reach <= d @ u <= 0.9 * arm.max_reach
+            e = (t.target - tip)[: arm.task_dims]
+            assert np.linalg.norm(arm.jacobian(t.q0).T @ e) < 1e-12  # Jᵀe = 0 to rounding
+    assert np.array_equal(C.bending_joints(planar), [False, True, True])
+    assert np.array_equal(C.bending_joints(human), [False, False, False, True, False, True, True])
+    assert len(C.make_tasks(planar, "lecture")) == 1 and C.make_tasks(human, "lecture") == []
+
+
+def test_method_specs():
+    assert C.parse_method("mink:lm_damping=1,damping=0.01") == ("mink", {"lm_damping": 1.0, "damping": 0.01})
+    assert C._order_methods(["dls", "mink:lm_damping=1", "mink"]) == ["mink", "mink:lm_damping=1", "dls"]
+    for bad in ("nope", "dls:lm_damping=1", "mink:damping", "mink:damping=x", "dls:damping=-1"):
+        with pytest.raises(armik.ArmikError):
+            C.parse_method(bad)
+
+
+def test_interrupt_keeps_finished_rows(tmp_path, monkeypatch):
+    calls = {"n": 0}
+    real = C.run_method
+
+    def flaky(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(C, "run_method", flaky)
+    out = tmp_path / "part.csv"
+    with pytest.raises(KeyboardInterrupt):
+        C.compare(arms=["planar"], suites=["reachable"], methods=FAST_METHODS, n=3, out=out, progress=False)
+    assert [r["method"] for r in read_csv(out)] == ["mink", "dls"]
+    doc = json.loads(out.with_suffix(".json").read_text())
+    assert doc["complete"] is False and len(doc["rows"]) == 2
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_script(tmp_path):
+    out = tmp_path / "s.csv"
+    cmd = [sys.executable, str(ROOT / "scripts" / "compare_mink.py"), "--arm", "planar", "--suite", "lecture",
+           "--methods", "mink", "dls", "--n", "2", "--seed", "1", "--out", str(out)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "lecture" in p.stdout and "mink" in p.stdout and "%" in p.stderr  # table on stdout, bar on stderr
+    assert len(read_csv(out)) == 2 and out.with_suffix(".json").exists()
+    bad = subprocess.run([*cmd[:2], "--methods", "nope", "--out", str(tmp_path / "x.csv")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "unknown method 'nope'" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_record(tmp_path):
+    kw = dict(arms=["planar"], suites=["lecture"], methods=["mink", "dls"], n=1, progress=False,
+              record=tmp_path / "r.rrd")
+    if importlib.util.find_spec("armik.record") is None:
+        with pytest.raises(armik.ArmikError, match="armik.record"):
+            C.compare(**kw)
+    else:
+        C.compare(**kw)
+        assert (tmp_path / "r.rrd").stat().st_size > 0
