@@ -10,7 +10,7 @@ Objectives, each given as the joint-space direction that improves it (rad):
 - "limits": stay away from the joint limits, cost H = Σ((qᵢ − q̄ᵢ)/(q_maxᵢ − q_minᵢ))², q̄ mid-range
   (Liégeois 1977): −∂H/∂qᵢ scaled by each joint's span, −2(qᵢ − q̄ᵢ)/spanᵢ, so that a joint at a
   limit is pulled by 1 rad and one at mid-range not at all.
-- "manipulability": Yoshikawa's w = √det(JJᵀ) (Yoshikawa 1985): +∇w by central differences.
+- "manipulability": Yoshikawa's w = √det(JJᵀ) (Yoshikawa 1985): +∇ log w by central differences.
 """
 
 from __future__ import annotations
@@ -49,11 +49,13 @@ def objective_direction(name: str, q: np.ndarray, lower: np.ndarray, upper: np.n
         mid = np.where(np.isfinite(span), 0.5 * (lower + upper), q)
         return -2.0 * (q - mid) / span
     if name == "manipulability":
+        # ∇ log w = ∇w / w: the relative gain per radian, so the weight does not depend on the arm's size.
         h = 1e-6
         grad = np.empty_like(q)
         for i in range(q.size):
             dq = np.zeros_like(q)
             dq[i] = h
-            grad[i] = (manipulability(jacobian(q + dq)) - manipulability(jacobian(q - dq))) / (2 * h)
+            grad[i] = (np.log(max(manipulability(jacobian(q + dq)), 1e-300))
+                       - np.log(max(manipulability(jacobian(q - dq)), 1e-300))) / (2 * h)
         return grad
     raise ArmikError(f"unknown secondary objective {name!r}; choose one of: {', '.join(OBJECTIVES)}")

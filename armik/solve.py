@@ -225,11 +225,11 @@ def _clamped_step(inverse, J: np.ndarray, e: np.ndarray, q: np.ndarray, lower: n
     return np.where(free, dq, 0.0), free
 
 
-def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max_iter: int = DEFAULT_MAX_ITER, *,
+def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max_iter: int | None = None, *,
           limits: bool = True, restarts: int = 10, seed: int = 0, step_cap: float | None = None,
           clamp: float | None = None, line_search: bool = True, orientation=None,
           orientation_weight: float = 0.2, orientation_tol: float = 1e-3, secondary: str | None = None,
-          secondary_weight: float = 0.1, posture=None, singular_tol: float | None = None,
+          secondary_weight: float = 0.1, secondary_iters: int = 50, posture=None, singular_tol: float | None = None,
           stall_window: int = 5, stall_rtol: float = 1e-6, stall_qtol: float = 1e-4,
           **options) -> IKResult:
     """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
@@ -240,7 +240,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
       method      one of `armik.METHODS`; method options (e.g. `damping` for "dls") go in **options,
                   see `armik.inverses.METHOD_INFO` for each method's options and defaults.
       tol         endpoint distance (m) that counts as converged (> 0).
-      max_iter    step budget across all attempts (>= 1).
+      max_iter    step budget across all attempts (>= 1); default DEFAULT_MAX_ITER (500), four
+                  times that with an orientation (the 6-row task converges more slowly).
       limits      keep q within the joint ranges (clip and clamp); on by default.
       restarts    seeded random restarts allowed after a stall within reach; `seed` fixes them.
       step_cap    largest joint step per iteration (rad); default per method (Buss: transpose
@@ -253,13 +254,17 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                   the rotation rows of `mj_jacSite` weighted by `orientation_weight` (m/rad);
                   converged also needs the rotation error ≤ `orientation_tol` (rad).
       secondary   null-space objective: "posture" (toward `posture`, default q_home), "limits"
-                  or "manipulability" (see `armik.redundancy`), weight `secondary_weight`.
+                  or "manipulability" (see `armik.redundancy`), weight `secondary_weight`; after
+                  the task has converged, up to `secondary_iters` more null-space steps (within
+                  tol) let the objective settle.
       singular_tol  σ_min (m/rad) below which a stall counts as singular (default 1e-3·max_reach).
       stall_window, stall_rtol, stall_qtol  the stall test: over the last stall_window steps
                   the error fell by less than stall_rtol (relative) and the joints moved less than
                   stall_qtol (rad, summed largest step).
     Returns an `IKResult`. Raises `ArmikError` for bad input, before any work is done.
     """
+    if max_iter is None:
+        max_iter = DEFAULT_MAX_ITER * (1 if orientation is None else 4)
     if method == "mink":
         from armik import reference  # optional import: mink loads only when asked for
 
@@ -285,6 +290,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     orientation_weight = _check_nonneg("orientation_weight", orientation_weight, positive=True)
     orientation_tol = _check_nonneg("orientation_tol", orientation_tol, positive=True)
     secondary_weight = _check_nonneg("secondary_weight", secondary_weight)
+    if not isinstance(secondary_iters, (int, np.integer)) or secondary_iters < 0:
+        raise ArmikError(f"secondary_iters must be a whole number >= 0, got {secondary_iters!r}")
     if secondary is not None and secondary not in redundancy.OBJECTIVES:
         raise ArmikError(f"unknown secondary objective {secondary!r}; choose one of: {', '.join(redundancy.OBJECTIVES)}")
     q_ref = arm.check_q(posture, "posture") if secondary == "posture" else arm.q_home
@@ -324,11 +331,16 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     best = (merit, q.copy(), 0, len(rows["q"]) - 1)
     attempt, iterations, window = 0, 0, [(merit, 0.0, False)]
     trust, boost, prev_dq = cap, 1.0, None
+    polished, settled = 0, False
     status = None
     while status is None:
         if done(q, pos_err, rot_err):
-            status = Status.CONVERGED
-            break
+            # With a secondary objective, keep moving in the null space (the task staying within
+            # tolerance) until the objective settles or `secondary_iters` steps have been spent.
+            if secondary is None or secondary_weight == 0 or polished >= secondary_iters or settled:
+                status = Status.CONVERGED
+                break
+            polished += 1
         if iterations >= max_iter:
             status = Status.MAX_ITER
             break
@@ -342,7 +354,9 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                                                        lambda qq: arm.jacobian(np.clip(qq, lower, upper)))
             if secondary == "manipulability":
                 arm.set_q(q)  # the finite differences moved the arm
-            dq = dq + secondary_weight * redundancy.null_space_step(J * free, direction * free)
+            dq_null = secondary_weight * redundancy.null_space_step(J * free, direction * free)
+            settled = polished > 0 and float(np.max(np.abs(dq_null))) < 1e-5
+            dq = dq + dq_null
         dq = inverses.clamp_max_abs(dq, trust)
         stalled = not np.any(dq)
         if not stalled:
@@ -355,8 +369,11 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                 arm.set_q(q_try)
                 e_try, pos_try, rot_try = task.error()
                 merit_try = float(np.linalg.norm(e_try))
-                if not line_search or (merit_try < merit and
-                                       0.5 * (merit**2 - merit_try**2) >= _ARMIJO * max(slope, 0.0)):
+                if polished:  # null-space polishing: any step that keeps the task converged
+                    if done(q_try, pos_try, rot_try):
+                        break
+                elif not line_search or (merit_try < merit and
+                                         0.5 * (merit**2 - merit_try**2) >= _ARMIJO * max(slope, 0.0)):
                     break
                 dq, slope = 0.5 * dq, 0.5 * slope
             else:
@@ -384,7 +401,9 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                 best = (merit, q.copy(), attempt, len(rows["q"]) - 1)
             window.append((merit, float(np.max(np.abs(dq))), reversed_))
             stalled = _stalled(window, stall_window, stall_rtol, stall_qtol)
-        if stalled and not done(q, pos_err, rot_err):
+        if stalled and polished:
+            status = Status.CONVERGED  # polishing could not move further without leaving the tolerance
+        elif stalled and not done(q, pos_err, rot_err):
             if not within_reach:
                 status = Status.UNREACHABLE
             elif attempt < restarts:
