@@ -5,12 +5,14 @@
 1. Plan: a minimum-jerk straight hand path from the hand at `q0` to the target (`armik.path`),
    or a path you give. A target out of reach is first solved with `armik.solve`; when it is
    `unreachable` the path ends at the closest reachable point that solve found.
-2. Joint targets (`joint_trajectory`): at every control step `armik.solve` brings the hand to the
-   path's point, warm-started from the previous step's solution moved on by its velocity
-   (q_prev + q̇_prev·dt, clipped to the ranges; restarts off, so the joints never jump), and
-   `armik.velocity_ik` gives the feed-forward joint velocity for the path's hand velocity.
-   The joint acceleration is the central difference of those velocities. The IK does not
-   depend on the simulated state, so it runs for all steps before the physics.
+2. Joint targets (`joint_trajectory`): at every control step the joints must bring the hand to
+   the path's point within tol: `armik.solve` does it, warm-started from the previous step's
+   solution moved on by its velocity (second-order extrapolation, clipped to the ranges;
+   restarts off, so the joints never jump); when that warm start is already within tol, solve
+   would return it unchanged and is skipped. `armik.velocity_ik` gives the feed-forward joint
+   velocity for the path's hand velocity, and the joint acceleration is the central difference
+   of those velocities. The IK does not depend on the simulated state, so it runs for all
+   steps before the physics.
 3. Physics (`track`): on a separate `MjData`, at every step `mj_step1` (state-dependent terms),
    the controller's torque (`armik.control`) clipped to the motors' limits into `ctrl`,
    `mj_step2` (actuation, acceleration, integration). The reach starts at rest at `q0`.
@@ -60,6 +62,8 @@ MIN_STEPS = 10
 
 START_TOL_M = 1e-3
 """A user-given path must start this close to the hand at q0 (m)."""
+
+_SKIP_CONVERGED_SOLVES = True  # see joint_trajectory; False calls solve at every step (same result)
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,12 +201,20 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
                      velocity_method: str = VELOCITY_METHOD, **ik_options) -> JointTrajectory:
     """Desired joint states for a hand path (3-D positions): IK at every step, then `hold_steps` rows held.
 
-    Each step: q = solve(arm, x(t), q0=clip(q_prev + q̇_prev·dt), method, tol, max_iter,
-    restarts=0).q; q̇ = velocity_ik(arm, q, ẋ(t), velocity_method) (a joint pinned at a limit
+    Each step: q = solve(arm, x(t), q0=guess, method, tol, max_iter,
+    restarts=0).q with the warm start guess = clip(q_prev + (1.5 q̇_prev − 0.5 q̇_prev2)·dt), the
+    previous solution moved on by its velocity (second-order Adams-Bashforth extrapolation);
+    q̇ = velocity_ik(arm, q, ẋ(t), velocity_method) (a joint pinned at a limit
     gets no velocity pushing it outward); q̈ = central differences of q̇. `ik_options`: method
     options (e.g. damping) and `solve` options (defaults `STEP_IK_DEFAULTS`) for the position
     IK; the velocity IK gets the method options only when velocity_method == method.
     Leaves `arm.data` at the last posture.
+
+    When the warm start already reaches the path point within `tol`, `solve` would return it
+    unchanged after its first convergence check (0 iterations); that check is made here with
+    one forward-kinematics call instead, and `solve` runs only when it fails: the same q, for
+    a fraction of the cost (most steps, thanks to the velocity predictor). Not with an
+    `orientation` task, whose test includes the rotation.
     """
     solve_opts = {**STEP_IK_DEFAULTS, **ik_options}
     vel_opts = ({k: v for k, v in ik_options.items() if k in inverses.METHOD_INFO[method].options}
@@ -212,15 +224,27 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
     q, qvel = np.zeros((n, arm.n)), np.zeros((n, arm.n))
     err = np.zeros(n)
     q_prev, v_prev = np.asarray(q0, dtype=float), np.zeros(arm.n)
-    lower, upper = arm.lower, arm.upper
+    v_prev2 = v_prev
+    limits = solve_opts.get("limits", True)
+    lower, upper = (arm.lower, arm.upper) if limits else (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
+    tol, dims = float(solve_opts["tol"]), arm.task_dims
+    shortcut = _SKIP_CONVERGED_SOLVES and solve_opts.get("orientation") is None
     for k in range(n_move):
-        guess = np.clip(q_prev + v_prev * dt, lower, upper)
-        r = solve(arm, path.position[k], q0=guess, method=method, **solve_opts)
-        v = velocity_ik(arm, r.q, path.velocity[k], method=velocity_method, **vel_opts)
-        pinned = ((r.q <= lower) & (v < 0)) | ((r.q >= upper) & (v > 0))
+        guess = np.clip(q_prev + (1.5 * v_prev - 0.5 * v_prev2) * dt, lower, upper)
+        gap = np.inf
+        if shortcut:
+            arm.set_q(guess)
+            gap = float(np.linalg.norm(path.position[k, :dims] - arm.endpoint()[:dims]))
+        if gap <= tol:
+            qk, ek = guess, gap
+        else:
+            r = solve(arm, path.position[k], q0=guess, method=method, **solve_opts)
+            qk, ek = r.q, r.error
+        v = velocity_ik(arm, qk, path.velocity[k], method=velocity_method, **vel_opts)
+        pinned = ((qk <= lower) & (v < 0)) | ((qk >= upper) & (v > 0))
         v[pinned] = 0.0
-        q[k], qvel[k], err[k] = r.q, v, r.error
-        q_prev, v_prev = r.q, v
+        q[k], qvel[k], err[k] = qk, v, ek
+        q_prev, v_prev, v_prev2 = qk, v, v_prev
     q[n_move:] = q[n_move - 1]
     qvel[n_move:] = 0.0  # the hold: at rest at the end posture
     err[n_move:] = err[n_move - 1]
@@ -339,6 +363,11 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
         user_path = _arm_path(arm, as_path(path, duration, dt), x_start)
         if target is None:
             target = user_path.end
+    if via is not None:
+        try:
+            via = [arm.check_target(v) for v in np.atleast_2d(np.asarray(via, dtype=float))]
+        except ValueError as exc:  # ArmikError is a ValueError too
+            raise ArmikError(f"via points: {exc}") from None
     if target is None:
         raise ArmikError("simulate_reach needs a target (or a path)")
     target = arm.check_target(target)
@@ -349,8 +378,6 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
     reach_point = ik.endpoint.copy() if ik.status is Status.UNREACHABLE else target
     if user_path is None:
         hand_path = plan_path(x_start, reach_point, duration, dt, via=via)
-        if via is not None:
-            hand_path = _arm_path(arm, hand_path, x_start)
     else:
         hand_path = user_path
         reach_point = hand_path.end.copy()

@@ -1,0 +1,358 @@
+"""Reaching in physics: planned paths, simulated reaches on both arms, holding, torques, bad input."""
+
+import mujoco
+import numpy as np
+import pytest
+
+import armik
+from armik import ArmikError, Status
+from armik import simulate as sim
+from armik.control import ComputedTorque, JointPD, Motors
+from armik.path import PEAK_OVER_MEAN_SPEED, as_path, plan_path
+from armik.simulate import inverse_dynamics, line_deviation, simulate_reach
+
+DT = 0.002
+
+
+@pytest.fixture(scope="module")
+def human() -> armik.Arm:
+    return armik.Arm.load("human")
+
+
+def home_hand(arm):
+    return arm.forward(arm.q_home)
+
+
+# --- 1. the planned path -------------------------------------------------------------------
+
+@pytest.mark.parametrize("D, T", [((0.1, 0.0, 0.0), 0.5), ((0.2, -0.1, 0.05), 0.6), ((-0.3, 0.25, 0.1), 1.0)])
+def test_min_jerk_path(D, T):
+    x0 = np.array([0.1, 0.2, 1.1])
+    p = plan_path(x0, x0 + D, T, DT)
+    dist = np.linalg.norm(D)
+    assert p.time[0] == 0 and p.time[-1] == pytest.approx(T) and len(p) == round(T / DT) + 1
+    assert p.speed.max() / (dist / T) == pytest.approx(PEAK_OVER_MEAN_SPEED, rel=0.01)
+    assert p.speed.max() / (dist / T) == pytest.approx(1.875, rel=0.01)
+    assert line_deviation(p.position, x0, x0 + D).max() < 1e-9
+    np.testing.assert_allclose(p.position[[0, -1]], [x0, x0 + D], atol=1e-12)
+    np.testing.assert_allclose(p.velocity[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(p.acceleration[[0, -1]], 0.0, atol=1e-12)
+    # the velocity and acceleration are those of the positions: central differences agree to
+    # their truncation error dt²/6 · (next derivative), jerk ≤ 60 D/T³ and snap ≤ 360 D/T⁴
+    fd_v = np.gradient(p.position, DT, axis=0)[1:-1]
+    fd_a = np.gradient(p.velocity, DT, axis=0)[1:-1]
+    assert np.abs(fd_v - p.velocity[1:-1]).max() < 1.1 * DT**2 / 6 * 60 * dist / T**3
+    assert np.abs(fd_a - p.acceleration[1:-1]).max() < 1.1 * DT**2 / 6 * 360 * dist / T**4
+    # peak acceleration 5.774 D/T² (arm_data.md §5)
+    assert np.linalg.norm(p.acceleration, axis=1).max() == pytest.approx(5.774 * dist / T**2, rel=1e-3)
+
+
+def test_via_path_is_one_smooth_movement():
+    x0, xf, via = np.zeros(3), np.array([0.3, 0.0, 0.0]), np.array([[0.15, 0.1, 0.0]])
+    p = plan_path(x0, xf, 1.0, DT, via=via, via_times=[0.5])
+    k = round(0.5 / DT)
+    np.testing.assert_allclose(p.position[k], via[0], atol=1e-12)
+    assert p.speed[k] > 0.1  # it does not stop at the via point
+    np.testing.assert_allclose(p.velocity[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(p.acceleration[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(p.position[[0, -1]], [x0, xf], atol=1e-12)
+    # continuous velocity and acceleration everywhere, consistent with the positions
+    assert np.abs(np.diff(p.acceleration, axis=0)).max() < 0.1
+    assert np.abs(np.gradient(p.position, DT, axis=0)[1:-1] - p.velocity[1:-1]).max() < 1e-4
+    # by symmetry (mirror image about x = 0.15) the speed profile is symmetric in time
+    np.testing.assert_allclose(p.speed, p.speed[::-1], atol=1e-9)
+
+
+def test_user_paths_array_and_function():
+    def circle(t):
+        return np.array([0.1 * np.cos(t), 0.1 * np.sin(t), 0.0])
+
+    p = as_path(circle, 1.0, DT)
+    t = p.time
+    np.testing.assert_allclose(p.velocity, np.column_stack([-0.1 * np.sin(t), 0.1 * np.cos(t), 0 * t]), atol=1e-6)
+    np.testing.assert_allclose(p.acceleration[1:-1, :2], -p.position[1:-1, :2], atol=1e-4)
+    np.testing.assert_allclose(p.acceleration[:, :2], -p.position[:, :2], atol=1e-3)  # one-sided at the ends
+    q = as_path(p.position, 1.0, DT)
+    np.testing.assert_array_equal(q.position, p.position)
+    coarse = as_path(p.position[::10], 1.0, DT)  # 51 samples resampled onto the 501-step grid
+    assert len(coarse) == len(p) and np.abs(coarse.position - p.position).max() < 1e-4
+
+
+@pytest.mark.parametrize("duration, dt", [(0.0, DT), (-1.0, DT), (np.nan, DT), (1.0, 0.003), (1.0, 0.0), (1.0, 2.0)])
+def test_path_bad_timing(duration, dt):
+    with pytest.raises(ArmikError, match="duration|dt"):
+        plan_path([0, 0, 0], [0.1, 0, 0], duration, dt)
+
+
+# --- 2. simulated reaches on both arms -----------------------------------------------------
+
+PLANAR_MOVES = [(0.15, 0.10, 0.0), (-0.20, 0.05, 0.0), (0.05, -0.20, 0.0)]
+HUMAN_MOVES = [(0.10, 0.10, 0.10), (0.05, -0.15, -0.05), (-0.10, 0.05, 0.20)]
+
+
+def check_reach(arm, r, target, duration):
+    assert r.status is Status.CONVERGED
+    assert r.time[-1] == pytest.approx(duration + sim.HOLD_S) and r.dt == DT
+    n = len(r.time)
+    for a in (r.q, r.qvel, r.q_desired, r.qvel_desired, r.torque):
+        assert a.shape == (n, arm.n) and np.all(np.isfinite(a))
+    assert r.endpoint.shape == r.endpoint_desired.shape == (n, 3) and r.distance.shape == (n,)
+    np.testing.assert_array_equal(r.q[0], arm.q_home)
+    np.testing.assert_array_equal(r.qvel[0], 0.0)
+    # the hand, measured independently: forward kinematics of the simulated joints
+    hand = np.array([arm.forward(q) for q in r.q])
+    np.testing.assert_allclose(hand, r.endpoint, atol=1e-12)
+    speed = np.linalg.norm(np.gradient(hand, DT, axis=0), axis=1)
+    mean = np.linalg.norm(hand[-1] - hand[0]) / duration
+    assert 1.75 <= speed.max() / mean <= 2.0
+    assert line_deviation(hand, hand[0], np.asarray(target)).max() < 5e-3
+    assert np.linalg.norm(hand[-1] - target) < 2e-3
+    # torques within the motors' limits as the model states them (ctrlrange, gear 1)
+    lo, hi = arm.model.actuator_ctrlrange.T
+    assert np.all(r.torque >= lo - 1e-9) and np.all(r.torque <= hi + 1e-9)
+    assert np.abs(r.torque).max() > 0.01  # the motors did the work
+
+
+@pytest.mark.parametrize("move", PLANAR_MOVES)
+@pytest.mark.parametrize("duration", [0.8, 1.0])
+def test_planar_reach(planar, move, duration):
+    target = home_hand(planar) + move
+    r = simulate_reach(planar, target[:2], duration=duration)
+    check_reach(planar, r, target, duration)
+
+
+@pytest.mark.parametrize("move", HUMAN_MOVES)
+def test_human_reach(human, move):
+    target = home_hand(human) + move
+    r = simulate_reach(human, target, duration=0.8)
+    check_reach(human, r, target, 0.8)
+
+
+def test_lecture_target_reach(planar):
+    target = np.array([0.5, 0.5, planar.plane_z])
+    r = simulate_reach(planar, target[:2], duration=1.0)
+    check_reach(planar, r, target, 1.0)
+
+
+def test_pd_reach(planar, human):
+    for arm, move in ((planar, PLANAR_MOVES[0]), (human, HUMAN_MOVES[0])):
+        target = home_hand(arm) + move
+        r = simulate_reach(arm, target, duration=1.0, controller="pd")
+        assert r.status is Status.CONVERGED and r.controller == "pd"
+        assert r.final_distance < 2e-3 and r.path_deviation < 2e-2
+        assert np.all(np.isfinite(r.torque)) and np.all(r.peak_torque <= r.torque_high + 1e-9)
+
+
+def test_via_and_user_path_reach(planar):
+    x0 = home_hand(planar)
+    via = x0 + [0.1, 0.12, 0.0]
+    target = x0 + [0.2, 0.0, 0.0]
+    r = simulate_reach(planar, target[:2], duration=1.0, via=[via[:2]])
+    assert r.status is Status.CONVERGED
+    assert np.linalg.norm(r.endpoint - via, axis=1).min() < 2e-3
+    # a user path as a function of time: a quarter circle, tracked to 2 mm
+    c = x0 - [0.1, 0.0, 0.0]
+    s = lambda t: (np.pi / 2) * (10 * t**3 - 15 * t**4 + 6 * t**5)  # noqa: E731  (min-jerk timing, T = 1)
+    arc = lambda t: c + 0.1 * np.array([np.cos(s(t)), np.sin(s(t)), 0.0])  # noqa: E731
+    r = simulate_reach(planar, None, duration=1.0, path=arc)
+    assert r.status is Status.CONVERGED
+    np.testing.assert_allclose(r.target, arc(1.0), atol=1e-12)
+    assert np.linalg.norm(r.endpoint - r.endpoint_desired, axis=1).max() < 2e-3
+
+
+def test_other_dt_and_determinism(planar):
+    target = (home_hand(planar) + PLANAR_MOVES[1])[:2]
+    r1 = simulate_reach(planar, target, duration=0.8, dt=0.001, hold=0.2)
+    assert planar.model.opt.timestep == 0.002  # the arm's model is not changed
+    assert r1.status is Status.CONVERGED and len(r1.time) == 1001 and r1.time[-1] == pytest.approx(1.0)
+    r2 = simulate_reach(planar, target, duration=0.8, dt=0.001, hold=0.2)
+    np.testing.assert_array_equal(r1.q, r2.q)
+
+
+# --- 3. holding still, and falling without control -------------------------------------
+
+def test_human_holds_still_and_falls_without_control(human):
+    x0 = home_hand(human)
+    held = simulate_reach(human, x0, duration=2.0, hold=0.0)
+    assert np.linalg.norm(held.endpoint - x0, axis=1).max() < 1e-4
+    assert np.abs(held.torque).max() > 1.0  # it took real torque to hold against gravity
+    off = simulate_reach(human, x0, duration=2.0, hold=0.0, controller="off")
+    k = round(0.5 / DT)
+    assert x0[2] - off.endpoint[k, 2] > 0.05  # fell more than 5 cm in 0.5 s
+    np.testing.assert_array_equal(off.torque, 0.0)
+
+
+def test_computed_torque_gives_the_commanded_acceleration(human):
+    """One step: with exact feedback terms the velocity change over dt is the commanded a."""
+    rng = np.random.default_rng(1)
+    model, data = human.model, mujoco.MjData(human.model)
+    ct = ComputedTorque()
+    law = ct.bind(human, model, human.q_home)
+    for _ in range(5):
+        q = human.q_home + rng.uniform(-0.2, 0.2, human.n)
+        v = rng.uniform(-0.5, 0.5, human.n)
+        q_d, v_d, a_d = q + rng.uniform(-0.01, 0.01, human.n), v + rng.uniform(-0.1, 0.1, human.n), rng.uniform(-3, 3, human.n)
+        data.qpos[:], data.qvel[:] = q, v
+        mujoco.mj_step1(model, data)
+        tau = law(data, q, v, q_d, v_d, a_d)
+        data.ctrl[:] = tau
+        mujoco.mj_step2(model, data)
+        a = a_d + ct.kp * (q_d - q) + ct.kd * (v_d - v)
+        np.testing.assert_allclose((data.qvel - v) / model.opt.timestep, a, atol=1e-8)
+
+
+# --- 4. inverse dynamics vs gravity from masses and centres of mass ------------------------
+
+def gravity_from_masses(arm, q):
+    """Σ over bodies below each joint of ((r_com − r_joint) × m g)·axis, negated: the holding torque."""
+    m, d = arm.model, arm.data
+    arm.set_q(q)
+    tau = np.zeros(arm.n)
+    for i, j in enumerate(arm.joint_ids):
+        for b in range(1, m.nbody):
+            p = b
+            while p > 0 and p != m.jnt_bodyid[j]:
+                p = m.body_parentid[p]
+            if p == m.jnt_bodyid[j]:
+                tau[i] -= np.cross(d.xipos[b] - d.xanchor[j], m.body_mass[b] * m.opt.gravity) @ d.xaxis[j]
+    return tau
+
+
+def vertical_planar() -> armik.Arm:
+    model = armik.models.build_planar().compile()
+    model.opt.gravity[:] = (0.0, -9.81, 0.0)  # gravity in the arm's plane: a vertical arm
+    return armik.Arm(model, name="planar_vertical")
+
+
+@pytest.mark.parametrize("which", ["vertical_planar", "human"])
+def test_static_torque_is_gravity(which, human):
+    arm = vertical_planar() if which == "vertical_planar" else human
+    rng = np.random.default_rng(2)
+    postures = np.vstack([arm.q_home, arm.random_q(rng, 5)])
+    idd = inverse_dynamics(arm, postures)
+    for k, q in enumerate(postures):
+        expected = gravity_from_masses(arm, q)
+        assert np.abs(expected).max() > 0.1  # a real load
+        np.testing.assert_allclose(idd.total[k], expected, atol=1e-6)
+        np.testing.assert_allclose(idd.gravity[k], expected, atol=1e-6)
+    np.testing.assert_allclose(idd.dynamic, 0.0, atol=1e-12)
+
+
+def test_planar_arm_gravity_does_no_work(planar):
+    rng = np.random.default_rng(3)
+    idd = inverse_dynamics(planar, planar.random_q(rng, 5))
+    np.testing.assert_allclose(idd.gravity, 0.0, atol=1e-12)
+
+
+def test_inverse_dynamics_of_a_movement_drives_forward_dynamics(human):
+    """The torque split: applying total reproduces q̈ in forward dynamics; dynamic = total − gravity."""
+    rng = np.random.default_rng(4)
+    q = human.q_home + rng.uniform(-0.3, 0.3, (4, human.n))
+    v, a = rng.uniform(-1, 1, (4, human.n)), rng.uniform(-5, 5, (4, human.n))
+    idd = inverse_dynamics(human, q, v, a)
+    np.testing.assert_allclose(idd.total, idd.gravity + idd.dynamic, atol=1e-12)
+    data = mujoco.MjData(human.model)
+    for k in range(4):
+        data.qpos[:], data.qvel[:] = q[k], v[k]
+        data.qfrc_applied[:] = idd.total[k]
+        mujoco.mj_forward(human.model, data)
+        np.testing.assert_allclose(data.qacc, a[k], atol=1e-8)
+
+
+# --- 5. out of reach ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("which, direction", [("planar", (1, 1, 0)), ("planar", (0, 1, 0)),
+                                              ("human", (1, -0.3, 0.2)), ("human", (1, 0, 0))])
+def test_out_of_reach(which, direction, planar, human):
+    arm = planar if which == "planar" else human
+    u = np.array(direction, float) / np.linalg.norm(direction)
+    target = arm.base + 1.3 * arm.max_reach * u
+    r = simulate_reach(arm, target[: arm.task_dims], duration=1.0)
+    assert r.status is Status.UNREACHABLE
+    assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.qvel)) and np.all(np.isfinite(r.torque))
+    assert np.all(r.q >= arm.lower - np.radians(1)) and np.all(r.q <= arm.upper + np.radians(1))
+    hand = r.endpoint[-1]
+    assert np.linalg.norm(hand - arm.base) > 0.99 * arm.max_reach  # stretched ...
+    assert np.linalg.norm(hand - r.reach_point) < 2e-3  # ... at the planned closest point ...
+    assert r.final_distance == pytest.approx(0.3 * arm.max_reach, abs=0.01 * arm.max_reach)  # ... toward the target
+    assert np.all(r.peak_torque <= r.torque_high + 1e-9)
+
+
+# --- 6. bad input ------------------------------------------------------------------------
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    def fail(*a, **k):
+        raise AssertionError("simulated despite bad input")
+    for name in ("solve", "joint_trajectory", "track"):
+        monkeypatch.setattr(sim, name, fail)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"duration": 0.0}, "duration"),
+    ({"duration": -1.0}, "duration"),
+    ({"duration": float("nan")}, "duration"),
+    ({"duration": 1.0, "dt": 0.003}, "divide"),
+    ({"duration": 1.0, "dt": 0.25}, "control steps"),
+    ({"dt": -0.002}, "dt"),
+    ({"hold": 0.0031}, "hold"),
+    ({"hold": -1.0}, "hold"),
+    ({"controller": "lqr"}, "computed_torque, pd, off"),
+    ({"method": "nope"}, "dls"),
+    ({"velocity_method": "mink"}, "velocity_method"),
+    ({"target": (np.nan, 0.5)}, "finite"),
+    ({"target": (np.inf, 0.5)}, "finite"),
+    ({"target": (0.5, 0.5, 0.5, 0.5)}, "target"),
+    ({"damping": -1.0}, "damping"),
+    ({"settle_tol": 0.0}, "settle_tol"),
+    ({"q0": [0.0, 3.0, 0.0]}, "q0"),
+    ({"target": None}, "target"),
+    ({"path": np.zeros((50, 2))}, "start"),
+    ({"path": lambda t: (0.0,)}, "coordinates"),
+])
+def test_bad_input(planar, no_simulation, kwargs, message):
+    args = {"target": (0.5, 0.5), **kwargs}
+    with pytest.raises(ArmikError, match=message):
+        simulate_reach(planar, **args)
+
+
+def test_needs_torque_motors():
+    spec = armik.models.build_planar()
+    spec.delete(spec.actuator("wrist"))
+    arm = armik.Arm(spec.compile(), name="no_wrist_motor")
+    with pytest.raises(ArmikError, match="wrist"):
+        simulate_reach(arm, (0.5, 0.5))
+
+
+def test_motor_limits(planar):
+    m = Motors(planar, planar.model)
+    np.testing.assert_allclose(m.limit_high, [80, 60, 20])
+    np.testing.assert_allclose(m.limit_low, [-80, -60, -20])
+    data = mujoco.MjData(planar.model)
+    np.testing.assert_allclose(m.apply(data, np.array([500.0, -500.0, 1.0])), [80, -60, 1])
+    np.testing.assert_allclose(data.ctrl, [80, -60, 1])
+
+
+def test_pd_default_gains_scale_with_inertia(human):
+    law = JointPD(gravity_compensation=False).bind(human, human.model, human.q_home)
+    data = mujoco.MjData(human.model)
+    e = np.full(human.n, 0.01)
+    tau = law(data, human.q_home, np.zeros(human.n), human.q_home + e, np.zeros(human.n), np.zeros(human.n))
+    inertia = armik.control.joint_inertia(human, human.model, human.q_home)
+    np.testing.assert_allclose(tau, 20.0**2 * inertia * e)
+
+
+def test_ik_at_every_step_reaches_the_path(planar, human, monkeypatch):
+    """Every desired posture puts the hand on the planned path (within the per-step tol); skipping
+    the solves whose warm start already converged changes nothing."""
+    for arm, move in ((planar, PLANAR_MOVES[2]), (human, HUMAN_MOVES[1])):
+        target = home_hand(arm) + move
+        r = simulate_reach(arm, target, duration=0.8, hold=0.0)
+        fk = np.array([arm.forward(q) for q in r.q_desired])
+        assert np.linalg.norm(fk - r.endpoint_desired, axis=1).max() <= sim.STEP_IK_DEFAULTS["tol"]
+        assert np.all(r.q_desired >= arm.lower) and np.all(r.q_desired <= arm.upper)
+        monkeypatch.setattr(sim, "_SKIP_CONVERGED_SOLVES", False)
+        r_all = simulate_reach(arm, target, duration=0.8, hold=0.0)
+        monkeypatch.setattr(sim, "_SKIP_CONVERGED_SOLVES", True)
+        np.testing.assert_array_equal(r.q_desired, r_all.q_desired)
+        np.testing.assert_array_equal(r.q, r_all.q)
