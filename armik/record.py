@@ -82,6 +82,7 @@ class _Run:
     kind: str                       # "ik" or "sim"
     method: str
     status: str
+    summary: str                    # "5 iterations" or "1151 steps, 2.3 s", for the status entry
     arm: Arm
     joint_names: tuple[str, ...]
     ticks: np.ndarray               # the run's timeline: sequence ints (IK) or timedelta64[ns] (sim)
@@ -163,23 +164,47 @@ def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int,
                timeout: float = 180.0, env: Mapping[str, str] | None = None) -> Path:
     """Open a recording in the real Rerun viewer, headless, and save a screenshot (PNG) to `out`.
 
-    size: the window in logical points (the PNG may have 2x as many pixels). The viewer needs a
-    Vulkan driver (on Debian: `mesa-vulkan-drivers`, CPU rendering via llvmpipe). Raises
-    `ArmikError` when the viewer fails or writes no screenshot within `timeout` seconds.
+    size: the window in logical points (the PNG has pixels_per_point times as many, 2 headless).
+    The file is streamed to the viewer on its standard input (`rerun -`), which loads all of it
+    into memory before the screenshot is taken; a file named on the command line goes through the
+    viewer's catalog, which fetches chunks on demand, and a screenshot can then catch a view half
+    drawn. The viewer needs a Vulkan driver (Debian: `mesa-vulkan-drivers`, CPU rendering by
+    llvmpipe) and listens on 127.0.0.1 only. Raises `ArmikError` when it fails or writes no
+    screenshot within `timeout` seconds.
     """
-    out = Path(out)
+    src, out = Path(path), Path(out)
+    if not src.is_file():
+        raise ArmikError(f"no recording at {src}")
     out.unlink(missing_ok=True)
     cmd = _rerun_cmd("--headless", "--new", "--bind", "127.0.0.1", "--hide-welcome-screen",
-                     "--window-size", f"{size[0]}x{size[1]}", "--screenshot-to", str(out), str(path))
+                     "--window-size", f"{size[0]}x{size[1]}", "--screenshot-to", str(out.resolve()), "-")
     try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                              env=None if env is None else dict(env))
+        with src.open("rb") as stdin:
+            done = subprocess.run(cmd, stdin=stdin, capture_output=True, text=True, timeout=timeout,
+                                  env=None if env is None else dict(env))
     except subprocess.TimeoutExpired:
         raise ArmikError(f"the Rerun viewer took more than {timeout:g} s to take a screenshot") from None
     if done.returncode != 0 or not out.is_file():
         tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-5:])
         raise ArmikError(f"the Rerun viewer failed (exit code {done.returncode}) and wrote no screenshot: {tail}")
     return out
+
+
+def isolated_viewer_env(directory: str | os.PathLike) -> dict[str, str]:
+    """Environment for running the viewer with its settings under `directory` and analytics off.
+
+    The Rerun CLI keeps its analytics settings in the user's config directory: this points the
+    XDG directories into `directory` and runs `rerun analytics disable` there, so that tests and
+    CI neither send usage data nor touch the user's own settings.
+    """
+    root = Path(directory)
+    env = dict(os.environ)
+    for var, sub in (("XDG_CONFIG_HOME", "config"), ("XDG_DATA_HOME", "data"), ("XDG_CACHE_HOME", "cache"),
+                     ("XDG_RUNTIME_DIR", "runtime")):
+        (root / sub).mkdir(parents=True, exist_ok=True, mode=0o700)
+        env[var] = str(root / sub)
+    subprocess.run(_rerun_cmd("analytics", "disable"), env=env, capture_output=True, check=True, timeout=60)
+    return env
 
 
 # --- checking the runs ---------------------------------------------------------------------
@@ -269,12 +294,12 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
     if steps == 0:
         what = "an empty history" if kind == "ik" else "no simulation steps"
         raise ArmikError(f"run {i} ({label}) has {what}: nothing to record")
-    n = arm.n
-    q = _array(src, "q", i, (steps, n))
     names = tuple(getattr(run, "joint_names", ()) or arm.joint_names)
     if names != arm.joint_names:
         raise ArmikError(f"run {i} ({label}) moves joints {list(names)} but the arm has {list(arm.joint_names)}: "
                          "pass the arm it comes from as arm=")
+    n = arm.n
+    q = _array(src, "q", i, (steps, n))
     distance = _array(src, "distance", i, (steps,))
     endpoint = _array(src, "endpoint", i, (steps, 3))
     target = arm.check_target(np.asarray(run.target, dtype=float)) if np.size(run.target) == 2 else \
@@ -282,6 +307,7 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
     extra: dict[str, np.ndarray] = {}
     if kind == "ik":
         ticks = np.arange(steps, dtype=np.int64)
+        summary = f"{getattr(run, 'iterations', steps - 1)} iterations"
         for key in ("sigma_min", "manipulability"):
             if getattr(src, key, None) is not None:
                 extra[key] = _array(src, key, i, (steps,))
@@ -291,13 +317,14 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
             raise ArmikError(f"run {i} ({label}): time must be finite")
         ns = np.round(t * 1e9).astype(np.int64)  # the viewer's durations are integer nanoseconds
         ticks = ns.astype("timedelta64[ns]")
+        summary = f"{steps} steps, {t[-1]:.3g} s"
         if getattr(run, "torque", None) is not None:
             extra["torque"] = _array(run, "torque", i, (steps, n))
         if getattr(run, "endpoint_desired", None) is not None:
             extra["endpoint_desired"] = _array(run, "endpoint_desired", i, (steps, 3))
     status = getattr(run, "status", "")
     return _Run(label=label, kind=kind, method=str(getattr(run, "method", "")),
-                status=str(getattr(status, "value", status)), arm=arm, joint_names=names, ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra)
+                status=str(getattr(status, "value", status)), summary=summary, arm=arm, joint_names=names, ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra)
 
 
 def _check_writable(path: Path) -> Path:
@@ -403,9 +430,7 @@ def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: 
         rec.log(f"{lb}/endpoint/desired", rr.LineStrips3D([run.extra["endpoint_desired"]], radii=0.002 * scale,
                                                           colors=[_shade(tuple(run_color), 2)]), static=True)
     _send_arm(rec, run, f"{lb}/arm")
-    steps = len(run.distance)
-    what = f"{steps - 1} iterations" if run.kind == "ik" else f"{steps} steps"
-    text = f"{lb}: {run.status or 'done'} ({run.method}, {what}, final distance {run.distance[-1]:.3g} m)"
+    text = f"{lb}: {run.status or 'done'} ({run.method}, {run.summary}, final distance {run.distance[-1]:.3g} m)"
     level = "INFO" if run.status in ("converged", "reached", "") else "WARN"
     rec.send_columns(f"{lb}/status", indexes=[run.index(-1)], columns=rr.TextLog.columns(text=[text], level=[level]))
 
