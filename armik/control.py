@@ -1,9 +1,9 @@
 """Joint controllers: desired joint state (q_d, q̇_d, q̈_d) -> joint torques (N·m) for torque motors.
 
-A controller is bound once to an arm and its MuJoCo model (`bind`), which returns a control law
-`law(data, q, qvel, q_d, qvel_d, qacc_d) -> τ` (n,) N·m, evaluated after `mj_step1` has computed
-the position- and velocity-dependent quantities (mass matrix, `qfrc_bias`, `qfrc_passive`) at
-the current state. Joint angles in rad, velocities rad/s, accelerations rad/s².
+A controller is bound once to an arm, its MuJoCo model and the `MjData` the physics runs on
+(`bind`), which returns a control law `law(q, qvel, q_d, qvel_d, qacc_d) -> τ` (n,) N·m,
+evaluated after `mj_step1` has computed the position- and velocity-dependent quantities (mass
+matrix, `qfrc_bias`, `qfrc_passive`) at the current state in that data. Joint angles in rad, velocities rad/s, accelerations rad/s².
 
 - `ComputedTorque` (default): inverse dynamics of the commanded acceleration
       a = q̈_d + Kp (q_d − q) + Kd (q̇_d − q̇)
@@ -33,7 +33,7 @@ import numpy as np
 from armik.arm import Arm
 from armik.errors import ArmikError
 
-Law = Callable[[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+Law = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 class Motors:
@@ -78,7 +78,7 @@ class Motors:
 
     def apply(self, data: mujoco.MjData, tau: np.ndarray) -> np.ndarray:
         """Write the clipped torque into `data.ctrl`; returns the joint torque applied (N·m)."""
-        tau = np.clip(tau, self.limit_low, self.limit_high)
+        tau = np.minimum(np.maximum(tau, self.limit_low), self.limit_high)  # np.clip, cheaper
         data.ctrl[self._slice] = tau / self.scale
         return tau
 
@@ -104,7 +104,7 @@ def implicit_damping(model: mujoco.MjModel) -> np.ndarray:
     return opt.timestep * model.dof_damping.copy()
 
 
-def gravity_torque_law(model: mujoco.MjModel, dof: np.ndarray) -> Callable[[mujoco.MjData], np.ndarray]:
+def gravity_torque_law(model: mujoco.MjModel, data: mujoco.MjData, dof: np.ndarray) -> Callable[[], np.ndarray]:
     """g(q): the joint torques (N·m) that hold the current posture against gravity.
 
     τ_g = −(Σ_b m_b J_b)ᵀ g_vec = −M_total J_comᵀ g_vec, with J_com the Jacobian of the centre of
@@ -112,11 +112,11 @@ def gravity_torque_law(model: mujoco.MjModel, dof: np.ndarray) -> Callable[[mujo
     `mj_step1`).
     """
     jac = np.zeros((3, model.nv))
-    mass = float(model.body_subtreemass[0])
+    weight = -float(model.body_subtreemass[0]) * model.opt.gravity  # −M_total g_vec (N)
 
-    def g(data: mujoco.MjData) -> np.ndarray:
+    def g() -> np.ndarray:
         mujoco.mj_jacSubtreeCom(model, data, jac, 0)
-        return -mass * (model.opt.gravity @ jac[:, dof])
+        return weight @ jac[:, dof]
 
     return g
 
@@ -133,16 +133,22 @@ class ComputedTorque:
     kd: float | Sequence[float] = 60.0
     name: str = "computed_torque"
 
-    def bind(self, arm: Arm, model: mujoco.MjModel, q0: np.ndarray) -> Law:
+    def bind(self, arm: Arm, model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> Law:
         kp, kd = _gains("kp", self.kp, arm.n), _gains("kd", self.kd, arm.n)
-        dof = arm.dof_adr
+        dof = _as_slice(arm.dof_adr)
         hB = implicit_damping(model)
-        a_full, Ma = np.zeros(model.nv), np.zeros(model.nv)
+        a_full, f = np.zeros(model.nv), np.zeros(model.nv)
+        hB_arm = hB[dof]
+        bias, passive = data.qfrc_bias, data.qfrc_passive  # views, updated by mj_step1
+        mulM, add, sub = mujoco.mj_mulM, np.add, np.subtract
 
-        def law(data, q, qvel, q_d, qvel_d, qacc_d):
-            a_full[dof] = qacc_d + kp * (q_d - q) + kd * (qvel_d - qvel)
-            mujoco.mj_mulM(model, data, Ma, a_full)
-            return (Ma + hB * a_full + data.qfrc_bias - data.qfrc_passive)[dof]
+        def law(q, qvel, q_d, qvel_d, qacc_d):
+            a = qacc_d + kp * (q_d - q) + kd * (qvel_d - qvel)
+            a_full[dof] = a
+            mulM(model, data, f, a_full)  # f = M a
+            add(f, bias, out=f)
+            sub(f, passive, out=f)
+            return f[dof] + hB_arm * a
 
         return law
 
@@ -163,17 +169,17 @@ class JointPD:
     gravity_compensation: bool = True
     name: str = "pd"
 
-    def bind(self, arm: Arm, model: mujoco.MjModel, q0: np.ndarray) -> Law:
+    def bind(self, arm: Arm, model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> Law:
         dof = arm.dof_adr
         if self.kp is None or self.kd is None:
             inertia = joint_inertia(arm, model, q0)
         kp = _gains("kp", self.kp, arm.n) if self.kp is not None else self.omega**2 * inertia
         kd = _gains("kd", self.kd, arm.n) if self.kd is not None else 2 * self.zeta * self.omega * inertia
-        gravity = gravity_torque_law(model, dof) if self.gravity_compensation else None
+        gravity = gravity_torque_law(model, data, dof) if self.gravity_compensation else None
 
-        def law(data, q, qvel, q_d, qvel_d, qacc_d):
+        def law(q, qvel, q_d, qvel_d, qacc_d):
             tau = kp * (q_d - q) + kd * (qvel_d - qvel)
-            return tau + gravity(data) if gravity is not None else tau
+            return tau + gravity() if gravity is not None else tau
 
         return law
 
@@ -184,9 +190,9 @@ class NoControl:
 
     name: str = "off"
 
-    def bind(self, arm: Arm, model: mujoco.MjModel, q0: np.ndarray) -> Law:
+    def bind(self, arm: Arm, model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> Law:
         zero = np.zeros(arm.n)
-        return lambda data, q, qvel, q_d, qvel_d, qacc_d: zero
+        return lambda q, qvel, q_d, qvel_d, qacc_d: zero
 
 
 Controller = ComputedTorque | JointPD | NoControl

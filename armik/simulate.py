@@ -270,14 +270,15 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
         model.opt.timestep = dt
     motors = control.Motors(arm, model)
     q0 = trajectory.q[0] if q0 is None else np.asarray(q0, dtype=float)
-    law = ctrl.bind(arm, model, q0)
     data = mujoco.MjData(model)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
     if key >= 0:
         data.qpos[:] = model.key_qpos[key]  # joints outside the arm start at the home key
     data.qpos[arm.qpos_adr] = q0
     data.qvel[:] = 0.0
-    qa, da, site = _index(arm.qpos_adr), _index(arm.dof_adr), arm.site_id
+    law = ctrl.bind(arm, model, data, q0)
+    qa, da = _index(arm.qpos_adr), _index(arm.dof_adr)
+    hand = data.site_xpos[arm.site_id]  # a view: mj_step1 updates it
     N = len(trajectory.time)
     Q, V = np.empty((N, arm.n)), np.empty((N, arm.n))
     E, T = np.empty((N, 3)), np.empty((N, arm.n))
@@ -287,8 +288,8 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
         step1(model, data)
         Q[k] = data.qpos[qa]
         V[k] = data.qvel[da]
-        E[k] = data.site_xpos[site]
-        T[k] = apply(data, law(data, Q[k], V[k], qd[k], vd[k], ad[k]))
+        E[k] = hand
+        T[k] = apply(data, law(Q[k], V[k], qd[k], vd[k], ad[k]))
         if k < N - 1:
             step2(model, data)
     bad = [w for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,

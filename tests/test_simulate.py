@@ -187,14 +187,14 @@ def test_computed_torque_gives_the_commanded_acceleration(human):
     rng = np.random.default_rng(1)
     model, data = human.model, mujoco.MjData(human.model)
     ct = ComputedTorque()
-    law = ct.bind(human, model, human.q_home)
+    law = ct.bind(human, model, data, human.q_home)
     for _ in range(5):
         q = human.q_home + rng.uniform(-0.2, 0.2, human.n)
         v = rng.uniform(-0.5, 0.5, human.n)
         q_d, v_d, a_d = q + rng.uniform(-0.01, 0.01, human.n), v + rng.uniform(-0.1, 0.1, human.n), rng.uniform(-3, 3, human.n)
         data.qpos[:], data.qvel[:] = q, v
         mujoco.mj_step1(model, data)
-        tau = law(data, q, v, q_d, v_d, a_d)
+        tau = law(q, v, q_d, v_d, a_d)
         data.ctrl[:] = tau
         mujoco.mj_step2(model, data)
         a = a_d + ct.kp * (q_d - q) + ct.kd * (v_d - v)
@@ -334,10 +334,10 @@ def test_motor_limits(planar):
 
 
 def test_pd_default_gains_scale_with_inertia(human):
-    law = JointPD(gravity_compensation=False).bind(human, human.model, human.q_home)
     data = mujoco.MjData(human.model)
+    law = JointPD(gravity_compensation=False).bind(human, human.model, data, human.q_home)
     e = np.full(human.n, 0.01)
-    tau = law(data, human.q_home, np.zeros(human.n), human.q_home + e, np.zeros(human.n), np.zeros(human.n))
+    tau = law(human.q_home, np.zeros(human.n), human.q_home + e, np.zeros(human.n), np.zeros(human.n))
     inertia = armik.control.joint_inertia(human, human.model, human.q_home)
     np.testing.assert_allclose(tau, 20.0**2 * inertia * e)
 
