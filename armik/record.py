@@ -59,12 +59,12 @@ APP_ID = "armik"
 # trail) get RUN_COLORS. Saturated colours that the viewer's own dark-grey UI does not use.
 JOINT_COLORS: tuple[tuple[int, int, int], ...] = (
     (230, 57, 70), (42, 185, 120), (70, 120, 245), (250, 160, 40), (160, 90, 230), (0, 200, 220),
-    (240, 90, 180), (180, 200, 40), (150, 110, 80), (255, 255, 255),
+    (240, 90, 180), (180, 200, 40), (150, 110, 80), (200, 200, 200),
 )
 RUN_COLORS: tuple[tuple[int, int, int], ...] = (
     (255, 220, 50), (0, 190, 250), (255, 110, 200), (120, 230, 90), (255, 140, 70), (200, 160, 255),
 )
-TARGET_COLOR = (255, 60, 60)
+TARGET_COLOR = (255, 80, 0)
 
 _LABEL_OK = re.compile(r"[A-Za-z0-9_.\-]+")
 _RESERVED = {"target"}
