@@ -356,3 +356,11 @@ def test_ik_at_every_step_reaches_the_path(planar, human, monkeypatch):
         monkeypatch.setattr(sim, "_SKIP_CONVERGED_SOLVES", True)
         np.testing.assert_array_equal(r.q_desired, r_all.q_desired)
         np.testing.assert_array_equal(r.q, r_all.q)
+
+
+def test_applied_torque_is_the_inverse_dynamics_of_the_plan(human):
+    """Computed torque tracking well applies what the planned movement needs: mostly gravity."""
+    r = simulate_reach(human, home_hand(human) + HUMAN_MOVES[0], duration=0.8)
+    idd = inverse_dynamics(human, r.q_desired, r.qvel_desired, r.qacc_desired)
+    assert np.abs(r.torque - idd.total).max() < 0.05
+    assert np.abs(idd.gravity).max() > 5 * np.abs(idd.dynamic).max()  # a slow reach: gravity dominates
