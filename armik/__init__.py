@@ -1,20 +1,50 @@
 """armik: human reaching in MuJoCo with readable Jacobian inverse kinematics.
 
-    >>> import armik
-    >>> arm = armik.Arm.load("planar")                      # 1.75 m, 75 kg adult, 3 joints
-    >>> r = armik.solve(arm, (0.5, 0.5), q0=np.radians([10, 20, 30]), method="dls")
-    >>> r.status, r.error, np.degrees(r.q)
+    import numpy as np, armik
+    arm = armik.Arm.load("planar")                          # 1.75 m, 75 kg adult, 3 joints
+    r = armik.solve(arm, (0.5, 0.5), q0=np.radians([10, 20, 30]), method="dls")
+    r.status, r.error, np.degrees(r.q)
+    sim = armik.simulate_reach(armik.Arm.load("human"), target=(0.45, -0.35, 1.55))
+    armik.record([r], "reach.rrd")                          # open with: armik view reach.rrd
 
-Angles are radians in the API (degrees where people read them: the command line, recordings).
+Angles are radians in the API (degrees where people read them: the command line, recordings,
+plots). Lengths are metres, torques N·m, times seconds.
 """
+
+from importlib import import_module
+from typing import Any
 
 from armik.arm import Arm
 from armik.errors import ArmikError
 from armik.inverses import METHOD_INFO
 from armik.solve import DEFAULT_MAX_ITER, METHODS, History, IKResult, Status, solve, velocity_ik
 
+# Loaded on first use: they pull in Rerun, the physics loop, mink or a process pool.
+_LAZY = {
+    "record": "armik.record",
+    "view": "armik.record",
+    "simulate_reach": "armik.simulate",
+    "inverse_dynamics": "armik.simulate",
+    "SimResult": "armik.simulate",
+    "plan_path": "armik.path",
+    "HandPath": "armik.path",
+    "solve_many": "armik.batch",
+}
+
 __all__ = [
     "Arm", "ArmikError", "METHOD_INFO", "METHODS", "DEFAULT_MAX_ITER", "History", "IKResult", "Status",
-    "solve", "velocity_ik",
+    "solve", "velocity_ik", *_LAZY,
 ]
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'armik' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -2,7 +2,11 @@
 
     armik                      # = armik reach: the lecture's 2D example on the planar arm
     armik reach --target 0.3 0.4 --method sdls
+    armik reach --arm human --simulate
+    armik compare --n 100
+    armik bench --quick
     armik models
+    armik view reach.rrd
 
 Exit codes: 0 success (a reach that converged), 1 a solve that ended with another status,
 2 a usage error (one line on stderr, no traceback; --verbose shows the details).
@@ -11,9 +15,11 @@ Exit codes: 0 success (a reach that converged), 1 a solve that ended with anothe
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -24,6 +30,7 @@ from armik.solve import METHODS, IKResult, solve
 # The lecture's 2D example (Laczkó & Tibold): start shoulder 10°, elbow 20°, wrist 30°; reach (0.5, 0.5) m.
 LECTURE_Q0_DEG = (10.0, 20.0, 30.0)
 LECTURE_TARGET = (0.5, 0.5)
+HUMAN_TARGET_DIRECTION = (0.8, 0.0, 0.1)  # × max_reach from the shoulder: forward (x) and up (z)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,20 +71,62 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"IK method: {', '.join(METHODS)} (default: dls)")
     r.add_argument("--tol", type=_floats, default=1e-4, help="tolerance in metres (default: 1e-4)")
     r.add_argument("--max-iter", type=int, default=None, help="step budget (default: 500)")
-    r.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS, help="show details on errors")
+    r.add_argument("--secondary", choices=("posture", "limits", "manipulability"), default=None,
+                   help="null-space objective for a redundant arm: posture, limits or manipulability")
+    r.add_argument("--simulate", action="store_true",
+                   help="simulate the reach in physics (minimum-jerk hand path, IK at every step, computed torque)")
+    r.add_argument("--duration", type=_floats, default=1.0, help="movement time of a simulated reach, s (default: 1)")
+    r.add_argument("--controller", choices=("computed_torque", "pd"), default="computed_torque",
+                   help="controller of a simulated reach (default: computed_torque)")
+    r.add_argument("--out", default="reach.rrd", help="Rerun recording to write (default: reach.rrd)")
+    r.add_argument("--no-record", action="store_true", help="do not write a recording")
+    r.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer")
+    r.add_argument("--plot", default=None, metavar="PNG",
+                   help="also save a figure of the joint angles and the distance (needs armik[plot])")
     r.set_defaults(func=cmd_reach)
 
     m = sub.add_parser("models", help="list the bundled arms: joints, ranges (degrees), segment lengths, reach")
-    m.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS, help="show details on errors")
     m.set_defaults(func=cmd_models)
+
+    v = sub.add_parser("view", help="open a recording (.rrd) in the Rerun viewer")
+    v.add_argument("file", help="the .rrd file")
+    v.set_defaults(func=cmd_view)
+
+    c = sub.add_parser("compare", help="armik's methods against mink on seeded task suites (table, CSV, JSON)",
+                       description="Run every armik method and mink on the same seeded task suites and print a "
+                                   "table, one row per (arm, suite, method); writes CSV and JSON.")
+    from armik.compare import add_arguments as add_compare_arguments
+
+    add_compare_arguments(c)
+    c.add_argument("--plot", default=None, metavar="PNG", help="also save a figure of success rate and solve time")
+    c.set_defaults(func=cmd_compare)
+
+    b = sub.add_parser("bench", help="speed: per-iteration cost against MuJoCo's floor, against mink, simulation, "
+                                     "recording, solve_many")
+    _add_bench_arguments(b)
+    b.set_defaults(func=cmd_bench)
+
+    for sp in (r, m, v, c, b):
+        sp.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS, help="show details on errors")
     return p
 
 
+def _add_bench_arguments(b: argparse.ArgumentParser) -> None:
+    try:
+        from armik import bench
+    except ImportError:
+        b.set_defaults(bench_missing=True)
+        return
+    bench.add_arguments(b)
+
+
 def default_target(arm: Arm) -> np.ndarray:
-    """The default reach target: the lecture's (0.5, 0.5) for a planar arm within reach of it, else a
-    point 60 % of the reach in front of the home posture's endpoint direction."""
+    """The default reach target: the lecture's (0.5, 0.5) for a planar arm within reach of it; for
+    the human arm a point ahead of the shoulder; else 60 % of the reach toward the home endpoint."""
     if arm.task_dims == 2 and np.hypot(*np.subtract(LECTURE_TARGET, arm.base[:2])) < arm.max_reach:
         return np.array(LECTURE_TARGET, dtype=float)
+    if arm.name == "human":  # straight ahead of the shoulder, a little above it: 0.8 of the reach
+        return arm.base + arm.max_reach * np.array(HUMAN_TARGET_DIRECTION)
     home = arm.forward(arm.q_home)
     d = home - arm.base
     d = d / (np.linalg.norm(d) or 1.0)
@@ -108,14 +157,105 @@ def summary(result: IKResult) -> str:
     return "\n".join(lines)
 
 
+def sim_summary(sim) -> str:
+    """A short table of a simulated reach."""
+    lines = [f"status        {sim.status.value}",
+             f"method        {sim.method} ({sim.controller} control)",
+             f"duration      {sim.duration:g} s + {sim.hold:g} s hold, dt {sim.dt * 1e3:g} ms",
+             f"distance      {sim.final_distance:.3g} m at the end",
+             f"peak speed    {sim.peak_speed:.3f} m/s (mean {sim.mean_speed:.3f} m/s, ratio "
+             f"{sim.peak_speed / max(sim.mean_speed, 1e-12):.2f})",
+             f"path error    {sim.path_deviation * 1e3:.2f} mm largest deviation from the straight line",
+             "joint          start (deg)   end (deg)   peak torque (N·m)"]
+    width = max(len(n) for n in sim.joint_names)
+    for j, name in enumerate(sim.joint_names):
+        lines.append(f"  {name:<{width}}  {np.degrees(sim.q[0, j]):10.2f}  {np.degrees(sim.q[-1, j]):10.2f}"
+                     f"  {sim.peak_torque[j]:10.2f}")
+    return "\n".join(lines)
+
+
+def _check_output(path: str, what: str) -> Path:
+    """Fail before the work if `path` cannot be written (its directory must exist and be writable)."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ArmikError(f"{what} {p} is a directory; give a file name")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise ArmikError(f"cannot write {what} {p}: {parent} is not a writable directory")
+    return p
+
+
 def cmd_reach(args: argparse.Namespace) -> int:
     arm = Arm.load(args.arm, site=args.site) if args.arm not in ("planar", "human") else Arm.load(args.arm)
     target = np.array(args.target) if args.target else default_target(arm)
     q0 = np.radians(args.q0) if args.q0 else default_q0(arm)
+    out = None if args.no_record else _check_output(args.out, "the recording")
+    if args.plot:
+        from armik.plot import _check_out, _pyplot
+
+        _check_out(args.plot)
+        _pyplot()  # a missing matplotlib is a usage error before the work, not after
     kw = {} if args.max_iter is None else {"max_iter": args.max_iter}
-    result = solve(arm, target, q0=q0, method=args.method, tol=args.tol, **kw)
-    print(summary(result))
-    return 0 if result.converged else 1
+    if args.simulate:
+        from armik.simulate import simulate_reach
+
+        run = simulate_reach(arm, target, duration=args.duration, q0=q0, method=args.method,
+                             controller=args.controller, **({"secondary": args.secondary} if args.secondary else {}))
+        print(sim_summary(run))
+        ok = run.status.value == "converged"
+    else:
+        run = solve(arm, target, q0=q0, method=args.method, tol=args.tol, secondary=args.secondary, **kw)
+        print(summary(run))
+        ok = run.converged
+    if out is not None or args.spawn:
+        from armik.record import record
+
+        written = record([run], out, arm=arm, spawn=args.spawn)
+        print(f"\nrecording   {written}  (open it with: armik view {written})")
+    if args.plot:
+        from armik.plot import plot_runs
+
+        print(f"plot        {plot_runs([run], args.plot)}")
+    return 0 if ok else 1
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from armik.record import view
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise ArmikError(f"no recording at {path}")
+    view(path, wait=True)
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    import armik.compare as compare
+
+    _check_output(args.out, "the table")
+    if args.plot:
+        from armik.plot import _check_out, _pyplot
+
+        _check_out(args.plot)
+        _pyplot()
+    rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
+                           out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
+                           record=args.record)
+    print(compare.format_table(rows))
+    print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}" + (f" and {args.record}" if args.record else ""))
+    if args.plot:
+        from armik.plot import plot_comparison
+
+        print(f"plot: {plot_comparison(rows, args.plot)}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    if getattr(args, "bench_missing", False):
+        raise ArmikError("this armik has no benchmark module yet")
+    from armik import bench
+
+    return bench.run_from_args(args)
 
 
 def cmd_models(args: argparse.Namespace) -> int:
@@ -169,8 +309,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         sys.stderr.write(f"armik: error: {exc}\n")
         return 2
+    except BrokenPipeError:  # e.g. `armik models | head`
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
-        sys.stderr.write("armik: interrupted\n")
+        sys.stderr.write("armik: interrupted (finished results, if any, were kept as reported above)\n")
         return 130
 
 

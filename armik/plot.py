@@ -1,0 +1,129 @@
+"""Figures like the lecture's: joint angles and distance to the target over iterations or time.
+
+matplotlib is an optional extra: `pip install "armik[plot]"`. Without it these functions raise
+ArmikError saying so (the command line prints that as one line).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from armik.errors import ArmikError
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")  # files only: no display needed
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise ArmikError('plotting needs matplotlib: pip install "armik[plot]" (or pip install matplotlib)') from None
+    return plt
+
+
+def _check_out(path: str | os.PathLike) -> Path:
+    path = Path(path)
+    if path.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg", ".jpeg"):
+        raise ArmikError(f"plot file must end in .png, .pdf, .svg or .jpg, got {path.name!r}")
+    if not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
+        raise ArmikError(f"cannot write the plot: {path.parent} is not a writable directory")
+    return path
+
+
+def _save(fig, path: Path) -> Path:
+    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    try:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def _traces(run: Any) -> tuple[np.ndarray, str, np.ndarray, np.ndarray, tuple[str, ...]]:
+    """(x, x label, angles in degrees (rows, n), distance (rows,), joint names) of an IK solve or a reach."""
+    if hasattr(run, "history"):
+        h = run.history
+        return np.arange(len(h.distance)), "iteration", np.degrees(h.q), h.distance, tuple(run.joint_names)
+    if hasattr(run, "time"):
+        return run.time, "time (s)", np.degrees(run.q), run.distance, tuple(run.joint_names)
+    raise ArmikError(f"cannot plot {type(run).__name__}: expected an IKResult or a SimResult")
+
+
+def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None = None, title: str | None = None) -> Path:
+    """Joint angles (degrees) and distance to the target (m) against iteration or time, one column per run.
+
+    `runs`: one IKResult/SimResult or a list. Writes `path` (.png/.pdf/.svg) and returns it.
+    """
+    runs = list(runs) if isinstance(runs, (list, tuple)) else [runs]
+    if not runs:
+        raise ArmikError("nothing to plot: the run list is empty")
+    path = _check_out(path)
+    plt = _pyplot()
+    labels = list(labels) if labels is not None else [getattr(r, "method", f"run {i}") for i, r in enumerate(runs)]
+    rows = 3 if any(hasattr(r, "torque") for r in runs) else 2  # simulated reaches add their torques
+    fig, axes = plt.subplots(rows, len(runs), figsize=(4.2 * len(runs) + 1, 3 * rows), squeeze=False, sharex="col")
+    for k, (run, label) in enumerate(zip(runs, labels)):
+        x, xlabel, deg, dist, names = _traces(run)
+        status = getattr(run, "status", "")
+        top, bottom = axes[0, k], axes[1, k]
+        for j, name in enumerate(names):
+            top.plot(x, deg[:, j], marker="." if len(x) < 60 else None, label=name)
+        top.set_title(f"{label}: {getattr(status, 'value', status)}")
+        top.set_ylabel("joint angle (deg)")
+        top.grid(alpha=0.3)
+        bottom.plot(x, dist, color="k", marker="." if len(x) < 60 else None)
+        bottom.set_yscale("log" if np.all(dist > 0) and dist.max() / max(dist.min(), 1e-300) > 100 else "linear")
+        bottom.set_ylabel("distance to target (m)")
+        bottom.grid(alpha=0.3)
+        if rows == 3:
+            if hasattr(run, "torque"):
+                for j, name in enumerate(names):
+                    axes[2, k].plot(x, run.torque[:, j], label=name)
+            axes[2, k].set_ylabel("joint torque (N·m)")
+            axes[2, k].grid(alpha=0.3)
+        axes[rows - 1, k].set_xlabel(xlabel)
+    axes[0, 0].legend(fontsize=8, loc="best")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    try:
+        return _save(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def plot_comparison(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> Path:
+    """Success rate and median solve time per method, one panel pair per (arm, suite), from compare's rows."""
+    if not rows:
+        raise ArmikError("nothing to plot: no comparison rows")
+    path = _check_out(path)
+    plt = _pyplot()
+    groups = list(dict.fromkeys((r["arm"], r["suite"]) for r in rows))
+    fig, axes = plt.subplots(2, len(groups), figsize=(3.6 * len(groups) + 1, 6), squeeze=False)
+    for k, (arm, suite) in enumerate(groups):
+        sel = [r for r in rows if r["arm"] == arm and r["suite"] == suite]
+        names = [r["method"] for r in sel]
+        colours = ["tab:orange" if n.startswith("mink") else "tab:blue" for n in names]
+        axes[0, k].bar(names, [float(r["success_rate"]) for r in sel], color=colours)
+        axes[0, k].set_ylim(0, 1.05)
+        axes[0, k].set_title(f"{arm} / {suite}")
+        axes[1, k].bar(names, [float(r["time_ms_median"]) for r in sel], color=colours)
+        axes[1, k].set_yscale("log")
+        for ax in axes[:, k]:
+            ax.tick_params(axis="x", rotation=60, labelsize=8)
+            ax.grid(alpha=0.3, axis="y")
+    axes[0, 0].set_ylabel("success rate")
+    axes[1, 0].set_ylabel("median solve time (ms)")
+    fig.tight_layout()
+    try:
+        return _save(fig, path)
+    finally:
+        plt.close(fig)
