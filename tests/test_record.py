@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import threading
 from pathlib import Path
 
@@ -16,9 +17,10 @@ from rerun.chunk import RrdReader
 
 import armik
 from armik import ArmikError
-from armik import record as rec_mod
 from armik.record import record
 from armik.simulate import simulate_reach
+
+rec_mod = sys.modules["armik.record"]  # the module (the package attribute `armik.record` may be the function)
 
 LECTURE_Q0 = np.radians([10.0, 20.0, 30.0])
 LECTURE_TARGET = (0.5, 0.5)
@@ -506,3 +508,10 @@ def test_spawn_opens_the_viewer_on_loopback(tmp_path, ik_runs, monkeypatch):
 def test_view_missing_file(tmp_path):
     with pytest.raises(ArmikError, match="no recording"):
         rec_mod.view(tmp_path / "nope.rrd")
+
+
+def test_armik_record_is_callable_after_importing_the_module(tmp_path, ik_runs):
+    import armik.record  # binds the package attribute to the module
+
+    path = armik.record(ik_runs[0], tmp_path / "m.rrd")
+    assert "/dls/distance" in entities(path)
