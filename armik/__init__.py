@@ -25,9 +25,13 @@ _LAZY = {
     "view": "armik.record",
     "simulate_reach": "armik.simulate",
     "inverse_dynamics": "armik.simulate",
+    "InverseDynamics": "armik.simulate",
     "SimResult": "armik.simulate",
     "plan_path": "armik.path",
     "HandPath": "armik.path",
+    "ComputedTorque": "armik.control",
+    "JointPD": "armik.control",
+    "CONTROLLERS": "armik.control",
     "solve_many": "armik.batch",
 }
 

@@ -76,8 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--simulate", action="store_true",
                    help="simulate the reach in physics (minimum-jerk hand path, IK at every step, computed torque)")
     r.add_argument("--duration", type=_floats, default=1.0, help="movement time of a simulated reach, s (default: 1)")
-    r.add_argument("--controller", choices=("computed_torque", "pd"), default="computed_torque",
-                   help="controller of a simulated reach (default: computed_torque)")
+    r.add_argument("--controller", choices=("computed_torque", "pd", "off"), default="computed_torque",
+                   help="controller of a simulated reach (default: computed_torque; off: the arm falls)")
+    r.add_argument("--hold", type=_floats, default=0.3, help="settling time recorded after a simulated reach, s "
+                                                            "(default: 0.3)")
+    r.add_argument("--dt", type=_floats, default=None, help="control and physics step of a simulated reach, s "
+                                                           "(default: the model's, 0.002)")
     r.add_argument("--out", default="reach.rrd", help="Rerun recording to write (default: reach.rrd)")
     r.add_argument("--no-record", action="store_true", help="do not write a recording")
     r.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer")
@@ -200,7 +204,8 @@ def cmd_reach(args: argparse.Namespace) -> int:
         from armik.simulate import simulate_reach
 
         run = simulate_reach(arm, target, duration=args.duration, q0=q0, method=args.method,
-                             controller=args.controller, **({"secondary": args.secondary} if args.secondary else {}))
+                             controller=args.controller, hold=args.hold, dt=args.dt,
+                             **({"secondary": args.secondary} if args.secondary else {}))
         print(sim_summary(run))
         ok = run.status.value == "converged"
     else:
