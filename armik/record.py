@@ -10,6 +10,7 @@ unique when repeated: `dls`, `dls_2`, ...):
     <label>/distance             endpoint-to-target distance (m)
     <label>/sigma_min            smallest singular value of the position Jacobian (m/rad), IK runs
     <label>/manipulability       product of its singular values, IK runs
+    <label>/orientation_error    site orientation error (rad), IK runs with an orientation target
     <label>/torque/<joint>       joint torque (N·m), simulated reaches
     <label>/arm/<body>           world pose of each MuJoCo body with geoms (Transform3D per step)
     <label>/arm/<body>/<geom>    its geoms in the body frame (static): capsules, spheres,
@@ -114,8 +115,8 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
     runs    one result or a list of them: `armik.IKResult` (has `history`) and simulated reaches
             (have `time`), in any mix; each gets a root entity named by its label.
     path    where to write the file. It is written to a temporary file in the same directory and
-            renamed into place, so that a failure leaves no partial file and never replaces an
-            existing one. None with spawn=True: a temporary file.
+            renamed into place, so that a failure leaves no partial file and an existing file at
+            `path` as it was. None with spawn=True: a temporary file.
     labels  one per run (letters, digits, `_ . -`; unique; not "target"); default: the method
             name, with `_2`, `_3`, ... appended when repeated.
     spawn   also open the file in the Rerun viewer (a separate process, listening on 127.0.0.1).
@@ -125,7 +126,7 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
     Raises `ArmikError` (nothing written) for an empty list, a run with no steps, labels of the
     wrong number or form, a missing/mismatched arm, or a path that cannot be written.
     """
-    items = list(runs) if isinstance(runs, (list, tuple)) else [runs]
+    items = [runs] if _is_run(runs) else _as_list(runs)
     if not items:
         raise ArmikError("record needs at least one run (an IK result or a simulated reach); got an empty list")
     arms = _arms_for(items, arm)
@@ -212,6 +213,17 @@ def isolated_viewer_env(directory: str | os.PathLike) -> dict[str, str]:
 
 def _rerun_cmd(*args: str) -> list[str]:
     return [sys.executable, "-m", "rerun", *args]
+
+
+def _is_run(obj: Any) -> bool:
+    return hasattr(obj, "history") or hasattr(obj, "time")
+
+
+def _as_list(runs: Any) -> list[Any]:
+    try:
+        return list(runs)
+    except TypeError:
+        return [runs]  # not a run and not a list of runs: _kind says so
 
 
 def _kind(run: Any, i: int) -> str:
@@ -309,7 +321,7 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
     if kind == "ik":
         ticks = np.arange(steps, dtype=np.int64)
         summary = f"{getattr(run, 'iterations', steps - 1)} iterations"
-        for key in ("sigma_min", "manipulability"):
+        for key in ("sigma_min", "manipulability", "orientation_error"):
             if getattr(src, key, None) is not None:
                 extra[key] = _array(src, key, i, (steps,))
     else:
@@ -353,6 +365,9 @@ def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> Non
     tmp = Path(tmp_name)
     try:
         rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+        if not rec.is_enabled():
+            raise ArmikError("Rerun logging is switched off in this environment (RERUN=off?): "
+                             "unset it to write recordings")
         rec.save(tmp, default_blueprint=blueprint)
         _send(rec, runs)
         rec.flush()
@@ -398,10 +413,20 @@ def _scale(runs: list[_Run]) -> float:
     return float(reach) if np.isfinite(reach) and reach > 0 else 1.0
 
 
-def _shade(rgb: tuple[int, int, int], k: int) -> list[int]:
+def _shade(rgb: Sequence[int], k: int) -> list[int]:
     """The k-th run's variant of a colour: lighter for every later run."""
     f = min(0.6, 0.3 * k)
     return [round(c + (255 - c) * f) for c in rgb]
+
+
+def joint_color(joint: int, run: int = 0) -> list[int]:
+    """RGB of joint `joint`'s angle and torque series in the `run`-th run of a recording."""
+    return _shade(JOINT_COLORS[joint % len(JOINT_COLORS)], run)
+
+
+def run_color(run: int) -> list[int]:
+    """RGB of the `run`-th run's distance, σ_min, manipulability series and endpoint trail."""
+    return list(RUN_COLORS[run % len(RUN_COLORS)])
 
 
 def _series(rec: rr.RecordingStream, entity: str, index: rr.TimeColumn, values: np.ndarray, name: str,
@@ -414,22 +439,22 @@ def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: 
     lb, idx = run.label, run.index()
     degrees = np.degrees(run.q)
     for j, jn in enumerate(run.joint_names):
-        color = _shade(JOINT_COLORS[j % len(JOINT_COLORS)], k)
+        color = joint_color(j, k)
         name = f"{jn} ({lb})" if several else jn
         part = rr.escape_entity_path_part(jn)
         _series(rec, f"{lb}/joints/{part}", idx, degrees[:, j], name, color)
         if "torque" in run.extra:
             _series(rec, f"{lb}/torque/{part}", idx, run.extra["torque"][:, j], name, color)
-    run_color = list(RUN_COLORS[k % len(RUN_COLORS)])
-    _series(rec, f"{lb}/distance", idx, run.distance, lb, run_color)
-    for key in ("sigma_min", "manipulability"):
+    color = run_color(k)
+    _series(rec, f"{lb}/distance", idx, run.distance, lb, color)
+    for key in ("sigma_min", "manipulability", "orientation_error"):
         if key in run.extra:
-            _series(rec, f"{lb}/{key}", idx, run.extra[key], lb, run_color)
-    rec.log(f"{lb}/endpoint/path", rr.LineStrips3D([run.endpoint], radii=0.003 * scale, colors=[run_color]),
+            _series(rec, f"{lb}/{key}", idx, run.extra[key], lb, color)
+    rec.log(f"{lb}/endpoint/path", rr.LineStrips3D([run.endpoint], radii=0.003 * scale, colors=[color]),
             static=True)
     if "endpoint_desired" in run.extra:
         rec.log(f"{lb}/endpoint/desired", rr.LineStrips3D([run.extra["endpoint_desired"]], radii=0.002 * scale,
-                                                          colors=[_shade(tuple(run_color), 2)]), static=True)
+                                                          colors=[_shade(color, 2)]), static=True)
     _send_arm(rec, run, f"{lb}/arm")
     text = f"{lb}: {run.status or 'done'} ({run.method}, {run.summary}, final distance {run.distance[-1]:.3g} m)"
     level = "INFO" if run.status in ("converged", "reached", "") else "WARN"
@@ -531,7 +556,8 @@ def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
     sims = [r.label for r in runs if "torque" in r.extra]
     if sims:
         more.append(rrb.TimeSeriesView(name="Torque (N·m)", origin="/", contents=[f"/{lb}/torque/**" for lb in sims]))
-    for key, title in (("sigma_min", "σ_min (m/rad)"), ("manipulability", "Manipulability")):
+    for key, title in (("sigma_min", "σ_min (m/rad)"), ("manipulability", "Manipulability"),
+                       ("orientation_error", "Orientation error (rad)")):
         have = [r.label for r in runs if key in r.extra]
         if have:
             more.append(rrb.TimeSeriesView(name=title, origin="/", contents=[f"/{lb}/{key}" for lb in have]))

@@ -248,6 +248,9 @@ def test_runs_overlay_in_the_same_views(tmp_path, ik_runs):
     assert names == {"elbow (dls)", "elbow (sdls)"}
     colors = [static_component(path, f"/{lb}/joints/elbow", "SeriesLines:colors")[0] for lb in ("dls", "sdls")]
     assert colors[0] != colors[1]
+    for k, packed in enumerate(colors):  # 0xRRGGBBAA: the colours the viewer test looks for
+        r, g, b = rec_mod.joint_color(1, k)
+        assert packed == (r << 24) | (g << 16) | (b << 8) | 0xFF
 
 
 # --- 3. labels -----------------------------------------------------------------------------
@@ -515,3 +518,22 @@ def test_armik_record_is_callable_after_importing_the_module(tmp_path, ik_runs):
 
     path = armik.record(ik_runs[0], tmp_path / "m.rrd")
     assert "/dls/distance" in entities(path)
+
+
+def test_runs_as_any_iterable_and_orientation(tmp_path, ik_runs):
+    human = armik.Arm.load("human")
+    posed = armik.solve(human, human.forward(human.q_home) + [0.05, 0.0, 0.0],
+                        orientation=human.site_rotation(human.q_home))
+    assert posed.history.orientation_error is not None
+    path = record((r for r in [ik_runs[0], posed]), tmp_path / "g.rrd")
+    _, _, err = scalars(path, "/dls_2/orientation_error")
+    np.testing.assert_array_equal(err, posed.history.orientation_error)
+    assert "Orientation error (rad)" in blueprint_views(path)
+    assert "/dls/orientation_error" not in entities(path)
+
+
+def test_rerun_switched_off(tmp_path, ik_runs, monkeypatch):
+    monkeypatch.setenv("RERUN", "off")
+    with pytest.raises(ArmikError, match="switched off"):
+        record(ik_runs[0], tmp_path / "x.rrd")
+    assert list(tmp_path.iterdir()) == []

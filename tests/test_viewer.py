@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import armik
-from armik.record import JOINT_COLORS, RUN_COLORS, _shade, isolated_viewer_env, record, screenshot
+from armik.record import isolated_viewer_env, joint_color, record, run_color, screenshot
 
 PIL = pytest.importorskip("PIL.Image", reason="Pillow is needed to read the screenshot")
 
@@ -62,7 +62,7 @@ def test_viewer_shows_the_angle_traces(tmp_path, viewer_env, planar):
 
     for k, run in enumerate(runs):
         for j, jn in enumerate(run.joint_names):
-            color = _shade(JOINT_COLORS[j], k)
+            color = joint_color(j, k)
             everywhere = matches(img, color)
             inside = everywhere[angles]
             xs = np.flatnonzero(inside.any(axis=0))
@@ -70,5 +70,5 @@ def test_viewer_shows_the_angle_traces(tmp_path, viewer_env, planar):
             assert xs.max() - xs.min() >= 0.5 * width, f"{jn} ({run.method}): trace does not span the plot"
             assert inside.sum() >= 0.9 * everywhere.sum(), f"{jn} ({run.method}) colour found outside the angle plot"
     for k in range(len(runs)):
-        inside = matches(img, RUN_COLORS[k])[dist]
+        inside = matches(img, run_color(k))[dist]
         assert inside.sum() >= 100, f"distance trace {k}: {inside.sum()} pixels in the distance plot"
