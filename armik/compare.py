@@ -386,7 +386,9 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
                 "seed": int(seed), "tol": tol, "max_iter": max_iter,
                 "mink_options": _mink_defaults() if "mink" in methods else None}
 
-    plan = [(arm, suite, make_tasks(arm, suite, n, seed)) for arm in arm_objs for suite in suites]
+    pairs = [(arm, suite) for arm in arm_objs for suite in suites]
+    plan = [(arm, suite, make_tasks(arm, suite, n, seed))
+            for arm, suite in tqdm(pairs, desc="task suites", file=sys.stderr, disable=not progress, leave=False)]
     plan = [(arm, suite, tasks) for arm, suite, tasks in plan if tasks]
     rows: list[dict[str, Any]] = []
     examples_runs: dict[str, list[tuple[str, IKResult]]] = {}

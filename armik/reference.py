@@ -6,24 +6,30 @@ One iteration: mink's `solve_ik` builds and solves the quadratic program
     s.t.   0.95 (q_min − q) ≤ Δq ≤ 0.95 (q_max − q)   (ConfigurationLimit: a step closes ≤ 95 % of the gap)
            Δq_j = 0 for every dof not in `arm.joint_names` (DofFreezingTask as an equality constraint)
 
-with daqp (primal tolerance `DAQP_SETTINGS`), and `integrate_inplace` applies Δq = v·dt. The FrameTask on the endpoint site (e_f: the
-SE(3) error of the site, position cost W_f, orientation cost only when an orientation is asked for)
-is the task; the PostureTask toward `q_home` (cost w_p, small) resolves the redundancy; d is the
-global Levenberg-Marquardt `damping`, μ = `lm_damping`·‖W_f e_f‖² the FrameTask's own.
+with daqp (primal tolerance `DAQP_SETTINGS`), and `integrate_inplace` applies Δq = v·dt. The
+FrameTask on the endpoint site (e_f: the SE(3) error of the site, position cost W_f, orientation
+cost only when an orientation is asked for) is the task; the PostureTask toward `q_home` (cost w_p,
+small) resolves the redundancy; d is the global Levenberg-Marquardt `damping`, μ = `lm_damping`·
+‖W_f e_f‖² the FrameTask's own.
 
 Position-only targets: the FrameTask's target orientation is set to the site's current orientation
 before every step, so that its error is exactly the position error (in the site frame) and the
 SE(3) logarithm never wraps at a 180° orientation difference. On a planar arm the error and the
 Jacobian have no z part, so the same task is the 2-D (x, y) task.
 
-Defaults (measured on the planar and the human arm, 200 random reachable targets each, from q_home):
+Defaults (measured with `armik.compare`, 500 random reachable targets per arm, from q_home):
 - `damping` 1e-3 (the value mink's examples use in their convergence loops). With mink's own
-  default 1e-12 a posture cost makes a full Gauss-Newton step toward q_home in the null space on
-  every iteration (its curvature there is w_p² only), which 2-cycles: 88 % (planar) and 79 %
-  (human) converged, against 99 % and 94 % with 1e-3.
-- `posture_cost` 1e-3 (1e-2 kept most solves from converging in a prototype: it biases the answer).
-- `lm_damping` 0 (FrameTask's default), `dt` 1 s (Δq = v·dt: without velocity limits dt cancels),
-  `position_cost` 1, `orientation_cost` 1 (with `orientation` only).
+  default 1e-12 the posture task makes a nearly full Gauss-Newton step toward q_home in the null
+  space on every iteration (its curvature there is only w_p²), which 2-cycles: 91 % (planar) and
+  76 % (human) converged, against 99.6 % and 94 % with 1e-3.
+- `posture_cost` 1e-3: small enough not to bias the answer; 1e-2 pulls the endpoint ~3e-4 m off the
+  target (beyond tol), so only 9 % (planar) and 1 % (human) converged. 1e-4 and 0 converge as
+  often as 1e-3 on reachable targets, but 0 leaves a stretched start stuck (Jᵀe = 0: singular).
+- `lm_damping` 0 (FrameTask's default). 1.0 stops mink's thrashing at unreachable targets (it then
+  ends at the closest point: 100 % planar, 75 % human, against 0 % with 0), but it also damps the
+  posture task's pull out of a stretched start, which then stays stuck (singular) more often.
+- `dt` 1 s (Δq = v·dt: without velocity limits dt cancels), `position_cost` 1, `orientation_cost`
+  1 (with `orientation` only).
 
 The loop, its stall test and its statuses are armik's (see `armik.solve`): the same tolerance,
 step budget, history rows (row 0 = q0, then one row per step; `sigma_min` and `manipulability` of
