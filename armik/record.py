@@ -315,8 +315,7 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
     q = _array(src, "q", i, (steps, n))
     distance = _array(src, "distance", i, (steps,))
     endpoint = _array(src, "endpoint", i, (steps, 3))
-    target = arm.check_target(np.asarray(run.target, dtype=float)) if np.size(run.target) == 2 else \
-        _array(run, "target", i, (3,))
+    target = arm.check_target(getattr(run, "target", None))  # (3,) m; a planar arm's (x, y) too
     extra: dict[str, np.ndarray] = {}
     if kind == "ik":
         ticks = np.arange(steps, dtype=np.int64)
@@ -337,7 +336,8 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
             extra["endpoint_desired"] = _array(run, "endpoint_desired", i, (steps, 3))
     status = getattr(run, "status", "")
     return _Run(label=label, kind=kind, method=str(getattr(run, "method", "")),
-                status=str(getattr(status, "value", status)), summary=summary, arm=arm, joint_names=names, ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra)
+                status=str(getattr(status, "value", status)), summary=summary, arm=arm, joint_names=names,
+                ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra)
 
 
 def _check_writable(path: Path) -> Path:

@@ -360,7 +360,8 @@ def test_failure_while_writing_keeps_the_old_file(tmp_path, ik_runs, monkeypatch
     good = path.read_bytes()
 
     def broken(rec, runs):
-        rec.send_columns("x", indexes=[rr.TimeColumn("iteration", sequence=[0])], columns=rr.Scalars.columns(scalars=[1.0]))
+        rec.send_columns("x", indexes=[rr.TimeColumn("iteration", sequence=[0])],
+                         columns=rr.Scalars.columns(scalars=[1.0]))  # half a recording, then a failure
         raise RuntimeError("disk on fire")
 
     monkeypatch.setattr(rec_mod, "_send", broken)
