@@ -21,8 +21,8 @@ from armik.solve import DEFAULT_MAX_ITER, METHODS, History, IKResult, Status, so
 
 # Loaded on first use: they pull in Rerun, the physics loop, mink or a process pool.
 _LAZY = {
-    "record": "armik.record",
-    "view": "armik.record",
+    "record": "armik.recording",
+    "view": "armik.recording",
     "simulate_reach": "armik.simulate",
     "inverse_dynamics": "armik.simulate",
     "InverseDynamics": "armik.simulate",

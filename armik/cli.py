@@ -213,7 +213,7 @@ def cmd_reach(args: argparse.Namespace) -> int:
         print(summary(run))
         ok = run.converged
     if out is not None or args.spawn:
-        from armik.record import record
+        from armik.recording import record
 
         written = record([run], out, arm=arm, spawn=args.spawn)
         print(f"\nrecording   {written}  (open it with: armik view {written})")
@@ -225,7 +225,7 @@ def cmd_reach(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from armik.record import view
+    from armik.recording import view
 
     path = Path(args.file)
     if not path.is_file():

@@ -432,11 +432,11 @@ def _mink_defaults() -> dict[str, float]:
 
 
 def _recorder():
-    """armik.record's `record` function, or ArmikError if this checkout does not have it yet."""
-    if importlib.util.find_spec("armik.record") is None:
-        raise ArmikError("--record needs the Rerun recording module armik.record, which this armik does not "
+    """armik.recording's `record` function, or ArmikError if this checkout does not have it yet."""
+    if importlib.util.find_spec("armik.recording") is None:
+        raise ArmikError("--record needs the Rerun recording module armik.recording, which this armik does not "
                          "have yet; run without --record")
-    from armik.record import record
+    from armik.recording import record
 
     return record
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from armik.arm import Arm
 from armik.cli import default_target
-from armik.record import record
+from armik.recording import record
 from armik.simulate import simulate_reach
 
 

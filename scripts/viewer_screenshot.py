@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import armik
-from armik.record import isolated_viewer_env, record, screenshot
+from armik.recording import isolated_viewer_env, record, screenshot
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 

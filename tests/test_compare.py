@@ -153,8 +153,8 @@ def test_script(tmp_path):
 def test_record(tmp_path):
     kw = dict(arms=["planar"], suites=["lecture"], methods=["mink", "dls"], n=1, progress=False,
               record=tmp_path / "r.rrd")
-    if importlib.util.find_spec("armik.record") is None:
-        with pytest.raises(armik.ArmikError, match="armik.record"):
+    if importlib.util.find_spec("armik.recording") is None:
+        with pytest.raises(armik.ArmikError, match="armik.recording"):
             C.compare(**kw)
     else:
         C.compare(**kw)

@@ -17,10 +17,10 @@ from rerun.chunk import RrdReader
 
 import armik
 from armik import ArmikError
-from armik.record import record
+from armik.recording import record
 from armik.simulate import simulate_reach
 
-rec_mod = sys.modules["armik.record"]  # the module (the package attribute `armik.record` may be the function)
+rec_mod = sys.modules["armik.recording"]
 
 LECTURE_Q0 = np.radians([10.0, 20.0, 30.0])
 LECTURE_TARGET = (0.5, 0.5)
@@ -515,7 +515,7 @@ def test_view_missing_file(tmp_path):
 
 
 def test_armik_record_is_callable_after_importing_the_module(tmp_path, ik_runs):
-    import armik.record  # binds the package attribute to the module
+    import armik.recording  # noqa: F401  (the module has its own name: armik.record stays the function)
 
     path = armik.record(ik_runs[0], tmp_path / "m.rrd")
     assert "/dls/distance" in entities(path)

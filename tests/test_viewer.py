@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import armik
-from armik.record import isolated_viewer_env, joint_color, record, run_color, screenshot
+from armik.recording import isolated_viewer_env, joint_color, record, run_color, screenshot
 
 PIL = pytest.importorskip("PIL.Image", reason="Pillow is needed to read the screenshot")
 

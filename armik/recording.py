@@ -39,7 +39,6 @@ import re
 import subprocess
 import sys
 import tempfile
-import types
 import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -595,18 +594,3 @@ def _eye(runs: list[_Run]) -> rrb.EyeControls3D:
     else:
         eye = centre + np.array([1.4, -1.1, 0.5]) * span
     return rrb.EyeControls3D(position=eye, look_target=centre, eye_up=[0.0, 0.0, 1.0])
-
-
-class _CallableModule(types.ModuleType):
-    """`armik.record` is both this module and the `record` function (exported lazily by the package).
-
-    Importing the submodule (`import armik.record`, `from armik.record import view`) binds the
-    package attribute `armik.record` to the module, hiding the function; calling the module
-    calls `record`, so that `armik.record(runs, path)` works either way.
-    """
-
-    def __call__(self, *args: Any, **kwargs: Any) -> Path:
-        return record(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
