@@ -56,3 +56,59 @@ def test_models_lists_planar(capsys):
     assert main(["models"]) == 0
     out = capsys.readouterr().out
     assert "shoulder" in out and "-45.0" in out and "max reach 0.770" in out
+
+
+@pytest.mark.parametrize("sub", ["reach", "models", "view", "compare", "bench"])
+def test_every_subcommand_has_help(sub):
+    p = run(sub, "--help")
+    assert p.returncode == 0 and "usage: armik" in p.stdout
+
+
+def test_top_level_help_lists_every_command():
+    p = run("--help")
+    for sub in ("reach", "models", "view", "compare", "bench"):
+        assert sub in p.stdout
+
+
+@pytest.mark.parametrize("args", [
+    ["reach", "--out", "/nonexistent/dir/reach.rrd"],
+    ["reach", "--plot", "figure.txt"],
+    ["compare", "--n", "2", "--suite", "lecture", "--out", "/nonexistent/dir/c.csv"],
+    ["view", "missing.rrd"],
+])
+def test_output_errors_leave_nothing_behind(args, tmp_path):
+    p = subprocess.run([sys.executable, "-m", "armik.cli", *args], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+    assert list(tmp_path.iterdir()) == []  # no partial recording, table or figure
+
+
+def test_unreadable_mjcf(tmp_path):
+    bad = tmp_path / "arm.xml"
+    bad.write_text("<mujoco><worldbody><body name='a'><joint type='hinge'/>")
+    p = run("reach", "--arm", str(bad))
+    assert p.returncode == 2 and "could not load MJCF" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_plot_without_matplotlib_says_how_to_install(monkeypatch, capsys, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib now fails
+    assert main(["reach", "--plot", "out.png", "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert 'pip install "armik[plot]"' in err
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_reach_writes_recording_and_plot(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    rrd, png = tmp_path / "r.rrd", tmp_path / "r.png"
+    assert main(["reach", "--out", str(rrd), "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert rrd.is_file() and png.is_file() and f"armik view {rrd}" in out
+
+
+def test_simulated_reach_summary(capsys, tmp_path):
+    assert main(["reach", "--simulate", "--duration", "0.8", "--no-record"]) == 0
+    out = capsys.readouterr().out
+    assert "peak speed" in out and "peak torque" in out and "distance" in out
