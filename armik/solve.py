@@ -30,13 +30,14 @@ counts every step taken, across restarts.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from armik import fast as _fast
 from armik import inverses, redundancy
 from armik.arm import Arm
 from armik.errors import ArmikError
@@ -67,18 +68,53 @@ class History:
     orientation_error (rows,) rad, only when an orientation was asked for. When a solve ends on a
     worse attempt than its best, a last row repeats the best posture, so that the history always
     ends at the returned q.
+
+    jacobians (rows, task_dims, n) m/rad: the position Jacobian of each row, kept by the fast
+    path, which passes sigma_min = manipulability = None: they are then computed from it on
+    first access (one batched SVD, the same values as a per-row SVD).
     """
 
     q: np.ndarray
     endpoint: np.ndarray
     distance: np.ndarray
-    sigma_min: np.ndarray
-    manipulability: np.ndarray
+    sigma_min: np.ndarray | None
+    manipulability: np.ndarray | None
     attempt: np.ndarray
     orientation_error: np.ndarray | None = None
+    jacobians: np.ndarray | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(self.distance)
+
+
+def _lazy_singular_values(name: str) -> property:
+    """A History field computed from `jacobians` on first access when it was given as None."""
+    key = "_" + name
+
+    def get(self: History) -> np.ndarray:
+        value = self.__dict__.get(key)
+        if value is None and self.jacobians is not None:
+            sigma, manip = singular_values(self.jacobians)
+            self.__dict__["_sigma_min"], self.__dict__["_manipulability"] = sigma, manip
+            value = self.__dict__[key]
+        return value
+
+    def set_(self: History, value: np.ndarray | None) -> None:  # the dataclass __init__ (frozen: once)
+        self.__dict__[key] = value
+
+    return property(get, set_)
+
+
+History.sigma_min = _lazy_singular_values("sigma_min")
+History.manipulability = _lazy_singular_values("manipulability")
+
+
+def singular_values(jacobians: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(σ_min, manipulability = Π σᵢ) per row of a (rows, m, n) stack of Jacobians; zeros when m > n."""
+    if len(jacobians) == 0 or jacobians.shape[1] > jacobians.shape[2]:
+        return np.zeros(len(jacobians)), np.zeros(len(jacobians))
+    s = np.linalg.svd(jacobians, compute_uv=False)
+    return s[:, -1], np.prod(s, axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +159,8 @@ class IKResult:
 # --- input checking ----------------------------------------------------------------------
 
 def _check_nonneg(name: str, value: Any, positive: bool = False) -> float:
+    if type(value) is float and (value > 0.0 if positive else value >= 0.0) and value != math.inf:
+        return value  # the common case, checked cheaply
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -170,6 +208,37 @@ def _as_quat(orientation: Any) -> np.ndarray:
     if a.shape == (4,) and np.linalg.norm(a) > 1e-9:
         return a / np.linalg.norm(a)
     raise ArmikError("orientation must be a 3×3 rotation matrix or a quaternion (w, x, y, z)")
+
+
+def _floats(value: Any) -> list[float] | None:
+    """The numbers of a 1-D float array, list or tuple as Python floats, or None for anything else."""
+    if type(value) is np.ndarray:
+        return value.tolist() if value.ndim == 1 and value.dtype == np.float64 else None
+    if type(value) in (list, tuple) and all(type(v) in (float, int) for v in value):
+        return [float(v) for v in value]
+    return None
+
+
+def _checked_target(arm: Arm, target: Any) -> np.ndarray:
+    """`arm.check_target(target)`, with a cheap path for a valid target (the common case)."""
+    t = _floats(target)
+    if t is not None and all(map(math.isfinite, t)):
+        if arm.task_dims == 2 and len(t) == 2:
+            return np.array([t[0], t[1], arm.plane_z])
+        if len(t) == 3 and (arm.task_dims == 3 or abs(t[2] - arm.plane_z) <= 1e-9):
+            return np.array(t)
+    return arm.check_target(target)  # the general case, and the error messages
+
+
+def _checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
+    """`arm.check_q(q0, "q0", within_limits=limits)`, with a cheap path for a valid q0."""
+    if q0 is None:
+        return arm.q_home.copy()
+    q = _floats(q0)
+    if q is not None and len(q) == arm.n and all(map(math.isfinite, q)):
+        if not limits or all(a - 1e-9 <= v <= b + 1e-9 for v, a, b in zip(q, arm.lower.tolist(), arm.upper.tolist())):
+            return q0 if type(q0) is np.ndarray else np.array(q)
+    return arm.check_q(q0, "q0", within_limits=limits)
 
 
 # --- the loop ----------------------------------------------------------------------------
@@ -230,7 +299,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
           clamp: float | None = None, line_search: bool = True, orientation=None,
           orientation_weight: float = 0.2, orientation_tol: float = 1e-3, secondary: str | None = None,
           secondary_weight: float = 0.1, secondary_iters: int = 50, posture=None, singular_tol: float | None = None,
-          stall_window: int = 5, stall_rtol: float = 1e-6, stall_qtol: float = 1e-4,
+          stall_window: int = 5, stall_rtol: float = 1e-6, stall_qtol: float = 1e-4, fast: bool = True,
           **options) -> IKResult:
     """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
 
@@ -261,6 +330,9 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
       stall_window, stall_rtol, stall_qtol  the stall test: over the last stall_window steps
                   the error fell by less than stall_rtol (relative) and the joints moved less than
                   stall_qtol (rad, summed largest step).
+      fast        run the fast path (`armik.fast`: the same loop and inverses on Python floats,
+                  equal to rounding) where it applies: position targets without a secondary
+                  objective. False runs the reference loop below, numpy throughout.
     Returns an `IKResult`. Raises `ArmikError` for bad input, before any work is done.
     """
     if max_iter is None:
@@ -272,8 +344,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                                     orientation_tol=orientation_tol, singular_tol=singular_tol, **options)
     params = method_options(method, options)
     info = inverses.METHOD_INFO[method]
-    target = arm.check_target(target)
-    q0 = arm.check_q(q0, "q0", within_limits=limits)
+    target = _checked_target(arm, target)
+    q0 = _checked_q0(arm, q0, limits)
     tol = _check_nonneg("tol", tol, positive=True)
     if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
         raise ArmikError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
@@ -299,6 +371,16 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
         params["effectors"] = 2  # position and rotation rows are two "end effectors" for SDLS
     inverse = _bind(info.inverse, params)
     lower, upper = (arm.lower, arm.upper) if limits else (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
+    twin = _fast.INVERSES.get(info.inverse) if fast and quat is None and secondary is None else None
+    if twin is not None:
+        out = _fast.solve_position(arm, target, q0, twin, params, info.damping_option, tol, max_iter, lower, upper,
+                                   restarts, seed, cap, clamp, line_search, singular_tol, stall_window, stall_rtol,
+                                   stall_qtol)
+        history = History(q=out.q_rows, endpoint=out.endpoint_rows, distance=out.distance_rows, sigma_min=None,
+                          manipulability=None, attempt=out.attempt_rows, jacobians=out.jacobians)
+        return IKResult(status=Status(out.status), q=out.q, error=out.error, iterations=out.iterations, method=method,
+                        history=history, target=target, q0=q0, tol=tol, restarts=out.restarts,
+                        joint_names=arm.joint_names, arm=arm.name)
 
     task = _Task(arm, target, quat, orientation_weight)
     rng = np.random.default_rng(seed)
