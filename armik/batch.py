@@ -1,0 +1,234 @@
+"""Batches of IK solves: `solve_many`, in this process or on several cores.
+
+    results = armik.solve_many(arm, targets)                    # in-process
+    results = armik.solve_many(arm, grid, workers=-1)           # every core
+    results = armik.solve_many(arm, targets, method="sdls", workers=2, tol=1e-5)
+
+Every target is solved by `armik.solve` with the same options, independently of the others
+(each solve seeds its own restarts with `seed`), so the results do not depend on the order, the
+chunking or the number of workers: a parallel run gives exactly the results of the serial one.
+
+Workers: each worker process rebuilds the arm from its compiled model (`arm.model`, which
+pickles exactly), its site, joints and name, and the current `arm.data.qpos` (joints the IK does
+not move keep those values). The batch is cut into chunks; a worker returns a chunk's results
+packed into a few arrays (a pickled `IKResult` costs about as much as a solve), and they are
+rebuilt here in input order. On Linux the workers are forked (fast to start); elsewhere spawned.
+
+Interruption (Ctrl-C): `SolveManyInterrupted`, a KeyboardInterrupt, carries the results that
+finished (`.results`, None where not solved); `on_result` sees each result as it arrives.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from armik.arm import Arm
+from armik.errors import ArmikError
+from armik.solve import History, IKResult, Status, method_options, solve
+
+PROGRESS_MIN = 1000
+"""With progress=None a bar is shown for batches of at least this many targets (on a terminal)."""
+
+_STATUSES: tuple[Status, ...] = tuple(Status)
+
+
+class SolveManyInterrupted(KeyboardInterrupt):
+    """Ctrl-C during `solve_many`; `results` (input order) holds what finished, None elsewhere."""
+
+    def __init__(self, results: list[IKResult | None]):
+        self.results = results
+        super().__init__(f"solve_many interrupted: {self.completed} of {len(results)} targets solved")
+
+    @property
+    def completed(self) -> int:
+        return sum(r is not None for r in self.results)
+
+
+def solve_many(arm: Arm, targets, q0=None, method: str = "dls", workers: int | None = None,
+               progress: bool | None = None, on_result: Callable[[int, IKResult], None] | None = None,
+               chunksize: int | None = None, **options) -> list[IKResult]:
+    """Solve the IK for every target; a list of `IKResult` in input order.
+
+    arm       an `armik.Arm`.
+    targets   (N, 3) positions in m, or (N, 2) for a planar arm.
+    q0        start posture (n,) rad for all targets, or (N, n), one per target; default q_home.
+    method    any of `armik.METHODS`; **options go to `armik.solve` (tol, max_iter, damping, ...).
+    workers   None or 1: in this process; k > 1: k worker processes; -1: one per core.
+    progress  a tqdm bar on stderr: True, False, or None = for batches of >= PROGRESS_MIN targets
+              when stderr is a terminal.
+    on_result called as on_result(index, result) as each result arrives (in chunk order when parallel).
+    chunksize targets per task sent to a worker (default: about 16 tasks per worker, at most 500).
+    Raises ArmikError for bad input before any solve; `SolveManyInterrupted` on Ctrl-C.
+    """
+    T, Q0 = _check_batch(arm, targets, q0)
+    if method != "mink":
+        method_options(method, {k: v for k, v in options.items() if k not in _SOLVE_KEYWORDS})
+    k = _workers(workers)
+    n = len(T)
+    results: list[IKResult | None] = [None] * n
+    bar = _bar(n, progress)
+    try:
+        if k == 1 or n <= 1:
+            for i in range(n):
+                results[i] = r = solve(arm, T[i], q0=Q0[i], method=method, **options)
+                if on_result is not None:
+                    on_result(i, r)
+                if bar is not None:
+                    bar.update(1)
+        else:
+            _parallel(arm, T, Q0, method, options, k, chunksize, results, on_result, bar)
+    except KeyboardInterrupt as exc:
+        raise SolveManyInterrupted(results) from exc
+    finally:
+        if bar is not None:
+            bar.close()
+    return results  # type: ignore[return-value]
+
+
+# solve's own keywords (everything else in **options is a method option)
+_SOLVE_KEYWORDS = frozenset({
+    "tol", "max_iter", "limits", "restarts", "seed", "step_cap", "clamp", "line_search", "orientation",
+    "orientation_weight", "orientation_tol", "secondary", "secondary_weight", "secondary_iters", "posture",
+    "singular_tol", "stall_window", "stall_rtol", "stall_qtol", "fast"})
+
+
+def _check_batch(arm: Arm, targets, q0) -> tuple[np.ndarray, list[np.ndarray | None]]:
+    """Targets as an (N, d) float array and one start per target (None = q_home); ArmikError otherwise."""
+    try:
+        T = np.asarray(targets, dtype=float)
+    except (TypeError, ValueError):
+        raise ArmikError("targets must be an (N, 3) array of positions in m (or (N, 2) for a planar arm)") from None
+    dims = (2, 3) if arm.task_dims == 2 else (3,)
+    if T.ndim == 1 and T.size in dims:
+        T = T[None, :]
+    if T.ndim != 2 or T.shape[1] not in dims:
+        raise ArmikError(f"targets must be an (N, {' or '.join(map(str, dims[::-1]))}) array in m, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(T), axis=1))[0])
+        raise ArmikError(f"targets must be finite; row {bad} is {T[bad].tolist()}")
+    if q0 is None:
+        return T, [None] * len(T)
+    try:
+        Q = np.asarray(q0, dtype=float)
+    except (TypeError, ValueError):
+        raise ArmikError(f"q0 must be one posture ({arm.n} values, rad) or one per target (N, {arm.n})") from None
+    if Q.shape == (arm.n,):
+        return T, [Q] * len(T)
+    if Q.shape != (len(T), arm.n):
+        raise ArmikError(f"q0 must be one posture ({arm.n},) or one per target ({len(T)}, {arm.n}); got {Q.shape}")
+    return T, list(Q)
+
+
+def _workers(workers: int | None) -> int:
+    if workers is None:
+        return 1
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or not (workers >= 1 or workers == -1):
+        raise ArmikError(f"workers must be None, a whole number >= 1, or -1 (one per core); got {workers!r}")
+    return (os.cpu_count() or 1) if workers == -1 else int(workers)
+
+
+def _bar(n: int, progress: bool | None):
+    show = progress if progress is not None else (n >= PROGRESS_MIN and sys.stderr.isatty())
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, desc="solve_many", unit="target", file=sys.stderr, smoothing=0.1)
+
+
+# --- parallel ----------------------------------------------------------------------------
+
+def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str, Any], k: int,
+              chunksize: int | None, results: list, on_result, bar) -> None:
+    n = len(T)
+    size = chunksize or max(1, min(500, math.ceil(n / (16 * k))))
+    if size < 1:
+        raise ArmikError(f"chunksize must be >= 1, got {chunksize!r}")
+    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy())
+    pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_init_worker, initargs=spec)
+    try:
+        pending = {pool.submit(_solve_chunk, s, T[s:s + size], Q0[s:s + size], method, options)
+                   for s in range(0, n, size)}
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                start, packed = fut.result()
+                for j, r in enumerate(_unpack(packed, arm, method)):
+                    results[start + j] = r
+                    if on_result is not None:
+                        on_result(start + j, r)
+                if bar is not None:
+                    bar.update(len(packed["iterations"]))
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+_ARM: Arm | None = None  # the worker's arm
+
+
+def _init_worker(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray) -> None:
+    global _ARM
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    _ARM = Arm(model, site=site, joints=list(joints), name=name)
+    _ARM.data.qpos[:] = qpos
+
+
+def _solve_chunk(start: int, T: np.ndarray, Q0: list, method: str, options: dict[str, Any]) -> tuple[int, dict]:
+    return start, _pack([solve(_ARM, t, q0=q, method=method, **options) for t, q in zip(T, Q0)])
+
+
+def _pack(results: list[IKResult]) -> dict[str, Any]:
+    """A chunk's results as a few arrays (cheap to send between processes)."""
+    hs = [r.history for r in results]
+    lazy = all(h.jacobians is not None and h.__dict__.get("_sigma_min") is None for h in hs)
+    out: dict[str, Any] = {
+        "status": np.array([_STATUSES.index(r.status) for r in results], dtype=np.int8),
+        "q": np.array([r.q for r in results]), "q0": np.array([r.q0 for r in results]),
+        "target": np.array([r.target for r in results]),
+        "error": np.array([r.error for r in results]), "iterations": np.array([r.iterations for r in results]),
+        "restarts": np.array([r.restarts for r in results]), "tol": np.array([r.tol for r in results]),
+        "orientation_error": [r.orientation_error for r in results],
+        "rows": np.array([len(h) for h in hs]),
+        "h_q": np.concatenate([h.q for h in hs]), "h_endpoint": np.concatenate([h.endpoint for h in hs]),
+        "h_distance": np.concatenate([h.distance for h in hs]), "h_attempt": np.concatenate([h.attempt for h in hs]),
+        "h_orientation": (None if any(h.orientation_error is None for h in hs)
+                          else np.concatenate([h.orientation_error for h in hs])),
+    }
+    if lazy:
+        out["h_jacobians"] = np.concatenate([h.jacobians for h in hs])
+    else:
+        out["h_sigma"] = np.concatenate([h.sigma_min for h in hs])
+        out["h_manip"] = np.concatenate([h.manipulability for h in hs])
+    return out
+
+
+def _unpack(p: dict[str, Any], arm: Arm, method: str) -> list[IKResult]:
+    """The IKResults of a packed chunk (views into its arrays)."""
+    ends = np.cumsum(p["rows"]).tolist()
+    out = []
+    a = 0
+    jac = p.get("h_jacobians")
+    for i, b in enumerate(ends):
+        oe = p["h_orientation"]
+        h = History(q=p["h_q"][a:b], endpoint=p["h_endpoint"][a:b], distance=p["h_distance"][a:b],
+                    sigma_min=None if jac is not None else p["h_sigma"][a:b],
+                    manipulability=None if jac is not None else p["h_manip"][a:b],
+                    attempt=p["h_attempt"][a:b], orientation_error=None if oe is None else oe[a:b],
+                    jacobians=None if jac is None else jac[a:b])
+        out.append(IKResult(status=_STATUSES[p["status"][i]], q=p["q"][i], error=float(p["error"][i]),
+                            iterations=int(p["iterations"][i]), method=method, history=h, target=p["target"][i],
+                            q0=p["q0"][i], tol=float(p["tol"][i]), restarts=int(p["restarts"][i]),
+                            orientation_error=p["orientation_error"][i], joint_names=arm.joint_names, arm=arm.name))
+        a = b
+    return out
