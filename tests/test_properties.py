@@ -1,0 +1,255 @@
+"""Property-based tests of `armik.solve` over generated arms, targets, starts, methods and options.
+
+Arms: planar chains of 2–8 links (`Arm.load("planar", lengths=, ranges=)`, random lengths, ranges
+or none), random 3D hinge chains built with `mujoco.MjSpec` (random axes and offsets), and 3D
+chains that are straight at q = 0 (random axes across the links: q = 0 is a stretched, singular
+posture). Targets: reachable (FK of a posture within the ranges), on the workspace boundary (the
+stretched arm's tip), just outside, far outside (up to 1e4 × max_reach), straight behind the
+stretched arm, at the base. Starts: q_home, random, exactly stretched (q = 0), exactly folded (π),
+every joint at a bound. Every method, with random valid options.
+
+Invariants (see `conftest_hypothesis.check_result`): no NaN or inf anywhere in a result; the
+status is one of the four and consistent with the numbers (converged ⇔ error ≤ tol; max_iter ⇒ the
+budget is spent; singular ⇒ within reach, σ_min < singular_tol, every restart tried; unreachable
+within reach ⇒ every restart tried); every posture of the history within the ranges; the history
+consistent (row 0 = q0, last row = returned q, distance = ‖endpoint − target‖ in the task dims,
+endpoint = FK(q)); the same input gives a bit-identical result. And, in its own test because it
+fails today (see the xfail reasons): an `unreachable` result ends at a local closest point.
+
+Profiles: HYPOTHESIS_PROFILE=ci (default; derandomized, a few hundred examples) or long.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, note
+from hypothesis import strategies as st
+
+import armik
+from armik import Status
+from conftest_hypothesis import (START_KINDS, TARGET_KINDS, Chain3DSpec, PlanarSpec, check_result, closest_slack,
+                                 examples, local_closest_point_violation, make_start, make_target,
+                                 results_identical)
+
+ARMIK_METHODS = [m for m in armik.METHODS if m != "mink"]
+
+# --- strategies ------------------------------------------------------------------------------
+
+unit_float = st.floats(0.0, 1.0)
+length = st.floats(0.05, 1.0).map(lambda x: round(x, 4))
+
+
+@st.composite
+def joint_range_deg(draw) -> tuple[float, float]:
+    """A (low, high) range in degrees: usually holding 0, sometimes not, sometimes narrow, sometimes
+    reaching exactly ±180 (so that "folded" is exactly folded)."""
+    kind = draw(st.sampled_from(["around0", "around0", "anywhere", "narrow", "full"]))
+    if kind == "full":
+        return (-180.0, 180.0)
+    if kind == "around0":
+        return (draw(st.floats(-180, -1).map(lambda x: round(x, 2))), draw(st.floats(1, 180).map(lambda x: round(x, 2))))
+    lo = draw(st.floats(-180, 170).map(lambda x: round(x, 2)))
+    width = draw(st.floats(0.01, 1.0)) if kind == "narrow" else draw(st.floats(1.0, 180.0))
+    return (lo, round(min(180.0, lo + width), 4))
+
+
+@st.composite
+def planar_specs(draw) -> PlanarSpec:
+    n = draw(st.integers(2, 8))
+    lengths = tuple(draw(st.lists(length, min_size=n, max_size=n)))
+    ranges = draw(st.one_of(st.none(), st.lists(joint_range_deg(), min_size=n, max_size=n).map(tuple)))
+    return PlanarSpec(lengths, ranges)
+
+
+vec3 = st.tuples(*[st.floats(-1, 1).map(lambda x: round(x, 4))] * 3)
+
+
+@st.composite
+def hinge_range_rad(draw):
+    return draw(st.one_of(st.none(), joint_range_deg().map(lambda r: (math.radians(r[0]), math.radians(r[1])))))
+
+
+@st.composite
+def chain3d_specs(draw, straight: bool) -> Chain3DSpec:
+    """straight=False: random offsets (|each coordinate| ≤ 0.3 m) and axes. straight=True: links
+    along body x with axes in the body's y-z plane, so the arm is stretched along x at q = 0."""
+    n = draw(st.integers(2, 7))
+    offsets, axes = [], []
+    for i in range(n):
+        if straight:
+            offsets.append((draw(length) * 0.5, 0.0, 0.0) if i else (0.0, 0.0, 0.1))
+            a = draw(st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
+            axes.append((0.0, round(a[0], 4), round(a[1], 4)) if math.hypot(*a) > 0.1 else (0.0, 0.0, 1.0))
+        else:
+            offsets.append(tuple(0.3 * c for c in draw(vec3)))
+            a = draw(vec3)
+            axes.append(a if math.hypot(*a) > 0.1 else (0.0, 0.0, 1.0))
+    ranges = tuple(draw(hinge_range_rad()) for _ in range(n))
+    tip = (draw(length) * 0.3, 0.0, 0.0) if straight else tuple(0.3 * c for c in draw(vec3))
+    return Chain3DSpec(tuple(offsets), tuple(axes), ranges, tip)
+
+
+arm_specs = st.one_of(planar_specs(), chain3d_specs(straight=False), chain3d_specs(straight=True))
+
+
+@functools.lru_cache(maxsize=256)
+def build(spec) -> armik.Arm:
+    return spec.build()
+
+
+@st.composite
+def tasks(draw, specs=arm_specs, target_kinds=TARGET_KINDS, start_kinds=START_KINDS):
+    """(spec, arm, target kind, target, start kind, q0)."""
+    spec = draw(specs)
+    arm = build(spec)
+    assume(arm.max_reach > 1e-3)  # a random 3D chain whose joints and tip nearly coincide
+    tk = draw(st.sampled_from(target_kinds))
+    factor = draw(st.floats(1.0 + 1e-6, 3.0) if tk in ("outside", "behind") else st.floats(10.0, 1e4))
+    u = np.array(draw(st.lists(unit_float, min_size=arm.n, max_size=arm.n)))
+    direction = np.array(draw(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))))
+    target = make_target(arm, tk, u, direction, factor)
+    sk = draw(st.sampled_from(start_kinds))
+    q0 = make_start(arm, sk, np.array(draw(st.lists(unit_float, min_size=arm.n, max_size=arm.n))))
+    note(f"{spec.code()}\ntarget = {target.tolist()!r}  # {tk}\n"
+         f"q0 = {None if q0 is None else q0.tolist()!r}  # {sk}")
+    return spec, arm, tk, target, sk, q0
+
+
+def method_options(method: str):
+    """Random valid options of one method (see armik.inverses.METHOD_INFO)."""
+    pos = lambda lo, hi: st.floats(lo, hi)  # noqa: E731
+    return {
+        "transpose": st.just({}),
+        "pinv": st.fixed_dictionaries({}, optional={"halving_tol": st.one_of(st.none(), st.just(0.0), pos(1e-8, 1e-2))}),
+        "svd": st.fixed_dictionaries({}, optional={"rcond": st.one_of(st.just(0.0), pos(1e-15, 1e-3))}),
+        "truncated": st.fixed_dictionaries({}, optional={"threshold": st.one_of(st.just(0.0), pos(1e-6, 0.5))}),
+        "dls": st.fixed_dictionaries({}, optional={"damping": st.one_of(st.just(0.0), pos(1e-4, 1.0))}),
+        "adaptive_dls": st.fixed_dictionaries({}, optional={"damping_max": st.one_of(st.just(0.0), pos(1e-4, 1.0)),
+                                                            "epsilon": pos(1e-4, 0.5)}),
+        "sdls": st.fixed_dictionaries({}, optional={"gamma_max": pos(0.05, math.pi)}),
+    }[method]
+
+
+def solve_options(arm: armik.Arm):
+    """Random valid options of `armik.solve` itself (the method's come from method_options)."""
+    return st.fixed_dictionaries(
+        {"tol": st.sampled_from([1e-4, 1e-4, 1e-6, 1e-3, 1e-2, 1e-7])},
+        optional={
+            "max_iter": st.one_of(st.just(1), st.integers(2, 300)),
+            "restarts": st.integers(0, 3),
+            "seed": st.integers(0, 2**32 - 1),
+            "step_cap": st.floats(0.01, 1.5),
+            "clamp": st.floats(0.01, 2.0).map(lambda f: f * arm.max_reach),
+            "line_search": st.booleans(),
+            "limits": st.booleans(),
+            "secondary": st.sampled_from(["posture", "limits", "manipulability"]),
+        })
+
+
+def run(arm, target, q0, method, opts):
+    note(f"r = armik.solve(arm, target, q0=q0, method={method!r}, **{opts!r})")
+    return armik.solve(arm, target, q0=q0, method=method, **opts)
+
+
+def check(arm, r, target, q0, opts, closest=False, orientation_tol=None):
+    check_result(arm, r, target=target, q0=q0, tol=opts["tol"], max_iter=opts.get("max_iter", armik.DEFAULT_MAX_ITER
+                                                                                  * (1 if orientation_tol is None else 4)),
+                 limits=opts.get("limits", True), restarts=opts.get("restarts", 10), closest=closest,
+                 orientation_tol=orientation_tol)
+
+
+# --- the invariants ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("method", ARMIK_METHODS)
+@examples(ci=40)
+@given(data=st.data())
+def test_invariants(method, data):
+    """Finite, honest status, within the ranges, consistent history, for any arm, target, start, options."""
+    spec, arm, tk, target, sk, q0 = data.draw(tasks())
+    opts = {**data.draw(solve_options(arm)), **data.draw(method_options(method))}
+    r = run(arm, target, q0, method, opts)
+    check(arm, r, target, q0, opts)
+
+
+@examples(ci=20)
+@given(data=st.data())
+def test_invariants_with_orientation(data):
+    """The same on 3D chains with an orientation target (the site's orientation at a random posture)."""
+    spec, arm, tk, target, sk, q0 = data.draw(tasks(specs=st.one_of(chain3d_specs(False), chain3d_specs(True)),
+                                                     target_kinds=("reachable",)))
+    method = data.draw(st.sampled_from(ARMIK_METHODS))
+    lo, hi = arm.sample_bounds()
+    qt = lo + np.array(data.draw(st.lists(unit_float, min_size=arm.n, max_size=arm.n))) * (hi - lo)
+    target, R = arm.forward(qt), arm.site_rotation(qt)
+    opts = {"tol": 1e-4, "max_iter": data.draw(st.integers(1, 400)), "restarts": data.draw(st.integers(0, 2)),
+            "orientation": R, "orientation_tol": data.draw(st.sampled_from([1e-3, 1e-2])),
+            **data.draw(method_options(method))}
+    note(f"target = {target.tolist()}; R = {R.tolist()}")
+    r = run(arm, target, q0, method, opts)
+    check(arm, r, target, q0, opts, orientation_tol=opts["orientation_tol"])
+
+
+@examples(ci=30)
+@given(data=st.data())
+def test_same_input_bit_identical(data):
+    """The same call, even after other solves moved the arm, gives a bit-identical result; so does a
+    freshly built arm of the same spec."""
+    spec, arm, tk, target, sk, q0 = data.draw(tasks())
+    method = data.draw(st.sampled_from(ARMIK_METHODS))
+    opts = {**data.draw(solve_options(arm)), **data.draw(method_options(method))}
+    r1 = run(arm, target, q0, method, opts)
+    other = make_target(arm, "reachable", np.full(arm.n, 0.3), np.ones(3), 1.0)
+    armik.solve(arm, other, method="sdls", max_iter=20)  # leaves the arm's data elsewhere
+    r2 = run(arm, target, q0, method, opts)
+    assert results_identical(r1, r2)
+    r3 = run(spec.build(), target, q0, method, opts)
+    assert results_identical(r1, r3)
+
+
+@examples(ci=25)
+@given(data=st.data())
+def test_mink_invariants(data):
+    """mink on a smaller sample: the same invariants (mink has no restarts)."""
+    spec, arm, tk, target, sk, q0 = data.draw(tasks(specs=st.one_of(planar_specs(), chain3d_specs(True))))
+    opts = data.draw(st.fixed_dictionaries(
+        {"tol": st.sampled_from([1e-4, 1e-3])},
+        optional={"max_iter": st.integers(1, 150), "damping": st.floats(1e-6, 1e-1),
+                  "posture_cost": st.one_of(st.just(0.0), st.floats(1e-5, 1e-2)),
+                  "lm_damping": st.one_of(st.just(0.0), st.floats(1e-3, 1.0))}))
+    r = run(arm, target, q0, "mink", opts)
+    check_result(arm, r, target=target, q0=q0, tol=opts["tol"], max_iter=opts.get("max_iter", 500), restarts=0,
+                 closest=False)
+    assert results_identical(r, run(arm, target, q0, "mink", opts))
+
+
+# --- unreachable ⇒ a local closest point ------------------------------------------------------
+
+# Known failures, reported (minimal reproductions in tests/test_fuzz.py::test_known_*); strict, so
+# a fix shows up as XPASS and the mark must go.
+CLOSEST_XFAIL = {
+    m: "reported: unreachable ends away from a local closest point (stall test relative to a far target's "
+       "error; clamping drops every joint at limits; Jᵀe = 0 behind a stretched arm; pseudo-inverses dither)"
+    for m in ARMIK_METHODS
+}
+
+
+@pytest.mark.parametrize("method", [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=CLOSEST_XFAIL[m]))
+                                    if m in CLOSEST_XFAIL else m for m in ARMIK_METHODS])
+@examples(ci=25)
+@given(data=st.data())
+def test_unreachable_ends_at_local_closest_point(method, data):
+    """An `unreachable` result is at a local closest point: a projected gradient descent within the
+    ranges from the returned q gets no closer than max(tol, 1e-3·max_reach), also where Jᵀe = 0 but
+    the distance curves down (a stretched arm pointing away). Default solve options, random method
+    options; targets out of reach or at the edge, where `unreachable` is the expected ending."""
+    spec, arm, tk, target, sk, q0 = data.draw(tasks(target_kinds=("outside", "far", "behind", "boundary", "base")))
+    opts = {"tol": 1e-4, **data.draw(method_options(method))}
+    r = run(arm, target, q0, method, opts)
+    check(arm, r, target, q0, opts)
+    if r.status is Status.UNREACHABLE:
+        why = local_closest_point_violation(arm, r.q, target, slack=closest_slack(arm, 1e-4))
+        assert why is None, why
