@@ -14,8 +14,10 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "armik.cli", *args], capture_output=True, text=True, timeout=120)
 
 
-def test_default_reach_is_the_lecture_example(capsys):
+def test_default_reach_is_the_lecture_example(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     assert main([]) == 0
+    assert (tmp_path / "reach.rrd").is_file()  # the default recording
     out = capsys.readouterr().out
     assert "converged" in out
     r = armik.solve(armik.Arm.load("planar"), (0.5, 0.5), q0=np.radians([10, 20, 30]), method="dls")
@@ -23,12 +25,14 @@ def test_default_reach_is_the_lecture_example(capsys):
         assert f"{angle:8.2f}" in out and name in out
 
 
-def test_reach_options(capsys):
+def test_reach_options(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     assert main(["reach", "--target", "0.3", "0.4", "--q0", "20", "40", "10", "--method", "sdls"]) == 0
     assert "sdls" in capsys.readouterr().out
 
 
-def test_unconverged_exit_code_1(capsys):
+def test_unconverged_exit_code_1(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     assert main(["reach", "--target", "2", "2"]) == 1
     assert "unreachable" in capsys.readouterr().out
 
