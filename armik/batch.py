@@ -214,21 +214,27 @@ def _pack(results: list[IKResult]) -> dict[str, Any]:
 
 
 def _unpack(p: dict[str, Any], arm: Arm, method: str) -> list[IKResult]:
-    """The IKResults of a packed chunk (views into its arrays)."""
-    ends = np.cumsum(p["rows"]).tolist()
+    """The IKResults of a packed chunk (their arrays are views into the chunk's). Built without
+    the dataclasses' __init__ (which checks nothing): this runs in the parent for every result."""
+    cuts = np.cumsum(p["rows"])[:-1]
+    parts = {k: np.split(p[k], cuts) for k in ("h_q", "h_endpoint", "h_distance", "h_attempt", "h_orientation",
+                                                "h_jacobians", "h_sigma", "h_manip") if p.get(k) is not None}
+    n = len(p["rows"])
+    none = [None] * n
+    lazy = "h_jacobians" in parts
+    columns = zip(parts["h_q"], parts["h_endpoint"], parts["h_distance"], parts["h_attempt"],
+                  parts.get("h_orientation", none), parts["h_jacobians"] if lazy else none,
+                  none if lazy else parts["h_sigma"], none if lazy else parts["h_manip"],
+                  [_STATUSES[c] for c in p["status"].tolist()], p["q"], p["error"].tolist(), p["iterations"].tolist(),
+                  p["target"], p["q0"], p["tol"].tolist(), p["restarts"].tolist(), p["orientation_error"])
     out = []
-    a = 0
-    jac = p.get("h_jacobians")
-    for i, b in enumerate(ends):
-        oe = p["h_orientation"]
-        h = History(q=p["h_q"][a:b], endpoint=p["h_endpoint"][a:b], distance=p["h_distance"][a:b],
-                    sigma_min=None if jac is not None else p["h_sigma"][a:b],
-                    manipulability=None if jac is not None else p["h_manip"][a:b],
-                    attempt=p["h_attempt"][a:b], orientation_error=None if oe is None else oe[a:b],
-                    jacobians=None if jac is None else jac[a:b])
-        out.append(IKResult(status=_STATUSES[p["status"][i]], q=p["q"][i], error=float(p["error"][i]),
-                            iterations=int(p["iterations"][i]), method=method, history=h, target=p["target"][i],
-                            q0=p["q0"][i], tol=float(p["tol"][i]), restarts=int(p["restarts"][i]),
-                            orientation_error=p["orientation_error"][i], joint_names=arm.joint_names, arm=arm.name))
-        a = b
+    new, names, arm_name = object.__new__, arm.joint_names, arm.name
+    for hq, hx, hd, ha, ho, hj, hs, hm, status, q, error, its, target, q0, tol, restarts, oe in columns:
+        h = new(History)
+        h.__dict__.update(q=hq, endpoint=hx, distance=hd, _sigma_min=hs, _manipulability=hm, attempt=ha,
+                          orientation_error=ho, jacobians=hj)
+        r = new(IKResult)
+        r.__dict__.update(status=status, q=q, error=error, iterations=its, method=method, history=h, target=target,
+                          q0=q0, tol=tol, restarts=restarts, orientation_error=oe, joint_names=names, arm=arm_name)
+        out.append(r)
     return out

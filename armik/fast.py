@@ -245,6 +245,10 @@ class Outcome(NamedTuple):
 class _ArmConstants(NamedTuple):
     all_dofs: bool  # the arm's dofs are all of the model's, in order: J is jac[:rows] as it stands
     base: list[float]
+    lower: np.ndarray  # arm.lower and arm.upper as these lists were made from
+    upper: np.ndarray
+    lo: list[float]
+    hi: list[float]
 
 
 _CONSTANTS: weakref.WeakKeyDictionary[Arm, _ArmConstants] = weakref.WeakKeyDictionary()
@@ -252,11 +256,18 @@ _CONSTANTS: weakref.WeakKeyDictionary[Arm, _ArmConstants] = weakref.WeakKeyDicti
 
 def _constants(arm: Arm) -> _ArmConstants:
     c = _CONSTANTS.get(arm)
-    if c is None:
+    if c is None or c.lower is not arm.lower or c.upper is not arm.upper:
         nv = arm.model.nv
-        c = _ArmConstants(arm.n == nv and bool(np.all(arm.dof_adr == np.arange(nv))), arm.base.tolist())
+        c = _ArmConstants(arm.n == nv and bool(np.all(arm.dof_adr == np.arange(nv))), arm.base.tolist(),
+                          arm.lower, arm.upper, arm.lower.tolist(), arm.upper.tolist())
         _CONSTANTS[arm] = c
     return c
+
+
+def bounds(arm: Arm) -> tuple[list[float], list[float]]:
+    """arm.lower and arm.upper as lists (cached; rebuilt if the arrays are replaced)."""
+    c = _constants(arm)
+    return c.lo, c.hi
 
 
 def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastInverse, params: dict[str, Any],
@@ -272,7 +283,7 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastIn
     m, d, sid = arm.model, arm.data, arm.site_id
     rows, nv = arm.task_dims, m.nv
     qpos, xpos, qs = d.qpos, d.site_xpos[sid], arm._qpos_slice
-    all_dofs, base = _constants(arm)
+    all_dofs, base = _constants(arm)[:2]
     dofs = arm.dof_adr
     kinematics, com_pos, jac_site, empty, sqrt, hypot = (mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite,
                                                          np.empty, math.sqrt, math.hypot)

@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 
 from armik import fast as _fast
+from armik import jit as _jit
 from armik import inverses, redundancy
 from armik.arm import Arm
 from armik.errors import ArmikError
@@ -56,6 +57,9 @@ class Status(StrEnum):
     UNREACHABLE = "unreachable"
     SINGULAR = "singular"
     MAX_ITER = "max_iter"
+
+
+_STATUS = {s.value: s for s in Status}
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,6 +176,18 @@ def _check_nonneg(name: str, value: Any, positive: bool = False) -> float:
 
 def method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
     """The method's options with defaults filled in; raises ArmikError for unknown ones or bad values."""
+    if not options and method in _DEFAULT_PARAMS and inverses.METHOD_INFO.get(method) is _DEFAULT_PARAMS[method][0]:
+        return dict(_DEFAULT_PARAMS[method][1])  # checked once
+    params = _method_options(method, options)
+    if not options:
+        _DEFAULT_PARAMS[method] = (inverses.METHOD_INFO[method], dict(params))
+    return params
+
+
+_DEFAULT_PARAMS: dict[str, tuple[Any, dict[str, Any]]] = {}  # method -> (its MethodInfo, checked defaults)
+
+
+def _method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
     if method not in inverses.METHOD_INFO:
         raise ArmikError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
     defaults = inverses.METHOD_INFO[method].options
@@ -236,7 +252,7 @@ def _checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
         return arm.q_home.copy()
     q = _floats(q0)
     if q is not None and len(q) == arm.n and all(map(math.isfinite, q)):
-        if not limits or all(a - 1e-9 <= v <= b + 1e-9 for v, a, b in zip(q, arm.lower.tolist(), arm.upper.tolist())):
+        if not limits or all(a - 1e-9 <= v <= b + 1e-9 for v, a, b in zip(q, *_fast.bounds(arm))):
             return q0 if type(q0) is np.ndarray else np.array(q)
     return arm.check_q(q0, "q0", within_limits=limits)
 
@@ -330,9 +346,10 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
       stall_window, stall_rtol, stall_qtol  the stall test: over the last stall_window steps
                   the error fell by less than stall_rtol (relative) and the joints moved less than
                   stall_qtol (rad, summed largest step).
-      fast        run the fast path (`armik.fast`: the same loop and inverses on Python floats,
-                  equal to rounding) where it applies: position targets without a secondary
-                  objective. False runs the reference loop below, numpy throughout.
+      fast        run the fast path where it applies (position targets without a secondary
+                  objective): the loop compiled with numba when it is installed (`armik.jit`),
+                  else the same loop on Python floats (`armik.fast`); both equal the reference
+                  loop to rounding. False runs the reference loop below, numpy throughout.
     Returns an `IKResult`. Raises `ArmikError` for bad input, before any work is done.
     """
     if max_iter is None:
@@ -373,14 +390,21 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     lower, upper = (arm.lower, arm.upper) if limits else (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
     twin = _fast.INVERSES.get(info.inverse) if fast and quat is None and secondary is None else None
     if twin is not None:
-        out = _fast.solve_position(arm, target, q0, twin, params, info.damping_option, tol, max_iter, lower, upper,
-                                   restarts, seed, cap, clamp, line_search, singular_tol, stall_window, stall_rtol,
-                                   stall_qtol)
-        history = History(q=out.q_rows, endpoint=out.endpoint_rows, distance=out.distance_rows, sigma_min=None,
-                          manipulability=None, attempt=out.attempt_rows, jacobians=out.jacobians)
-        return IKResult(status=Status(out.status), q=out.q, error=out.error, iterations=out.iterations, method=method,
-                        history=history, target=target, q0=q0, tol=tol, restarts=out.restarts,
-                        joint_names=arm.joint_names, arm=arm.name)
+        args = (params, info.damping_option, tol, max_iter, lower, upper, restarts, seed, cap, clamp, line_search,
+                singular_tol, stall_window, stall_rtol, stall_qtol)
+        out = _jit.solve_position(arm, target, q0, info.inverse.__name__, *args) if _jit.ENABLED else None
+        if out is None:  # no compiled kernel here, or a step that needs the reference inverse
+            out = _fast.solve_position(arm, target, q0, twin, *args)
+        # The dataclasses' __init__ only stores the fields; filling __dict__ does the same, cheaper.
+        history = object.__new__(History)
+        history.__dict__.update(q=out.q_rows, endpoint=out.endpoint_rows, distance=out.distance_rows,
+                                _sigma_min=None, _manipulability=None, attempt=out.attempt_rows,
+                                orientation_error=None, jacobians=out.jacobians)
+        result = object.__new__(IKResult)
+        result.__dict__.update(status=_STATUS[out.status], q=out.q, error=out.error, iterations=out.iterations,
+                               method=method, history=history, target=target, q0=q0, tol=tol, restarts=out.restarts,
+                               orientation_error=None, joint_names=arm.joint_names, arm=arm.name)
+        return result
 
     task = _Task(arm, target, quat, orientation_weight)
     rng = np.random.default_rng(seed)

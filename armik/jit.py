@@ -1,0 +1,214 @@
+"""The compiled fast path (optional): `armik.fast`'s loop compiled with numba, MuJoCo called from it.
+
+`armik.fast` removes numpy's overhead but is still Python: a step costs about 20 µs, ten times
+MuJoCo's own kinematics and Jacobian. Here one attempt of the loop (from a start posture until
+it converges, runs out of steps or stalls) is one compiled function: it writes `qpos`, calls
+`mj_kinematics`, `mj_comPos` and `mj_jacSite` of the same libmujoco that the `mujoco` package
+loaded (through ctypes, on `MjModel._address` / `MjData._address`), and does the arithmetic of
+`armik.fast` in the same order. Python keeps what happens between attempts (the seeded restarts,
+the best posture, the status), so the random restarts are numpy's, exactly.
+
+When it is used: numba is installed (`pip install numba`; not a dependency of armik), libmujoco
+can be found next to the `mujoco` package, the environment does not set `ARMIK_JIT=0`, and the
+method is one of `COMPILED` with options its closed form covers (as in `armik.fast`). Otherwise,
+and whenever a step needs the reference inverse (an ill-conditioned system, Jᵀe ≈ 0), the solve
+runs on `armik.fast` instead, from the start: the results are the same to rounding either way.
+The first use compiles the kernel (a few seconds) and caches it on disk (numba's `cache=True`).
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+import os
+import weakref
+from typing import Any
+
+import numpy as np
+
+from armik.arm import Arm
+from armik.fast import Outcome
+
+COMPILED: dict[str, int] = {"transpose": 0, "pinv": 1, "svd": 2, "truncated": 3, "dls": 4, "adaptive_dls": 5}
+"""The methods the kernel runs (method name -> its code in the kernel)."""
+
+CONVERGED, MAX_ITER, STALLED, ABORT = 0, 1, 2, 3
+_KAPPA_MAX = 1e4  # armik.fast.KAPPA_MAX
+_ARMIJO = 0.1
+
+ENABLED = True
+"""Set False to run `armik.fast` instead (the tests compare both); `ARMIK_JIT=0` does it for a process."""
+
+LIBMUJOCO = ""  # the path of libmujoco, set on loading
+_kernel = None
+_state = "unloaded"  # "unloaded" | "ready" | "unavailable"
+unavailable_reason = ""
+
+
+def available() -> bool:
+    """Whether the compiled kernel can run here (loads numba and libmujoco, and compiles, on first call)."""
+    if not ENABLED:
+        return False
+    _load()
+    return _state == "ready"
+
+
+def _libmujoco_path() -> str | None:
+    import mujoco
+
+    folder = os.path.dirname(mujoco.__file__)
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        found = sorted(glob.glob(os.path.join(folder, pattern)))
+        if found:
+            return found[0]
+    return None
+
+
+def _load() -> None:
+    global _kernel, _state, unavailable_reason
+    if _state != "unloaded":
+        return
+    _state = "unavailable"
+    if os.environ.get("ARMIK_JIT", "1") == "0":
+        unavailable_reason = "ARMIK_JIT=0"
+        return
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        unavailable_reason = "numba is not installed"
+        return
+    path = _libmujoco_path()
+    if path is None:
+        unavailable_reason = "libmujoco not found next to the mujoco package"
+        return
+    global LIBMUJOCO
+    LIBMUJOCO = path
+    try:
+        from armik import _jit_kernel
+
+        _kernel = _jit_kernel.kernel
+    except Exception as exc:  # a numba or ctypes problem: run on armik.fast
+        unavailable_reason = f"could not build the kernel: {exc}"
+        return
+    _state = "ready"
+
+
+def method_params(method: str, params: dict[str, Any]) -> tuple[float, float, float] | None:
+    """(p0, p1, kappa) for the kernel, or None when the closed form does not cover these options."""
+    if method == "transpose":
+        return 0.0, 0.0, _KAPPA_MAX
+    if method == "pinv":
+        tol = params["halving_tol"]
+        return (0.0, 0.0, _KAPPA_MAX) if tol is None or tol >= 1e-9 else None
+    if method == "svd":
+        return (0.0, 0.0, _KAPPA_MAX) if params["rcond"] <= 1e-3 else None
+    if method == "truncated":
+        t = params["threshold"]
+        return 0.0, 0.0, (_KAPPA_MAX if t == 0 else min(_KAPPA_MAX, 0.5 / t**2))
+    if method == "dls":
+        return params["damping"], 0.0, _KAPPA_MAX
+    if method == "adaptive_dls":
+        return params["damping_max"], params["epsilon"], _KAPPA_MAX
+    return None
+
+
+class _Workspace:
+    """Per-arm buffers of the kernel, reused from solve to solve (grown when a budget needs more rows)."""
+
+    def __init__(self, arm: Arm):
+        self.qadr = arm.qpos_adr.astype(np.int64)
+        self.dofs = arm.dof_adr.astype(np.int64)
+        self.jac = np.empty((3, arm.model.nv))
+        self.base = arm.base[: arm.task_dims].tolist()
+        self.rows = 0
+        self.grow(64, arm)
+
+    def grow(self, rows: int, arm: Arm) -> None:
+        if rows > self.rows:
+            self.rows = rows
+            self.H_q, self.H_x = np.empty((rows, arm.n)), np.empty((rows, 3))
+            self.H_d, self.H_a = np.empty(rows), np.empty(rows, dtype=np.int64)
+            self.H_J = np.empty((rows, arm.task_dims, arm.n))
+
+
+_WORKSPACES: weakref.WeakKeyDictionary[Arm, _Workspace] = weakref.WeakKeyDictionary()
+
+
+def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, params: dict[str, Any],
+                   damping_option: str | None, tol: float, max_iter: int, lower: np.ndarray, upper: np.ndarray,
+                   restarts: int, seed: int, cap: float, clamp: float, line_search: bool, singular_tol: float,
+                   stall_window: int, stall_rtol: float, stall_qtol: float):
+    """`armik.fast.solve_position` with each attempt compiled; an `armik.fast.Outcome`, or None when a
+    step needs the reference inverse (then the caller runs `armik.fast`). Not thread-safe for one Arm
+    (nor is its MjData)."""
+    if _state != "ready" and not available():
+        return None
+    p = method_params(method, params)
+    if p is None or not ENABLED:
+        return None
+    ws = _WORKSPACES.get(arm)
+    if ws is None:
+        ws = _WORKSPACES[arm] = _Workspace(arm)
+    ws.grow(max_iter + restarts + 2, arm)
+    H_q, H_x, H_d, H_a, H_J = ws.H_q, ws.H_x, ws.H_d, ws.H_a, ws.H_J
+    m, d = arm.model, arm.data
+    rows, n = arm.task_dims, arm.n
+    P = np.array([p[0], p[1], p[2], tol, cap, clamp, 1e-3 * arm.max_reach, stall_rtol, stall_qtol])
+    ints = np.array([max_iter, line_search, stall_window, damping_option is not None, COMPILED[method],
+                     rows, arm.site_id, 0, 0, 0, 0, 0], dtype=np.int64)  # [7:] attempt, iterations, row, best_row, code
+    best = np.array([math.inf])
+    t = target.tolist()
+    within_reach = math.sqrt(sum([(a - b) ** 2 for a, b in zip(t, ws.base)])) <= arm.max_reach
+    tgt = target if target.flags.c_contiguous else np.ascontiguousarray(target)
+    args = (m._address, d._address, d.qpos, d.site_xpos, ws.jac, ws.qadr, ws.dofs, tgt)
+    tail = (lower, upper, P, ints, best, H_q, H_x, H_d, H_a, H_J)
+    q = q0 if q0.flags.c_contiguous else np.ascontiguousarray(q0)
+    rng = None
+    status = None
+    while True:
+        _kernel(*args, q, *tail)
+        code = ints[11]
+        if code == ABORT:
+            return None
+        if code == CONVERGED:
+            status = "converged"
+            break
+        if code == MAX_ITER:
+            status = "max_iter"
+            break
+        if not within_reach:  # stalled
+            status = "unreachable"
+            break
+        if ints[7] >= restarts:
+            break
+        ints[7] += 1
+        if rng is None:
+            rng = np.random.default_rng(seed)
+        q = np.ascontiguousarray(np.clip(arm.random_q(rng), lower, upper))
+    k, iterations, best_row = int(ints[9]), int(ints[8]), int(ints[10])
+    if status is None or (status != "converged" and best[0] < H_d[k - 1]):
+        if best[0] < H_d[k - 1]:  # return the best posture; the history's last row repeats it
+            _record_best(arm, ws, k, best_row)
+            k += 1
+    Js = H_J[:k].copy()
+    if status is None:
+        sigma = np.linalg.svd(Js[-1], compute_uv=False)[-1] if rows <= n else 0.0
+        status = "singular" if sigma < singular_tol else "unreachable"
+    # the error is the last row's distance: the same FK and formula as armik.fast's final error
+    return Outcome(status, H_q[k - 1].copy(), float(H_d[k - 1]), iterations, int(ints[7]), H_q[:k].copy(),
+                   H_x[:k].copy(), H_d[:k].copy(), H_a[:k].astype(int), Js)
+
+
+def _record_best(arm: Arm, ws: _Workspace, k: int, best_row: int) -> None:
+    """Append the row that repeats the best posture (as `armik.fast` does); leaves arm.data there."""
+    import mujoco
+
+    q = ws.H_q[best_row].copy()
+    arm.set_q(q)
+    mujoco.mj_comPos(arm.model, arm.data)
+    mujoco.mj_jacSite(arm.model, arm.data, ws.jac, None, arm.site_id)
+    ws.H_q[k] = q
+    ws.H_x[k] = arm.endpoint()
+    ws.H_d[k] = ws.H_d[best_row]
+    ws.H_a[k] = ws.H_a[best_row]
+    ws.H_J[k] = ws.jac[: arm.task_dims][:, ws.dofs]
