@@ -1,8 +1,8 @@
 """Hypothesis profiles and the arm/target/start generators and invariant checks of the robustness tests.
 
 Profiles (select with the environment variable HYPOTHESIS_PROFILE, default "ci"):
-  ci    derandomized (a fixed seed: the same examples on every run), no deadline, a few hundred
-        examples in all across tests/test_properties.py; well under a minute on 2 cores.
+  ci    derandomized (a fixed seed: the same examples on every run), no deadline, no shrinking,
+        a few hundred examples in all across tests/test_properties.py; well under a minute on 2 cores.
   long  thousands of examples, random seed (a developer's soak run; failures are saved in the
         example database and replayed first on the next run).
 
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 
 import armik
 from armik import Status
@@ -29,7 +29,10 @@ from armik import Status
 
 _COMMON = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                                      HealthCheck.filter_too_much], print_blob=True)
-settings.register_profile("ci", derandomize=True, database=None, **_COMMON)
+# ci does not shrink a failure (that can take minutes per test on 2 cores, also under xfail); every
+# example notes the exact code to reproduce it, and the long profile shrinks.
+settings.register_profile("ci", derandomize=True, database=None,
+                          phases=[Phase.explicit, Phase.reuse, Phase.generate], **_COMMON)
 settings.register_profile("long", max_examples=2000, **_COMMON)
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
 if PROFILE not in ("ci", "long"):

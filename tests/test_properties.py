@@ -146,7 +146,7 @@ def solve_options(arm: armik.Arm):
             "clamp": st.floats(0.01, 2.0).map(lambda f: f * arm.max_reach),
             "line_search": st.booleans(),
             "limits": st.booleans(),
-            "secondary": st.sampled_from(["posture", "limits", "manipulability"]),
+            "fast": st.booleans(),
         })
 
 
@@ -210,25 +210,58 @@ def test_same_input_bit_identical(data):
     assert results_identical(r1, r3)
 
 
-@examples(ci=25)
-@given(data=st.data())
-def test_mink_invariants(data):
-    """mink on a smaller sample: the same invariants (mink has no restarts)."""
+def mink_task(data):
     spec, arm, tk, target, sk, q0 = data.draw(tasks(specs=st.one_of(planar_specs(), chain3d_specs(True))))
     opts = data.draw(st.fixed_dictionaries(
         {"tol": st.sampled_from([1e-4, 1e-3])},
         optional={"max_iter": st.integers(1, 150), "damping": st.floats(1e-6, 1e-1),
                   "posture_cost": st.one_of(st.just(0.0), st.floats(1e-5, 1e-2)),
                   "lm_damping": st.one_of(st.just(0.0), st.floats(1e-3, 1.0))}))
-    r = run(arm, target, q0, "mink", opts)
+    return arm, target, q0, opts, run(arm, target, q0, "mink", opts)
+
+
+@examples(ci=25)
+@given(data=st.data())
+def test_mink_invariants(data):
+    """mink on a smaller sample: the same invariants (mink has no restarts) but the ranges, which
+    test_mink_stays_within_ranges checks."""
+    arm, target, q0, opts, r = mink_task(data)
     check_result(arm, r, target=target, q0=q0, tol=opts["tol"], max_iter=opts.get("max_iter", 500), restarts=0,
-                 closest=False)
+                 closest=False, limits=False)
     assert results_identical(r, run(arm, target, q0, "mink", opts))
+
+
+@pytest.mark.xfail(strict=True, reason="reported: mink's iterates can leave a joint range by ~1e-13 rad "
+                                       "(daqp's tolerance); armik's methods clip, mink does not")
+@examples(ci=25)
+@given(data=st.data())
+def test_mink_stays_within_ranges(data):
+    """Every posture mink passes through and returns lies within the joint ranges (no slack)."""
+    arm, target, q0, opts, r = mink_task(data)
+    below = np.max(arm.lower - r.history.q)
+    above = np.max(r.history.q - arm.upper)
+    assert below <= 0 and above <= 0, f"outside the ranges by {max(below, above):.3g} rad"
+
+
+@pytest.mark.xfail(strict=True, reason="reported: with a secondary objective, a solve whose task is within tol "
+                                       "when the step budget runs out during null-space polishing ends max_iter")
+@examples(ci=30)
+@given(data=st.data())
+def test_invariants_with_secondary(data):
+    """test_invariants with a null-space objective (secondary=...): converged ⇔ error ≤ tol still."""
+    spec, arm, tk, target, sk, q0 = data.draw(tasks())
+    method = data.draw(st.sampled_from(ARMIK_METHODS))
+    opts = {**data.draw(solve_options(arm)), **data.draw(method_options(method)),
+            "secondary": data.draw(st.sampled_from(["posture", "limits", "manipulability"])),
+            "secondary_weight": data.draw(st.sampled_from([0.1, 0.0, 1.0])),
+            "secondary_iters": data.draw(st.integers(0, 60))}
+    r = run(arm, target, q0, method, opts)
+    check(arm, r, target, q0, opts)
 
 
 # --- unreachable ⇒ a local closest point ------------------------------------------------------
 
-# Known failures, reported (minimal reproductions in tests/test_fuzz.py::test_known_*); strict, so
+# Known failures, reported (minimal reproductions: test_bug_* below); strict, so
 # a fix shows up as XPASS and the mark must go.
 CLOSEST_XFAIL = {
     m: "reported: unreachable ends away from a local closest point (stall test relative to a far target's "
@@ -253,3 +286,102 @@ def test_unreachable_ends_at_local_closest_point(method, data):
     if r.status is Status.UNREACHABLE:
         why = local_closest_point_violation(arm, r.q, target, slack=closest_slack(arm, 1e-4))
         assert why is None, why
+
+
+# --- minimal reproductions of the reported failures (shrunk by hand from the properties above) ---
+# Each asserts the property that fails; xfail(strict=True): a fix turns it into XPASS, a failure
+# of the suite, so the mark goes with the fix.
+
+def _closest(arm, r, target):
+    return local_closest_point_violation(arm, r.q, np.asarray(target, float), slack=closest_slack(arm, 1e-4))
+
+
+@pytest.mark.xfail(strict=True, reason="bug A: the stall test is relative to the error, so at a far target "
+                                       "(2000 m, 1000 x reach) 20 steps of < 1e-4 relative progress = 0.2 m count "
+                                       "as a stall and it ends unreachable short of the closest point")
+@pytest.mark.parametrize("method, q0", [("sdls", [-1.0, -2.0]), ("dls", [3.0, 1.0])])
+def test_bug_far_target_stops_short(method, q0):
+    arm = armik.Arm.load("planar", lengths=[1.0, 1.0])
+    target = np.array([0.0, 2000.0, 0.0])
+    r = armik.solve(arm, target[:2], q0=q0, method=method)
+    assert r.status is Status.UNREACHABLE
+    assert r.error - (2000.0 - 2.0) <= closest_slack(arm, 1e-4), r  # the closest point: stretched toward +y
+    assert _closest(arm, r, target) is None
+
+
+@pytest.mark.xfail(strict=True, reason="bug B: clamping drops every joint (each pinned at a limit, the DLS step "
+                                       "pushing outward) although the gradient Jᵀe points into the ranges for the "
+                                       "elbow; zero step = stall = unreachable after 0 iterations")
+@pytest.mark.parametrize("method", ["dls", "adaptive_dls", "pinv", "svd", "truncated"])
+def test_bug_clamping_drops_every_joint(method):
+    arm = armik.Arm.load("planar", lengths=[1.0, 1.0], ranges=[[-90, 90], [30, 150]])
+    q0 = np.radians([90.0, 30.0])  # both joints at a bound
+    target = np.array([0.0, 2.2, 0.0])  # beyond reach (2 m), straight up
+    r = armik.solve(arm, target[:2], q0=q0, method=method)
+    t = armik.solve(arm, target[:2], q0=q0, method="transpose")  # its step is Jᵀe: it gets to 0.268 m
+    assert r.iterations > 0
+    assert r.error <= t.error + closest_slack(arm, 1e-4), (r, t)
+    assert _closest(arm, r, target) is None
+
+
+@pytest.mark.xfail(strict=True, reason="bug C: a stretched start pointing away from an out-of-reach target has "
+                                       "Jᵀe = 0 exactly: the step is 0, a stall, so unreachable at the farthest "
+                                       "point (5 m) instead of the closest (1 m); no restart or perturbation")
+@pytest.mark.parametrize("method", ARMIK_METHODS)
+def test_bug_stretched_away_from_target(method):
+    arm = armik.Arm.load("planar", lengths=[1.0, 1.0])
+    target = np.array([-3.0, 0.0, 0.0])
+    r = armik.solve(arm, target[:2], q0=[0.0, 0.0], method=method)
+    assert r.error <= 1.0 + closest_slack(arm, 1e-4), r
+    assert _closest(arm, r, target) is None
+
+
+@pytest.mark.xfail(strict=True, reason="bug D: the pseudo-inverses (pinv, svd) dither at the stretched, singular "
+                                       "arm and stop by the 'going nowhere' stall rule 18-30 mm from the closest "
+                                       "point, yet report unreachable")
+@pytest.mark.parametrize("method", ["pinv", "svd"])
+def test_bug_pseudo_inverse_unreachable_not_closest(planar, method):
+    angle = np.radians(10.0)
+    target = planar.base + 1.2 * planar.max_reach * np.array([np.cos(angle), np.sin(angle), 0.0])
+    r = armik.solve(planar, target[:2], method=method)
+    assert r.status is Status.UNREACHABLE
+    assert r.error <= 0.2 * planar.max_reach + 1e-3, r  # the stretched arm's tip is 0.2 max_reach away
+    assert _closest(planar, r, target) is None
+
+
+@pytest.mark.xfail(strict=True, reason="bug E: with secondary=..., a task converged within tol whose step "
+                                       "budget runs out during null-space polishing ends max_iter, not converged")
+def test_bug_secondary_converged_reported_max_iter(planar):
+    r = armik.solve(planar, (0.5, 0.3), method="dls", secondary="posture", max_iter=10)
+    assert r.error <= r.tol
+    assert r.status is Status.CONVERGED, r
+
+
+@pytest.mark.xfail(strict=True, raises=OverflowError,
+                   reason="bug F: fast path, adaptive_dls with damping_max=0: the oscillation boost of the "
+                          "damping grows without bound and fast.sym_solve raises OverflowError "
+                          "((kappa*det)**2 on Python floats); fast=False converges")
+def test_bug_fast_adaptive_dls_overflow():
+    from conftest_hypothesis import build_chain3d
+
+    arm = armik.Arm(build_chain3d(((0.0, 0.0, 0.1), (0.46875, 0.0, 0.0), (0.2025, 0.0, 0.0), (0.37305, 0.0, 0.0),
+                                   (0.1174, 0.0, 0.0)),
+                                  ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0)),
+                                  (None, None, (-0.08726646259971647, 1.6144295580947547), None, None),
+                                  (0.01875, 0.0, 0.0)).compile(), site="tip")
+    target = [-0.2782191598930482, -0.2741388320020618, 0.10000000000000003]
+    reference = armik.solve(arm, target, method="adaptive_dls", damping_max=0.0, epsilon=0.00390625, fast=False)
+    assert reference.converged
+    r = armik.solve(arm, target, method="adaptive_dls", damping_max=0.0, epsilon=0.00390625)
+    assert np.all(np.isfinite(r.q))
+
+
+@pytest.mark.xfail(strict=True, reason="bug G: mink's last iterate is 1.4e-13 rad below a joint's lower bound "
+                                       "(daqp's primal tolerance); armik promises no q outside the ranges")
+def test_bug_mink_leaves_range():
+    from conftest_hypothesis import build_chain3d
+
+    arm = armik.Arm(build_chain3d(((0.0, 0.0, 0.1), (0.5, 0.0, 0.0)), ((0.0, 0.0, 1.0), (0.0, 0.0, 1.0)),
+                                  (None, (0.0, math.radians(1.0))), (0.3, 0.0, 0.0)).compile(), site="tip")
+    r = armik.solve(arm, [-0.8, -9.797174393178826e-17, 0.1], method="mink")  # behind the stretched arm
+    assert np.all(r.history.q >= arm.lower) and np.all(r.history.q <= arm.upper), np.max(arm.lower - r.history.q)
