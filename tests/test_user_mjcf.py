@@ -1,0 +1,288 @@
+"""Arms that are not ours: user MJCF files loaded with `Arm.load(path, site=..., joints=...)`.
+
+Fixtures (tests/fixtures/, written for these tests):
+  scene_arm.xml      a 4-hinge arm in a scene: floor, table with a hinged door, free-floating
+                     objects whose free joints come before and after the arm in qpos;
+  two_arms.xml       two arms on a torso with a waist hinge: joints= picks one arm;
+  slide_arm.xml      a gantry: two slide carriages, two hinges, a telescoping (slide) forearm;
+  ball_arm.xml       a ball-joint shoulder: an error without joints=, handled with joints=;
+  free_base_arm.xml  an arm on a free-floating base (a free joint at the chain's root: held fixed).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import armik
+from armik import ArmikError, Status
+from conftest_hypothesis import check_result
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def load(name: str, **kw) -> armik.Arm:
+    return armik.Arm.load(FIXTURES / f"{name}.xml", **kw)
+
+
+def other_qpos(arm: armik.Arm) -> np.ndarray:
+    """The qpos entries of every joint the IK does not move."""
+    mask = np.ones(arm.model.nq, dtype=bool)
+    mask[arm.qpos_adr] = False
+    return arm.data.qpos[mask].copy()
+
+
+def key_qpos(arm: armik.Arm) -> np.ndarray:
+    """The model's "home" keyframe (or qpos0) restricted to the joints the IK does not move."""
+    k = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    full = arm.model.key_qpos[k] if k >= 0 else arm.model.qpos0
+    mask = np.ones(arm.model.nq, dtype=bool)
+    mask[arm.qpos_adr] = False
+    return full[mask].copy()
+
+
+def fd_jacobian(arm: armik.Arm, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    J = np.zeros((3, arm.n))
+    for i in range(arm.n):
+        dq = np.zeros(arm.n)
+        dq[i] = h
+        J[:, i] = (arm.forward(q + dq) - arm.forward(q - dq)) / (2 * h)
+    return J[: arm.task_dims]
+
+
+def interior_q(arm: armik.Arm, rng: np.random.Generator) -> np.ndarray:
+    """A random posture at least 1e-4 from every bound (so that ±h stays in range)."""
+    lo, hi = arm.sample_bounds()
+    return rng.uniform(lo + 1e-4, hi - 1e-4)
+
+
+def reach_targets(arm: armik.Arm, n: int, seed: int, method: str = "dls"):
+    """Solve n reachable targets (FK of random postures) from q_home; yields (target, result)."""
+    rng = np.random.default_rng(seed)
+    for q in arm.random_q(rng, n):
+        target = arm.forward(q)
+        yield target, armik.solve(arm, target, method=method)
+
+
+ARMS = {  # name: (fixture, load options, expected joints)
+    "scene": ("scene_arm", dict(site="fingertip"), ("sh_yaw", "sh_pitch", "elbow", "wrist")),
+    "two_arms_default": ("two_arms", dict(site="r_hand"), ("waist", "r_shoulder_flex", "r_shoulder_abd", "r_elbow")),
+    "two_arms_right": ("two_arms", dict(site="r_hand", joints=["r_elbow", "r_shoulder_abd", "r_shoulder_flex"]),
+                       ("r_shoulder_flex", "r_shoulder_abd", "r_elbow")),
+    "two_arms_left": ("two_arms", dict(site="l_hand", joints=["l_shoulder_flex", "l_shoulder_abd", "l_elbow"]),
+                      ("l_shoulder_flex", "l_shoulder_abd", "l_elbow")),
+    "slide": ("slide_arm", dict(site="tool"), ("rail_x", "rail_y", "yaw", "pitch", "extend")),
+    "ball_with_joints": ("ball_arm", dict(joints=["elbow", "wrist"]), ("elbow", "wrist")),
+    "free_base": ("free_base_arm", dict(), ("j1", "j2", "j3")),
+}
+
+
+@pytest.fixture(scope="module", params=list(ARMS))
+def case(request):
+    fixture, kw, joints = ARMS[request.param]
+    return request.param, load(fixture, **kw), joints
+
+
+# --- loading ---------------------------------------------------------------------------------
+
+def test_load_picks_the_chain(case):
+    name, arm, joints = case
+    assert arm.joint_names == joints  # root-to-tip order, whatever order joints= gave
+    assert arm.n == len(joints) and arm.task_dims == 3
+    for jn, adr in zip(arm.joint_names, arm.qpos_adr):
+        j = mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_JOINT, jn)
+        assert arm.model.jnt_qposadr[j] == adr
+        assert int(arm.model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    assert np.all(arm.lower < arm.upper)
+    assert np.all((arm.q_home >= arm.lower) & (arm.q_home <= arm.upper))
+    np.testing.assert_array_equal(other_qpos(arm), key_qpos(arm))  # the other joints start at the key
+
+
+def test_q_home_comes_from_the_keyframe():
+    arm = load("scene_arm", site="fingertip")
+    np.testing.assert_allclose(arm.q_home, [0.2, 0.3, -0.8, 0.1])
+    arm = load("two_arms", site="r_hand", joints=["r_shoulder_flex", "r_shoulder_abd", "r_elbow"])
+    np.testing.assert_allclose(arm.q_home, [-0.35, -0.17, -0.8])
+
+
+def test_max_reach_bounds_the_endpoint(case):
+    """max_reach is an upper bound on the endpoint's distance from base, over random postures."""
+    name, arm, _ = case
+    rng = np.random.default_rng(1)
+    d = [np.linalg.norm(arm.forward(q) - arm.base) for q in arm.random_q(rng, 300)]
+    assert max(d) <= arm.max_reach * (1 + 1e-12)
+    assert max(d) > 0.3 * arm.max_reach  # and not a wild over-estimate
+
+
+# --- kinematics ------------------------------------------------------------------------------
+
+def test_jacobian_matches_finite_differences(case):
+    name, arm, _ = case
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q = interior_q(arm, rng)
+        np.testing.assert_allclose(arm.jacobian(q), fd_jacobian(arm, q), atol=1e-7, rtol=0)
+
+
+def test_slide_columns_are_the_slide_axes():
+    arm = load("slide_arm", site="tool")
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = interior_q(arm, rng)
+        J = arm.jacobian(q)
+        np.testing.assert_allclose(J[:, 0], [1, 0, 0], atol=1e-12)  # rail_x moves the tool along world x
+        np.testing.assert_allclose(J[:, 1], [0, 1, 0], atol=1e-12)
+        arm.set_q(q)
+        tele = arm.data.xmat[mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_BODY, "tele")].reshape(3, 3)
+        np.testing.assert_allclose(J[:, 4], tele[:, 0], atol=1e-12)  # extend: along the forearm
+
+
+def test_the_free_base_pose_moves_the_arm():
+    """The arm hangs off the free base at its keyframe pose: base and endpoint follow that pose."""
+    arm = load("free_base_arm")
+    np.testing.assert_allclose(arm.base, [0.2, -0.1, 0.65], atol=1e-12)
+    # q = 0: stretched along the base's x axis, which the key turns to world +y.
+    np.testing.assert_allclose(arm.forward(np.zeros(3)), [0.2, -0.1 + 0.7, 0.65], atol=1e-9)
+
+
+# --- solving ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("method", ["dls", "adaptive_dls", "sdls"])
+def test_reachable_targets_converge_and_other_joints_keep_their_values(case, method):
+    """40 reachable targets from q_home: >= 95 % converge (measured: 99-100 %; the rest end max_iter near
+    a singularity, honestly), every result keeps the invariants, and the other joints stay put."""
+    name, arm, _ = case
+    before = other_qpos(arm)
+    results = []
+    for target, r in reach_targets(arm, 40, seed=4, method=method):
+        check_result(arm, r, target=target, q0=None, tol=r.tol, max_iter=armik.DEFAULT_MAX_ITER, closest=False)
+        if r.converged:
+            np.testing.assert_allclose(arm.forward(r.q), target, atol=r.tol)
+        else:
+            assert r.status is Status.MAX_ITER, (name, r)
+        np.testing.assert_array_equal(other_qpos(arm), before)
+        results.append(r.converged)
+    assert np.mean(results) >= 0.95, (name, method, np.mean(results))
+    np.testing.assert_array_equal(before, key_qpos(arm))
+
+
+@pytest.mark.xfail(strict=True, reason="bug H: pinv's lecture halving rule (halving_tol=1e-4) halves Δe up to 30 "
+                                       "times whenever the clamped Jacobian cannot produce it (a joint pinned at a "
+                                       "limit, or fewer joints than task rows): it crawls to max_iter on reachable "
+                                       "targets (35-40 % converge here; 100 % with halving_tol=None)")
+@pytest.mark.parametrize("fixture, kw", [("free_base_arm", {}), ("ball_arm", {"joints": ["elbow", "wrist"]})])
+def test_pinv_reaches_reachable_targets(fixture, kw):
+    arm = load(fixture, **kw)
+    assert np.mean([armik.solve(arm, arm.forward(q), method="pinv", halving_tol=None).converged
+                    for q in arm.random_q(np.random.default_rng(0), 40)]) >= 0.95
+    rate = np.mean([r.converged for _, r in reach_targets(arm, 40, seed=0, method="pinv")])
+    assert rate >= 0.9, rate
+
+
+def test_mink_freezes_the_other_joints(case):
+    """mink solves over the whole model: every dof but the arm's is frozen, the values stay."""
+    name, arm, _ = case
+    before = other_qpos(arm)
+    converged = 0
+    for target, r in reach_targets(arm, 5, seed=5, method="mink"):
+        converged += r.converged
+        np.testing.assert_allclose(arm.forward(r.q), r.endpoint, atol=1e-12)
+        np.testing.assert_array_equal(other_qpos(arm), before)
+    assert converged >= 3, name
+
+
+def test_ball_joint_keeps_its_orientation():
+    arm = load("ball_arm", joints=["elbow", "wrist"])
+    quat = arm.data.qpos[:4].copy()
+    np.testing.assert_allclose(quat, [0.9659258, 0, 0.2588190, 0])
+    for _, r in reach_targets(arm, 10, seed=6):
+        assert r.converged
+    np.testing.assert_array_equal(arm.data.qpos[:4], quat)
+
+
+def test_free_objects_in_the_scene_are_not_disturbed():
+    """Solving moves only the arm: the crate's and ball's free-joint poses and the door stay exact."""
+    arm = load("scene_arm", site="fingertip")
+    m = arm.model
+    adr = {n: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ("crate_free", "door_hinge", "ball_free")}
+    before = {n: arm.data.qpos[a: a + (7 if "free" in n else 1)].copy() for n, a in adr.items()}
+    for _, r in reach_targets(arm, 5, seed=7, method="sdls"):
+        assert r.converged
+    for n, a in adr.items():
+        np.testing.assert_array_equal(arm.data.qpos[a: a + len(before[n])], before[n], err_msg=n)
+
+
+def test_two_arm_choice_moves_only_that_arm():
+    right = load("two_arms", site="r_hand", joints=["r_shoulder_flex", "r_shoulder_abd", "r_elbow"])
+    target = right.forward([0.5, -0.6, -1.0])
+    r = armik.solve(right, target)
+    assert r.converged
+    q = right.data.qpos
+    np.testing.assert_allclose([q[0], q[4], q[5], q[6]], [0.17, 0.5, 0.26, -1.0])  # waist, left arm: key values
+
+
+def test_waist_in_the_chain_extends_the_reach():
+    """With the waist (default joints) a target the right arm alone cannot reach becomes reachable."""
+    both = load("two_arms", site="r_hand")
+    right = load("two_arms", site="r_hand", joints=["r_shoulder_flex", "r_shoulder_abd", "r_elbow"])
+    rng = np.random.default_rng(8)
+    far = [t for t in (both.forward(q) for q in both.random_q(rng, 200))
+           if np.linalg.norm(t - right.base) > right.max_reach + 0.02]  # out of reach of the arm alone
+    assert len(far) >= 3
+    for target in far[:3]:
+        assert armik.solve(both, target).converged
+        r = armik.solve(right, target)
+        assert r.status is Status.UNREACHABLE and r.error > 0.02
+
+
+# --- clear errors ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("fixture, kw, match", [
+    ("ball_arm", dict(), r"'shoulder'.*ball joint.*joints="),
+    ("ball_arm", dict(joints=["shoulder", "elbow"]), r"'shoulder' is not a hinge or slide"),
+    ("two_arms", dict(site="r_hand", joints=["l_elbow"]), r"'l_elbow' is not on the chain .* 'r_hand'"),
+    ("two_arms", dict(site="r_hand", joints=["r_knee"]), r"no joint 'r_knee'.*r_elbow"),
+    ("two_arms", dict(site="r_foot"), r"no site 'r_foot'.*sites: r_hand, l_hand"),
+    ("two_arms", dict(site="r_hand", joints=[]), r"no hinge or slide joint moves site 'r_hand'"),
+    ("scene_arm", dict(site="crate_site"), r"no hinge or slide joint moves site 'crate_site'"),  # free joint only
+    ("scene_arm", dict(site="fingertip", joints=["crate_free"]), r"'crate_free' is not a hinge or slide"),
+    ("scene_arm", dict(site="fingertip", joints=["door_hinge"]), r"'door_hinge' is not on the chain"),
+    ("scene_arm", dict(site="fingertip", lengths=[1.0]), r"apply to bundled models only"),
+])
+def test_clear_errors(fixture, kw, match):
+    with pytest.raises(ArmikError, match=match):
+        load(fixture, **kw)
+
+
+def test_duplicate_joint_names_are_one_joint():
+    arm = load("two_arms", site="r_hand", joints=["r_elbow", "r_elbow", "r_shoulder_flex"])
+    assert arm.joint_names == ("r_shoulder_flex", "r_elbow")
+
+
+def test_joint_the_ik_does_not_move_held_outside_its_range_is_an_error_for_mink(tmp_path):
+    """mink's ConfigurationLimit cannot hold a limited joint outside its range: a clear error."""
+    arm = load("scene_arm", site="fingertip")
+    door = arm.model.jnt_qposadr[mujoco.mj_name2id(arm.model, mujoco.mjtObj.mjOBJ_JOINT, "door_hinge")]
+    arm.data.qpos[door] = 3.0  # range is ±90 deg
+    with pytest.raises(ArmikError, match="outside its range"):
+        armik.solve(arm, arm.forward(arm.q_home), method="mink")
+    assert armik.solve(arm, arm.forward(arm.q_home)).converged  # armik's own methods don't mind
+
+
+def test_cli_on_a_user_file():
+    """`armik reach --arm file --site ...` solves a user arm; a ball joint is one line on stderr, exit 2."""
+    arm = load("scene_arm", site="fingertip")
+    t = arm.forward([0.5, 0.2, -0.6, 0.3])
+    ok = subprocess.run([sys.executable, "-m", "armik.cli", "reach", "--arm", str(FIXTURES / "scene_arm.xml"),
+                         "--site", "fingertip", "--target", *map(str, t)], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert "converged" in ok.stdout
+    bad = subprocess.run([sys.executable, "-m", "armik.cli", "reach", "--arm", str(FIXTURES / "ball_arm.xml")],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+    assert bad.stderr.count("\n") == 1 and "ball joint" in bad.stderr and "Traceback" not in bad.stderr
