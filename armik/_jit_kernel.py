@@ -45,8 +45,12 @@ def sym_solve(A, rows, e, shift, kappa, y):
         nA = a * a + 2.0 * b * b + dd * dd
         if not det > 0.0 or nA > kappa * det:
             return False
-        y[0] = (dd * e[0] - b * e[1]) / det
-        y[1] = (a * e[1] - b * e[0]) / det
+        e0, e1 = e[0], e[1]
+        y0, y1 = (dd * e0 - b * e1) / det, (a * e1 - b * e0) / det
+        if nA > 100.0 * det:  # one step of iterative refinement, as in armik.fast
+            r0, r1 = e0 - (a * y0 + b * y1), e1 - (b * y0 + dd * y1)
+            y0, y1 = y0 + (dd * r0 - b * r1) / det, y1 + (a * r1 - b * r0) / det
+        y[0], y[1] = y0, y1
         return True
     a = A[0, 0] + shift
     b = A[0, 1]
@@ -59,13 +63,22 @@ def sym_solve(A, rows, e, shift, kappa, y):
     det = a * c00 + b * c01 + c * c02
     nA = a * a + dd * dd + g * g + 2.0 * (b * b + c * c + f * f)
     nC = c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12)
-    if not det > 0.0 or nA * nC > (kappa * det) ** 2:
+    if not det > 0.0 or det * det < 1e-18 * nA**3 or nA * nC > (kappa * det) ** 2:
         return False
     e0, e1, e2 = e[0], e[1], e[2]
-    y[0] = (c00 * e0 + c01 * e1 + c02 * e2) / det
-    y[1] = (c01 * e0 + c11 * e1 + c12 * e2) / det
-    y[2] = (c02 * e0 + c12 * e1 + c22 * e2) / det
+    y0 = (c00 * e0 + c01 * e1 + c02 * e2) / det
+    y1 = (c01 * e0 + c11 * e1 + c12 * e2) / det
+    y2 = (c02 * e0 + c12 * e1 + c22 * e2) / det
+    if nA * nC > 1e4 * det * det:
+        r0 = e0 - (a * y0 + b * y1 + c * y2)
+        r1 = e1 - (b * y0 + dd * y1 + f * y2)
+        r2 = e2 - (c * y0 + f * y1 + g * y2)
+        y0 += (c00 * r0 + c01 * r1 + c02 * r2) / det
+        y1 += (c01 * r0 + c11 * r1 + c12 * r2) / det
+        y2 += (c02 * r0 + c12 * r1 + c22 * r2) / det
+    y[0], y[1], y[2] = y0, y1, y2
     return True
+
 
 @njit
 def eig_min(A, rows):
@@ -86,6 +99,7 @@ def eig_min(A, rows):
     phi = math.acos(min(1.0, max(-1.0, r))) / 3.0
     return mean + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
 
+
 @njit
 def jt(J, rows, n, free, y, dq):
     for j in range(n):
@@ -96,6 +110,7 @@ def jt(J, rows, n, free, y, dq):
                 dq[j] = y[0] * J[0, j] + y[1] * J[1, j] + y[2] * J[2, j]
         else:
             dq[j] = 0.0
+
 
 @njit
 def step(method, J, rows, n, free, e, p0, p1, kappa, A, y, dq):
@@ -154,6 +169,7 @@ def step(method, J, rows, n, free, e, p0, p1, kappa, A, y, dq):
     jt(J, rows, n, free, y, dq)
     return True
 
+
 @njit
 def evaluate(mp, dp, qpos, xpos, qadr, sid, rows, tgt, q, x, e):
     for i in range(q.size):
@@ -166,6 +182,7 @@ def evaluate(mp, dp, qpos, xpos, qadr, sid, rows, tgt, q, x, e):
         e[k] = tgt[k] - x[k]
         s += e[k] * e[k]
     return math.sqrt(s)
+
 
 @njit
 def record(mp, dp, jac, dofs, sid, rows, n, q, x, dist, att, H_q, H_x, H_d, H_a, H_J, row, J):
@@ -181,6 +198,7 @@ def record(mp, dp, jac, dofs, sid, rows, n, q, x, dist, att, H_q, H_x, H_d, H_a,
         for j in range(n):
             J[r, j] = jac[r, dofs[j]]
             H_J[row, r, j] = J[r, j]
+
 
 @njit
 def kernel(mp, dp, qpos, xpos, jac, qadr, dofs, tgt, q_start, lo, hi, P, ints, best, H_q, H_x, H_d, H_a, H_J):

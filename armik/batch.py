@@ -154,7 +154,12 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
     size = chunksize or max(1, min(500, math.ceil(n / (16 * k))))
     if size < 1:
         raise ArmikError(f"chunksize must be >= 1, got {chunksize!r}")
-    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    fork = "fork" in multiprocessing.get_all_start_methods()
+    if fork:
+        from armik import jit
+
+        jit.available()  # load (or compile) the kernel once, before the workers inherit it
+    ctx = multiprocessing.get_context("fork" if fork else "spawn")
     spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy())
     pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_init_worker, initargs=spec)
     try:
@@ -216,9 +221,11 @@ def _pack(results: list[IKResult]) -> dict[str, Any]:
 def _unpack(p: dict[str, Any], arm: Arm, method: str) -> list[IKResult]:
     """The IKResults of a packed chunk (their arrays are views into the chunk's). Built without
     the dataclasses' __init__ (which checks nothing): this runs in the parent for every result."""
-    cuts = np.cumsum(p["rows"])[:-1]
-    parts = {k: np.split(p[k], cuts) for k in ("h_q", "h_endpoint", "h_distance", "h_attempt", "h_orientation",
-                                                "h_jacobians", "h_sigma", "h_manip") if p.get(k) is not None}
+    ends = np.cumsum(p["rows"]).tolist()
+    spans = list(zip([0, *ends[:-1]], ends))
+    parts = {k: [p[k][a:b] for a, b in spans] for k in ("h_q", "h_endpoint", "h_distance", "h_attempt",
+                                                          "h_orientation", "h_jacobians", "h_sigma", "h_manip")
+             if p.get(k) is not None}
     n = len(p["rows"])
     none = [None] * n
     lazy = "h_jacobians" in parts

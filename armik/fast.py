@@ -72,7 +72,11 @@ def sym_solve(A: list[list[float]], e: list[float], shift: float = 0.0,
         if not det > 0.0 or nA > kappa * det:
             return None
         e0, e1 = e
-        return [(d * e0 - b * e1) / det, (a * e1 - b * e0) / det]
+        y0, y1 = (d * e0 - b * e1) / det, (a * e1 - b * e0) / det
+        if nA > 100.0 * det:  # one step of iterative refinement, as accurate as an LU solve
+            r0, r1 = e0 - (a * y0 + b * y1), e1 - (b * y0 + d * y1)
+            y0, y1 = y0 + (d * r0 - b * r1) / det, y1 + (a * r1 - b * r0) / det
+        return [y0, y1]
     (a, b, c), (_, d, f), (_, _, g) = A
     a += shift
     d += shift
@@ -82,11 +86,21 @@ def sym_solve(A: list[list[float]], e: list[float], shift: float = 0.0,
     det = a * c00 + b * c01 + c * c02
     nA = a * a + d * d + g * g + 2.0 * (b * b + c * c + f * f)
     nC = c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12)
-    if not det > 0.0 or nA * nC > (kappa * det) ** 2:
+    # det must stand above its own rounding (about ε‖A‖³: a rank-deficient A gives noise there)
+    if not det > 0.0 or det * det < 1e-18 * nA**3 or nA * nC > (kappa * det) ** 2:
         return None
     e0, e1, e2 = e
-    return [(c00 * e0 + c01 * e1 + c02 * e2) / det, (c01 * e0 + c11 * e1 + c12 * e2) / det,
-            (c02 * e0 + c12 * e1 + c22 * e2) / det]
+    y0 = (c00 * e0 + c01 * e1 + c02 * e2) / det
+    y1 = (c01 * e0 + c11 * e1 + c12 * e2) / det
+    y2 = (c02 * e0 + c12 * e1 + c22 * e2) / det
+    if nA * nC > 1e4 * det * det:  # one step of iterative refinement, as accurate as an LU solve
+        r0 = e0 - (a * y0 + b * y1 + c * y2)
+        r1 = e1 - (b * y0 + d * y1 + f * y2)
+        r2 = e2 - (c * y0 + f * y1 + g * y2)
+        y0 += (c00 * r0 + c01 * r1 + c02 * r2) / det
+        y1 += (c01 * r0 + c11 * r1 + c12 * r2) / det
+        y2 += (c02 * r0 + c12 * r1 + c22 * r2) / det
+    return [y0, y1, y2]
 
 
 def sym_eig_min(A: list[list[float]]) -> float:
