@@ -1,0 +1,115 @@
+"""solve_many: the serial results of solve, in input order, the same with worker processes; bad input;
+interruption keeps what finished."""
+
+import numpy as np
+import pytest
+
+import armik
+from armik import ArmikError
+from armik.batch import SolveManyInterrupted, solve_many
+from conftest import random_reachable
+
+
+def same(a, b):
+    return (a.status == b.status and a.iterations == b.iterations and a.restarts == b.restarts
+            and a.q.tobytes() == b.q.tobytes() and a.error == b.error and a.history.q.tobytes() == b.history.q.tobytes()
+            and a.history.sigma_min.tobytes() == b.history.sigma_min.tobytes()
+            and np.array_equal(a.target, b.target) and np.array_equal(a.q0, b.q0))
+
+
+def test_serial_equals_solve(planar):
+    _, targets = random_reachable(planar, 30, seed=1)
+    results = solve_many(planar, targets, method="sdls", tol=1e-5)
+    assert len(results) == 30
+    for t, r in zip(targets, results):
+        assert same(r, armik.solve(planar, t, method="sdls", tol=1e-5))
+
+
+@pytest.mark.parametrize("method", ["dls", "pinv"])
+def test_workers_give_the_serial_results(planar, method):
+    _, targets = random_reachable(planar, 120, seed=2)
+    targets = np.vstack([targets, [[2.0, 0.0, targets[0, 2]]]])  # one out of reach
+    serial = solve_many(planar, targets, method=method)
+    parallel = solve_many(planar, targets, method=method, workers=2, chunksize=7)
+    assert all(same(a, b) for a, b in zip(serial, parallel))
+    assert parallel[-1].status is armik.Status.UNREACHABLE
+    assert [r.arm for r in parallel] == [planar.name] * len(targets)
+    assert parallel[0].joint_names == planar.joint_names
+
+
+def test_workers_rebuild_arms_of_any_origin(tmp_path):
+    """A bundled arm built with options and an arm from a user MJCF file, with q0 per target."""
+    two = armik.Arm.load("planar", lengths=[1.0, 1.0])
+    xml = tmp_path / "arm.xml"
+    xml.write_text("""<mujoco><worldbody><body><joint name="a" type="hinge" axis="0 0 1" range="-90 90"/>
+      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.02"/>
+      <body pos="0.5 0 0"><joint name="b" type="hinge" axis="0 1 0" range="-90 90"/>
+        <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.02"/><site name="tip" pos="0.4 0 0"/>
+      </body></body></worldbody></mujoco>""")
+    user = armik.Arm.load(xml, site="tip")
+    for arm in (two, user):
+        Q, targets = random_reachable(arm, 40, seed=4)
+        q0 = np.clip(Q[::-1] * 0.5, arm.lower, arm.upper)
+        serial = solve_many(arm, targets, q0=q0)
+        parallel = solve_many(arm, targets, q0=q0, workers=2)
+        assert all(same(a, b) for a, b in zip(serial, parallel))
+        np.testing.assert_array_equal(parallel[3].q0, q0[3])
+
+
+def test_planar_xy_targets_and_one_q0(planar):
+    xy = [(0.5, 0.5), (0.3, 0.4)]
+    q0 = np.radians([10.0, 20.0, 30.0])
+    r = solve_many(planar, xy, q0=q0)
+    assert [x.converged for x in r] == [True, True]
+    assert same(r[0], armik.solve(planar, (0.5, 0.5), q0=q0))
+
+
+def test_on_result_and_progress(planar, capsys):
+    _, targets = random_reachable(planar, 10, seed=3)
+    seen = []
+    solve_many(planar, targets, on_result=lambda i, r: seen.append(i), progress=True)
+    assert seen == list(range(10))
+    assert "solve_many" in capsys.readouterr().err
+    seen.clear()
+    solve_many(planar, targets, workers=2, chunksize=3, on_result=lambda i, r: seen.append(i), progress=False)
+    assert sorted(seen) == list(range(10))
+
+
+@pytest.mark.parametrize("workers", [None, 2])
+def test_interruption_keeps_the_finished_results(planar, workers):
+    _, targets = random_reachable(planar, 40, seed=6)
+
+    def stop_after_5(i, r):
+        if len([x for x in stop_after_5.seen if x]) >= 4:
+            raise KeyboardInterrupt
+        stop_after_5.seen.append(i)
+
+    stop_after_5.seen = []
+    with pytest.raises(SolveManyInterrupted) as info:
+        solve_many(planar, targets, workers=workers, chunksize=5, on_result=stop_after_5)
+    exc = info.value
+    assert isinstance(exc, KeyboardInterrupt)
+    assert 5 <= exc.completed < 40 and len(exc.results) == 40
+    for i, r in enumerate(exc.results):
+        if r is not None:
+            assert same(r, armik.solve(planar, targets[i]))
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"targets": [[0.5, np.nan]]}, "finite"),
+    ({"targets": [[0.1, 0.2, 0.3, 0.4]]}, "targets must be"),
+    ({"targets": "abc"}, "targets must be"),
+    ({"q0": [0.1, 0.2]}, "q0 must be"),
+    ({"workers": 0}, "workers"),
+    ({"workers": 1.5}, "workers"),
+    ({"method": "newton"}, "unknown method"),
+    ({"damping": -1.0}, "damping"),
+])
+def test_bad_input(planar, kwargs, match):
+    args = {"targets": [(0.5, 0.5)], **kwargs}
+    with pytest.raises(ArmikError, match=match):
+        solve_many(planar, **args)
+
+
+def test_empty_batch(planar):
+    assert solve_many(planar, np.zeros((0, 2))) == []
