@@ -263,6 +263,7 @@ class _ArmConstants(NamedTuple):
     upper: np.ndarray
     lo: list[float]
     hi: list[float]
+    jac: np.ndarray  # (3, nv) buffer for `jacobian`
 
 
 _CONSTANTS: weakref.WeakKeyDictionary[Arm, _ArmConstants] = weakref.WeakKeyDictionary()
@@ -273,9 +274,18 @@ def _constants(arm: Arm) -> _ArmConstants:
     if c is None or c.lower is not arm.lower or c.upper is not arm.upper:
         nv = arm.model.nv
         c = _ArmConstants(arm.n == nv and bool(np.all(arm.dof_adr == np.arange(nv))), arm.base.tolist(),
-                          arm.lower, arm.upper, arm.lower.tolist(), arm.upper.tolist())
+                          arm.lower, arm.upper, arm.lower.tolist(), arm.upper.tolist(), np.empty((3, nv)))
         _CONSTANTS[arm] = c
     return c
+
+
+def jacobian(arm: Arm) -> np.ndarray:
+    """The position Jacobian (task_dims, n) m/rad at the q last set (`mj_comPos` + `mj_jacSite`); a view
+    into a buffer that the next call overwrites."""
+    c = _constants(arm)
+    mujoco.mj_comPos(arm.model, arm.data)
+    mujoco.mj_jacSite(arm.model, arm.data, c.jac, None, arm.site_id)
+    return c.jac[: arm.task_dims] if c.all_dofs else c.jac[: arm.task_dims][:, arm.dof_adr]
 
 
 def bounds(arm: Arm) -> tuple[list[float], list[float]]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import glob
 import math
 import os
+import time
 import weakref
 from typing import Any
 
@@ -40,6 +41,11 @@ ENABLED = True
 """Set False to run `armik.fast` instead (the tests compare both); `ARMIK_JIT=0` does it for a process."""
 
 LIBMUJOCO = ""  # the path of libmujoco, set on loading
+
+STATS = {"compiled": 0, "deferred": 0, "kernel_s": 0.0}
+"""Solves run compiled, solves the kernel deferred to `armik.fast` (counted always), and the time
+spent inside the kernel (s; summed only while TIME_KERNEL is True, for the benchmark)."""
+TIME_KERNEL = False
 _kernel = None
 _state = "unloaded"  # "unloaded" | "ready" | "unavailable"
 unavailable_reason = ""
@@ -166,9 +172,15 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     rng = None
     status = None
     while True:
-        _kernel(*args, q, *tail)
+        if TIME_KERNEL:
+            t0 = time.perf_counter()
+            _kernel(*args, q, *tail)
+            STATS["kernel_s"] += time.perf_counter() - t0
+        else:
+            _kernel(*args, q, *tail)
         code = ints[11]
         if code == ABORT:
+            STATS["deferred"] += 1
             return None
         if code == CONVERGED:
             status = "converged"
@@ -194,6 +206,7 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     if status is None:
         sigma = np.linalg.svd(Js[-1], compute_uv=False)[-1] if rows <= n else 0.0
         status = "singular" if sigma < singular_tol else "unreachable"
+    STATS["compiled"] += 1
     # the error is the last row's distance: the same FK and formula as armik.fast's final error
     return Outcome(status, H_q[k - 1].copy(), float(H_d[k - 1]), iterations, int(ints[7]), H_q[:k].copy(),
                    H_x[:k].copy(), H_d[:k].copy(), H_a[:k].astype(int), Js)

@@ -580,23 +580,38 @@ def _bind(inverse, params: dict[str, Any]):
     return lambda J, e: inverse(J, e, **params)
 
 
-def velocity_ik(arm: Arm, q, endpoint_velocity, method: str = "dls", **options) -> np.ndarray:
+def velocity_ik(arm: Arm, q, endpoint_velocity, method: str = "dls", fast: bool = True, **options) -> np.ndarray:
     """Joint velocities (n,) rad/s that give the endpoint velocity (task_dims or 3,) m/s at posture q (rad).
 
     q̇ = J⁺ẋ with the method's inverse of the task Jacobian at q (the lecture's problem b);
     e.g. "dls" gives Jᵀ(JJᵀ + λ²I)⁻¹ẋ. No step cap or limit handling: a velocity is not a step.
+    fast: use the inverse's twin in `armik.fast` (equal to rounding); False: the reference inverse.
+    Leaves `arm.data` at q.
     """
     if method == "mink":
         raise ArmikError("velocity_ik takes the armik methods only: " + ", ".join(inverses.METHOD_INFO))
     params = method_options(method, options)
-    q = arm.check_q(q, "q")
-    try:
-        v = np.asarray(endpoint_velocity, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ArmikError(f"endpoint_velocity must be numbers (m/s), got {endpoint_velocity!r}") from None
-    if v.shape == (3,) and arm.task_dims == 2:
+    qf = _floats(q)
+    if qf is None or len(qf) != arm.n or not all(map(math.isfinite, qf)):
+        q = arm.check_q(q, "q")
+    v = _floats(endpoint_velocity)
+    if v is not None and len(v) == 3 and arm.task_dims == 2:
         v = v[:2]
-    if v.shape != (arm.task_dims,) or not np.all(np.isfinite(v)):
-        raise ArmikError(f"endpoint_velocity must be {arm.task_dims} finite numbers (m/s), got {endpoint_velocity!r}")
-    J = arm.jacobian(q)
-    return inverses.METHOD_INFO[method].inverse(J, v, **params)
+    if v is None or len(v) != arm.task_dims or not all(map(math.isfinite, v)):
+        try:
+            v = np.asarray(endpoint_velocity, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ArmikError(f"endpoint_velocity must be numbers (m/s), got {endpoint_velocity!r}") from None
+        if v.shape == (3,) and arm.task_dims == 2:
+            v = v[:2]
+        if v.shape != (arm.task_dims,) or not np.all(np.isfinite(v)):
+            raise ArmikError(f"endpoint_velocity must be {arm.task_dims} finite numbers (m/s), got "
+                             f"{endpoint_velocity!r}")
+        v = v.tolist()
+    inverse = inverses.METHOD_INFO[method].inverse
+    twin = _fast.INVERSES.get(inverse) if fast else None
+    arm.set_q(q)
+    J = _fast.jacobian(arm)
+    if twin is None:
+        return inverse(J.copy(), np.array(v), **params)
+    return np.array(twin(J, J.tolist(), v, **params))

@@ -225,3 +225,14 @@ def test_orientation_and_secondary_use_the_reference_loop(human):
     a = armik.solve(human, t, secondary="posture")
     b = armik.solve(human, t, secondary="posture", fast=False)
     assert a.q.tobytes() == b.q.tobytes()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_velocity_ik_unchanged(method, planar, human):
+    rng = np.random.default_rng(8)
+    for arm in (planar, human):
+        for q in arm.random_q(rng, 20):
+            v = rng.normal(size=arm.task_dims) * 0.1
+            want = armik.velocity_ik(arm, q, v, method=method, fast=False)
+            got = armik.velocity_ik(arm, q, v, method=method)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
