@@ -352,3 +352,12 @@ def kernel(mp, dp, qpos, xpos, jac, qadr, dofs, tgt, q_start, lo, hi, P, ints, b
             code = STALLED
             break
     ints[8], ints[9], ints[10], ints[11] = iterations, row, best_row, code
+
+
+@njit
+def floor_loop(mp, dp, jac, sid, calls):
+    """`calls` times mj_kinematics + mj_comPos + mj_jacSite from compiled code (the benchmark's floor)."""
+    for _ in range(calls):
+        kin(mp, dp)
+        com(mp, dp)
+        jsite(mp, dp, jac.ctypes.data, 0, sid)

@@ -219,29 +219,30 @@ def _pack(results: list[IKResult]) -> dict[str, Any]:
 
 
 def _unpack(p: dict[str, Any], arm: Arm, method: str) -> list[IKResult]:
-    """The IKResults of a packed chunk (their arrays are views into the chunk's). Built without
-    the dataclasses' __init__ (which checks nothing): this runs in the parent for every result."""
+    """The IKResults of a packed chunk, their arrays views into the chunk's. Built without the
+    dataclasses' __init__ (which only stores the fields), and each history on first access: this
+    runs in the parent for every result."""
     ends = np.cumsum(p["rows"]).tolist()
-    spans = list(zip([0, *ends[:-1]], ends))
-    parts = {k: [p[k][a:b] for a, b in spans] for k in ("h_q", "h_endpoint", "h_distance", "h_attempt",
-                                                          "h_orientation", "h_jacobians", "h_sigma", "h_manip")
-             if p.get(k) is not None}
-    n = len(p["rows"])
-    none = [None] * n
-    lazy = "h_jacobians" in parts
-    columns = zip(parts["h_q"], parts["h_endpoint"], parts["h_distance"], parts["h_attempt"],
-                  parts.get("h_orientation", none), parts["h_jacobians"] if lazy else none,
-                  none if lazy else parts["h_sigma"], none if lazy else parts["h_manip"],
-                  [_STATUSES[c] for c in p["status"].tolist()], p["q"], p["error"].tolist(), p["iterations"].tolist(),
-                  p["target"], p["q0"], p["tol"].tolist(), p["restarts"].tolist(), p["orientation_error"])
     out = []
     new, names, arm_name = object.__new__, arm.joint_names, arm.name
-    for hq, hx, hd, ha, ho, hj, hs, hm, status, q, error, its, target, q0, tol, restarts, oe in columns:
-        h = new(History)
-        h.__dict__.update(q=hq, endpoint=hx, distance=hd, _sigma_min=hs, _manipulability=hm, attempt=ha,
-                          orientation_error=ho, jacobians=hj)
+    columns = zip([_STATUSES[c] for c in p["status"].tolist()], p["q"], p["error"].tolist(),
+                  p["iterations"].tolist(), p["target"], p["q0"], p["tol"].tolist(), p["restarts"].tolist(),
+                  p["orientation_error"], [0, *ends[:-1]], ends)
+    for status, q, error, its, target, q0, tol, restarts, oe, a, b in columns:
         r = new(IKResult)
-        r.__dict__.update(status=status, q=q, error=error, iterations=its, method=method, history=h, target=target,
-                          q0=q0, tol=tol, restarts=restarts, orientation_error=oe, joint_names=names, arm=arm_name)
+        r.__dict__.update(status=status, q=q, error=error, iterations=its, method=method, _history=(_history, p, a, b),
+                          target=target, q0=q0, tol=tol, restarts=restarts, orientation_error=oe, joint_names=names,
+                          arm=arm_name)
         out.append(r)
     return out
+
+
+def _history(p: dict[str, Any], a: int, b: int) -> History:
+    """History rows a:b of a packed chunk."""
+    h = object.__new__(History)
+    jac, oe = p.get("h_jacobians"), p["h_orientation"]
+    h.__dict__.update(q=p["h_q"][a:b], endpoint=p["h_endpoint"][a:b], distance=p["h_distance"][a:b],
+                      _sigma_min=None if jac is not None else p["h_sigma"][a:b],
+                      _manipulability=None if jac is not None else p["h_manip"][a:b], attempt=p["h_attempt"][a:b],
+                      orientation_error=None if oe is None else oe[a:b], jacobians=None if jac is None else jac[a:b])
+    return h

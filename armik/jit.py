@@ -99,6 +99,26 @@ def _load() -> None:
     _state = "ready"
 
 
+def compiled_floor_us(arm: Arm, calls: int = 20000, repeats: int = 7) -> float | None:
+    """mj_kinematics + mj_comPos + mj_jacSite per call (µs) from compiled code, median of repeats; None
+    without the kernel."""
+    if not available():
+        return None
+    import statistics
+
+    from armik import _jit_kernel
+
+    jac = np.empty((3, arm.model.nv))
+    args = (arm.model._address, arm.data._address, jac, arm.site_id)
+    _jit_kernel.floor_loop(*args, 10)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _jit_kernel.floor_loop(*args, calls)
+        times.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(times)
+
+
 def method_params(method: str, params: dict[str, Any]) -> tuple[float, float, float] | None:
     """(p0, p1, kappa) for the kernel, or None when the closed form does not cover these options."""
     if method == "transpose":

@@ -160,6 +160,25 @@ class IKResult:
                 f"iterations={self.iterations}, restarts={self.restarts}, q=[{deg}] deg)")
 
 
+def _deferred_history() -> property:
+    """IKResult.history, which may be stored as (build, *args) and built on first access (`solve_many`
+    rebuilds thousands of results from a worker's arrays; most are never asked for their history)."""
+
+    def get(self: IKResult) -> History:
+        h = self.__dict__["_history"]
+        if type(h) is tuple:
+            h = self.__dict__["_history"] = h[0](*h[1:])
+        return h
+
+    def set_(self: IKResult, value: Any) -> None:  # the dataclass __init__ (frozen: once)
+        self.__dict__["_history"] = value
+
+    return property(get, set_)
+
+
+IKResult.history = _deferred_history()
+
+
 # --- input checking ----------------------------------------------------------------------
 
 def _check_nonneg(name: str, value: Any, positive: bool = False) -> float:
@@ -402,7 +421,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                                 orientation_error=None, jacobians=out.jacobians)
         result = object.__new__(IKResult)
         result.__dict__.update(status=_STATUS[out.status], q=out.q, error=out.error, iterations=out.iterations,
-                               method=method, history=history, target=target, q0=q0, tol=tol, restarts=out.restarts,
+                               method=method, _history=history, target=target, q0=q0, tol=tol, restarts=out.restarts,
                                orientation_error=None, joint_names=arm.joint_names, arm=arm.name)
         return result
 

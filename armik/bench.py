@@ -1,0 +1,448 @@
+"""Speed: armik against MuJoCo's own floor and against mink, on the same work, in one run.
+
+    python scripts/bench.py                       # or: armik bench
+    python scripts/bench.py --quick --out bench.json
+    figures = armik.bench.run(n=500, out="bench.json", progress=False)
+
+Sections, per arm (planar and human), each written to the JSON as soon as it is finished:
+
+- floor:      `mj_kinematics + mj_comPos + mj_jacSite` (position Jacobian) per call, µs: from Python
+              (the loop of the three calls, median of repeats) and, when numba is installed, from
+              compiled code (the kernel's own calls): no IK step can cost less.
+- methods:    every armik method and mink on the same `n` random reachable targets (FK of seeded
+              random postures within the ranges, from q_home: `armik.compare`'s "reachable" suite):
+              success rate (converged), iterations per solve, µs per iteration = total solve time /
+              total iterations (per-solve overheads count) and its ratio to the floor measured just
+              before, median and p95 solve time per target, and mink's median over the method's.
+              Times are medians over `repeats` passes. `path`: the share of solves that ran compiled
+              (`armik.jit`); `kernel_us_per_iter`: the time inside the compiled kernel per iteration.
+- simulate:   a 1 s reach (dt = 2 ms, computed torque, IK at every control step: `simulate_reach`),
+              × real time, median of repeats; with `solve` called at every step even where the warm
+              start has already converged; and the two halves alone (IK: `joint_trajectory`;
+              physics: `track`).
+- record:     steps per second written to an .rrd (`armik.record` of a simulated reach).
+- solve_many: targets per second on `batch` targets of the human arm with 1 worker (in-process)
+              and with every core, the speedup, and whether the results are identical; on the
+              compiled path and on the Python path (ARMIK_JIT off).
+
+Ratios are taken within the run; the machine may be shared, so compare figures of one run. Ctrl-C
+keeps the finished sections (in the JSON and the printed table) and raises `BenchInterrupted`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import gc
+import importlib.metadata
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from armik import jit
+from armik.arm import Arm
+from armik.errors import ArmikError
+from armik.inverses import METHOD_INFO
+from armik.solve import solve
+
+ARMS: tuple[str, ...] = ("planar", "human")
+SECTIONS: tuple[str, ...] = ("floor", "methods", "simulate", "record", "solve_many")
+MOVES = {"planar": (0.15, 0.10, 0.0), "human": (0.10, 0.10, 0.10)}  # the simulated reach: hand at q_home + this (m)
+DEFAULTS = {"n": 500, "seed": 0, "repeats": 3, "sim_repeats": 7, "record_steps": 10001, "batch": 10000}
+QUICK = {"n": 50, "repeats": 1, "sim_repeats": 2, "record_steps": 2001, "batch": 1000}
+SIM_DURATION_S, SIM_DT_S = 1.0, 0.002
+
+
+class BenchInterrupted(KeyboardInterrupt):
+    """Ctrl-C during `run`; `figures` holds the finished sections (also written to `out`)."""
+
+    def __init__(self, figures: dict[str, Any]):
+        self.figures = figures
+        super().__init__("benchmark interrupted: " + ", ".join(figures["finished"]) + " finished")
+
+
+# --- measurements ------------------------------------------------------------------------
+
+def floor_us(arm: Arm, calls: int = 5000, repeats: int = 7) -> float:
+    """`mj_kinematics + mj_comPos + mj_jacSite` (position Jacobian) per call from Python, µs, median of repeats."""
+    m, d, sid = arm.model, arm.data, arm.site_id
+    jac = np.empty((3, m.nv))
+    kin, com, jsite = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
+    arm.set_q(arm.q_home)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            kin(m, d)
+            com(m, d)
+            jsite(m, d, jac, None, sid)
+        times.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(times)
+
+
+def time_method(arm: Arm, targets: np.ndarray, method: str, repeats: int, tick: Callable[[], None] = lambda: None,
+                **options) -> dict[str, Any]:
+    """Solve every target `repeats` times; success, iterations and times (see the module docstring)."""
+    per_target = np.zeros((repeats, len(targets)))
+    totals, iterations, converged = [], 0, 0
+    stats0 = dict(jit.STATS)
+    for rep in range(repeats):
+        its = 0
+        for i, t in enumerate(targets):
+            t0 = time.perf_counter()
+            r = solve(arm, t, method=method, **options)
+            per_target[rep, i] = time.perf_counter() - t0
+            its += r.iterations
+            if rep == 0:
+                converged += r.converged
+            tick()
+        totals.append(per_target[rep].sum())
+        iterations = its
+    ran = jit.STATS["compiled"] - stats0["compiled"], jit.STATS["deferred"] - stats0["deferred"]
+    solves = repeats * len(targets)
+    times = np.median(per_target, axis=0) * 1e6
+    return {
+        "method": method, "n": len(targets), "success_rate": converged / len(targets),
+        "iterations_per_solve": iterations / len(targets),
+        "us_per_iter": statistics.median(totals) / max(iterations, 1) * 1e6,
+        "median_us": float(np.median(times)), "p95_us": float(np.percentile(times, 95)),
+        "compiled_share": ran[0] / solves if method != "mink" else 0.0,
+        "deferred_share": ran[1] / solves if method != "mink" else 0.0,
+    }
+
+
+def kernel_us_per_iter(arm: Arm, targets: np.ndarray, method: str) -> float | None:
+    """Time inside the compiled kernel per iteration (µs), one untimed pass; None if nothing ran compiled."""
+    if not jit.available() or method not in jit.COMPILED:
+        return None
+    before, its = jit.STATS["kernel_s"], 0
+    jit.TIME_KERNEL = True
+    try:
+        for t in targets:
+            its += solve(arm, t, method=method).iterations
+    finally:
+        jit.TIME_KERNEL = False
+    return (jit.STATS["kernel_s"] - before) / max(its, 1) * 1e6
+
+
+def _median_wall(fn: Callable[[], Any], repeats: int) -> float:
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def simulate_speed(arm: Arm, repeats: int) -> list[dict[str, Any]]:
+    """× real time of a 1 s reach: as `simulate_reach` runs it, with a solve at every step, and its halves."""
+    from armik import simulate as sim
+
+    target = arm.forward(arm.q_home) + np.array(MOVES.get(arm.name, (0.1, 0.1, 0.1)))[: 3]
+    if arm.task_dims == 2:
+        target = target[:2]
+
+    def reach():
+        return sim.simulate_reach(arm, target, duration=SIM_DURATION_S, dt=SIM_DT_S, hold=0.0)
+
+    def reach_solving_every_step():
+        saved = getattr(sim, "_SKIP_CONVERGED_SOLVES", None)
+        sim._SKIP_CONVERGED_SOLVES = False
+        try:
+            return reach()
+        finally:
+            sim._SKIP_CONVERGED_SOLVES = saved
+
+    r = reach()
+    simulated = float(r.time[-1])
+    traj = sim.joint_trajectory(arm, r.path, arm.q_home)
+    rows = []
+    for mode, fn in (("simulate_reach", reach), ("solve at every step", reach_solving_every_step),
+                     ("IK only (joint_trajectory)", lambda: sim.joint_trajectory(arm, r.path, arm.q_home)),
+                     ("physics only (track)", lambda: sim.track(arm, traj, "computed_torque"))):
+        wall = _median_wall(fn, repeats)
+        rows.append({"arm": arm.name, "mode": mode, "steps": len(r.time), "simulated_s": simulated,
+                     "wall_ms": wall * 1e3, "x_real_time": simulated / wall, "status": r.status.value})
+    return rows
+
+
+def record_speed(arm: Arm, steps: int, repeats: int) -> dict[str, Any]:
+    """Steps per second written to an .rrd by `armik.record` (a simulated reach of `steps` steps)."""
+    from armik import record
+    from armik.simulate import simulate_reach
+
+    hold = 0.3
+    duration = round((steps - 1) * SIM_DT_S - hold, 9)
+    target = arm.forward(arm.q_home) + np.array(MOVES.get(arm.name, (0.1, 0.1, 0.1)))
+    run = simulate_reach(arm, target[: arm.task_dims], duration=duration, dt=SIM_DT_S, hold=hold)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench.rrd"
+        wall = _median_wall(lambda: record(run, out, arm=arm), repeats)
+        size = out.stat().st_size
+    return {"arm": arm.name, "steps": len(run.time), "joints": arm.n, "seconds": wall,
+            "steps_per_s": len(run.time) / wall, "file_mb": size / 1e6}
+
+
+def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> dict[str, Any]:
+    """Targets per second of `solve_many` with 1 worker (in-process) and every core; identical results?"""
+    from armik.batch import solve_many
+
+    cores = os.cpu_count() or 1
+    rng = np.random.default_rng([seed, 7])
+    targets = np.array([arm.forward(q) for q in arm.random_q(rng, n)])
+    saved = jit.ENABLED
+    jit.ENABLED = path == "compiled"
+    try:
+        solve_many(arm, targets[:20])  # warm-up (loads the kernel)
+        results: dict[int, list] = {}
+
+        def batch(workers: int) -> None:
+            results[workers] = solve_many(arm, targets, workers=None if workers == 1 else workers)
+
+        walls = {w: _median_wall(lambda w=w: batch(w), repeats) for w in sorted({1, cores})}
+    finally:
+        jit.ENABLED = saved
+    identical = all(a.q.tobytes() == b.q.tobytes() and a.status == b.status and a.iterations == b.iterations
+                    for a, b in zip(results[1], results[cores]))
+    return {"arm": arm.name, "path": path, "n": n, "cores": cores,
+            "targets_per_s_1": n / walls[1], "targets_per_s_all": n / walls[cores],
+            "speedup": walls[1] / walls[cores], "identical": identical}
+
+
+# --- the run -----------------------------------------------------------------------------
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in ("armik", "mujoco", "numpy", "numba", "llvmlite", "mink", "daqp", "rerun-sdk", "tqdm"):
+        try:
+            out[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def machine() -> dict[str, Any]:
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    return {"platform": platform.platform(), "machine": platform.machine(),
+            "processor": platform.processor() or "unknown", "cpu_count": os.cpu_count(),
+            "load_average_at_start": load}
+
+
+def _write(path: Path | None, figures: dict[str, Any]) -> None:
+    if path is None:
+        return
+    from armik.compare import _atomic_write
+
+    _atomic_write(path, json.dumps(figures, indent=2, default=float) + "\n")
+
+
+def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats: int | None = None,
+        out: str | Path | None = None, quick: bool = False, progress: bool = True,
+        sections: Sequence[str] = SECTIONS, methods: Sequence[str] | None = None, batch: int | None = None,
+        sim_repeats: int | None = None, record_steps: int | None = None) -> dict[str, Any]:
+    """Run the benchmark; the figures as a dict (also written to `out` as JSON after every section).
+
+    arms, methods (default: every armik method, then mink) and sections select the work; n targets
+    (500; 50 with quick), seed, repeats (3; 1 with quick); batch targets for solve_many (10,000;
+    1,000 with quick); progress: tqdm bars on stderr. Raises BenchInterrupted on Ctrl-C.
+    """
+    base = {**DEFAULTS, **(QUICK if quick else {})}
+    given = {"n": n, "repeats": repeats, "batch": batch, "sim_repeats": sim_repeats, "record_steps": record_steps}
+    settings = {**base, **{k: v for k, v in given.items() if v is not None}, "seed": seed, "quick": quick,
+                "arms": list(arms), "sections": list(sections), "sim_duration_s": SIM_DURATION_S,
+                "sim_dt_s": SIM_DT_S}
+    unknown = sorted(set(sections) - set(SECTIONS))
+    if unknown:
+        raise ArmikError(f"unknown section(s) {', '.join(unknown)}; choose from: {', '.join(SECTIONS)}")
+    if settings["n"] < 1 or settings["repeats"] < 1 or settings["batch"] < 1:
+        raise ArmikError("n, repeats and batch must be >= 1")
+    methods = list(methods) if methods is not None else [*METHOD_INFO, "mink"]
+    bad = [mt for mt in methods if mt not in (*METHOD_INFO, "mink")]
+    if bad:
+        raise ArmikError(f"unknown method(s) {', '.join(bad)}; choose from: {', '.join([*METHOD_INFO, 'mink'])}")
+    out_path = Path(out) if out is not None else None
+    figures: dict[str, Any] = {
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "machine": machine(), "versions": versions(), "settings": settings,
+        "path": "compiled" if jit.available() else "python",
+        "path_note": "" if jit.available() else f"no compiled path: {jit.unavailable_reason}",
+        "finished": [], "complete": False, "interrupted": False,
+        "floor": [], "methods": [], "simulate": [], "record": [], "solve_many": [],
+    }
+    loaded = {name: Arm.load(name) for name in arms}
+    bar = _progress(progress)
+    try:
+        for name, arm in loaded.items():
+            if "floor" in sections:
+                figures["floor"].append({"arm": name, "python_us": floor_us(arm),
+                                         "compiled_us": jit.compiled_floor_us(arm)})
+                _done(figures, f"floor:{name}", out_path)
+            if "methods" in sections:
+                from armik.compare import make_tasks
+
+                targets = np.array([t.target for t in make_tasks(arm, "reachable", settings["n"], seed)])
+                rows = []
+                for method in methods:
+                    reps = 1 if method == "mink" else settings["repeats"]
+                    fl = floor_us(arm)
+                    with bar(total=reps * len(targets), desc=f"{name} {method}") as b:
+                        row = time_method(arm, targets, method, reps, tick=lambda: b.update(1))
+                    row.update(arm=name, floor_us=fl, x_floor=row["us_per_iter"] / fl,
+                               kernel_us_per_iter=kernel_us_per_iter(arm, targets, method))
+                    rows.append(row)
+                mink = next((r for r in rows if r["method"] == "mink"), None)
+                for row in rows:
+                    row["mink_over_armik"] = mink["median_us"] / row["median_us"] if mink else None
+                    row["success_vs_mink"] = row["success_rate"] - mink["success_rate"] if mink else None
+                figures["methods"].extend(rows)
+                _done(figures, f"methods:{name}", out_path)
+        for name, arm in loaded.items():
+            if "simulate" in sections:
+                with bar(total=1, desc=f"{name} simulate") as b:
+                    figures["simulate"].extend(simulate_speed(arm, settings["sim_repeats"]))
+                    b.update(1)
+                _done(figures, f"simulate:{name}", out_path)
+        if "record" in sections and "human" in loaded:
+            with bar(total=1, desc="human record") as b:
+                figures["record"].append(record_speed(loaded["human"], settings["record_steps"], 3))
+                b.update(1)
+            _done(figures, "record:human", out_path)
+        if "solve_many" in sections and "human" in loaded:
+            for path in (["compiled"] if jit.available() else []) + ["python"]:
+                with bar(total=1, desc=f"human solve_many ({path})") as b:
+                    figures["solve_many"].append(solve_many_speed(loaded["human"], settings["batch"], seed,
+                                                                  1 if quick else 3, path))
+                    b.update(1)
+                _done(figures, f"solve_many:{path}", out_path)
+        figures["complete"] = True
+        _write(out_path, figures)
+    except KeyboardInterrupt:
+        figures["interrupted"] = True
+        _write(out_path, figures)
+        raise BenchInterrupted(figures) from None
+    return figures
+
+
+def _done(figures: dict[str, Any], what: str, out: Path | None) -> None:
+    figures["finished"].append(what)
+    _write(out, figures)
+
+
+def _progress(show: bool):
+    """A context-manager factory for tqdm bars on stderr (or silent stand-ins)."""
+    from tqdm import tqdm
+
+    def bar(total: int, desc: str):
+        return tqdm(total=total, desc=desc, file=sys.stderr, leave=False, disable=not show, smoothing=0.1)
+
+    return bar
+
+
+# --- the table ---------------------------------------------------------------------------
+
+def _f(v: Any, fmt: str) -> str:
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+
+def format_table(f: dict[str, Any]) -> str:
+    """The figures as readable tables (whatever sections are in them)."""
+    s = f["settings"]
+    m = f["machine"]
+    v = f["versions"]
+    lines = [f"armik bench: {s['n']} random reachable targets per arm (seed {s['seed']}), {s['repeats']} repeat(s); "
+             f"solver path: {f['path']}" + (f" ({f['path_note']})" if f.get("path_note") else ""),
+             f"machine: {m['platform']}, {m['cpu_count']} cores, load {m['load_average_at_start']}",
+             "versions: " + ", ".join(f"{k} {x}" for k, x in v.items())]
+    if f["floor"]:
+        lines += ["", "Floor: mj_kinematics + mj_comPos + mj_jacSite per call (us)",
+                  f"{'arm':<8}{'from Python':>12}{'compiled':>10}"]
+        lines += [f"{r['arm']:<8}{r['python_us']:>12.2f}{_f(r['compiled_us'], '.2f'):>10}" for r in f["floor"]]
+    if f["methods"]:
+        lines += ["", "IK on the same targets (us/iter = total solve time / total iterations; x floor: over the "
+                      "Python floor measured just before; mink/armik: mink's median solve time over the method's)",
+                  f"{'arm':<8}{'method':<14}{'success':>8}{'it/solve':>9}{'us/iter':>9}{'x floor':>8}"
+                  f"{'median us':>10}{'p95 us':>9}{'mink/armik':>11}{'compiled':>9}{'kernel us/it':>13}"]
+        for r in f["methods"]:
+            lines.append(f"{r['arm']:<8}{r['method']:<14}{r['success_rate']:>8.3f}{r['iterations_per_solve']:>9.1f}"
+                         f"{r['us_per_iter']:>9.2f}{r['x_floor']:>8.1f}{r['median_us']:>10.1f}{r['p95_us']:>9.1f}"
+                         f"{_f(r['mink_over_armik'], '.1f'):>11}"
+                         f"{(_f(100 * r['compiled_share'], '.0f') + '%') if r['method'] != 'mink' else '-':>9}"
+                         f"{_f(r['kernel_us_per_iter'], '.2f'):>13}")
+    if f["simulate"]:
+        lines += ["", f"Simulated reach: {SIM_DURATION_S:g} s, dt = {SIM_DT_S * 1e3:g} ms, computed torque, IK at "
+                      "every control step (median of repeats)",
+                  f"{'arm':<8}{'mode':<28}{'steps':>6}{'wall ms':>9}{'x real time':>12}"]
+        lines += [f"{r['arm']:<8}{r['mode']:<28}{r['steps']:>6}{r['wall_ms']:>9.1f}{r['x_real_time']:>12.1f}"
+                  for r in f["simulate"]]
+    if f["record"]:
+        lines += ["", "Recording (armik.record of a simulated reach to .rrd)",
+                  f"{'arm':<8}{'steps':>7}{'joints':>7}{'seconds':>9}{'steps/s':>11}{'MB':>7}"]
+        lines += [f"{r['arm']:<8}{r['steps']:>7}{r['joints']:>7}{r['seconds']:>9.3f}{r['steps_per_s']:>11,.0f}"
+                  f"{r['file_mb']:>7.2f}" for r in f["record"]]
+    if f["solve_many"]:
+        lines += ["", "solve_many (human arm): 1 worker (in-process) against every core",
+                  f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
+                  f"{'identical':>10}"]
+        lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
+                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{str(r['identical']):>10}"
+                  for r in f["solve_many"]]
+    if f["interrupted"]:
+        lines += ["", "INTERRUPTED: finished sections: " + (", ".join(f["finished"]) or "none")]
+    return "\n".join(lines)
+
+
+# --- command line ------------------------------------------------------------------------
+
+def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    p.add_argument("--arm", action="append", choices=ARMS, help="arm (repeatable; default: planar and human)")
+    p.add_argument("--n", type=int, default=None, help=f"random reachable targets per arm (default {DEFAULTS['n']})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the targets (default 0)")
+    p.add_argument("--repeats", type=int, default=None, help=f"timed passes per method (default {DEFAULTS['repeats']})")
+    p.add_argument("--batch", type=int, default=None, help=f"solve_many targets (default {DEFAULTS['batch']})")
+    p.add_argument("--methods", nargs="+", default=None, help="methods (default: all armik methods and mink)")
+    p.add_argument("--sections", nargs="+", default=list(SECTIONS), choices=SECTIONS, help="sections to run")
+    p.add_argument("--out", type=Path, default=None, help="write the figures as JSON here (after every section)")
+    p.add_argument("--quick", action="store_true", help="a short run: 50 targets, 1 repeat, smaller batches")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    return p
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run from parsed arguments, print the table; 0 when complete, 130 when interrupted (figures kept)."""
+    try:
+        figures = run(arms=args.arm or ARMS, n=args.n, seed=args.seed, repeats=args.repeats, out=args.out,
+                      quick=args.quick, progress=not args.no_progress, sections=args.sections,
+                      methods=args.methods, batch=args.batch)
+    except BenchInterrupted as exc:
+        print(format_table(exc.figures))
+        where = f"; the finished sections are in {args.out}" if args.out else ""
+        sys.stderr.write(f"armik bench: interrupted{where}\n")
+        return 130
+    print(format_table(figures))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = add_arguments(argparse.ArgumentParser(prog="bench", description=__doc__.splitlines()[0]))
+    args = p.parse_args(argv)
+    try:
+        return run_from_args(args)
+    except ArmikError as exc:
+        sys.stderr.write(f"bench: error: {exc}\n")
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
