@@ -196,9 +196,13 @@ def test_compiled_equals_python_path(human):
 
 def test_compiled_falls_back_where_a_step_needs_the_reference(planar):
     """A pseudo-inverse from the stretched start: the kernel defers, armik.fast runs, same result."""
+    if not jit.available():
+        pytest.skip(f"no compiled path: {jit.unavailable_reason}")
+    deferred = jit.STATS["deferred"]
     target = (0.5 * planar.max_reach, 0.0)
     a = solve_all(planar, [target], "pinv", "python", q0=np.zeros(3))[0]
     b = solve_all(planar, [target], "pinv", "compiled", q0=np.zeros(3))[0]
+    assert jit.STATS["deferred"] > deferred
     assert a.q.tobytes() == b.q.tobytes() and a.iterations == b.iterations
 
 
