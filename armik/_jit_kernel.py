@@ -19,6 +19,7 @@ from armik import jit
 
 CONVERGED, MAX_ITER, STALLED, ABORT = jit.CONVERGED, jit.MAX_ITER, jit.STALLED, jit.ABORT
 _ARMIJO = jit._ARMIJO
+RANK_EPS = jit._RANK_EPS
 
 import llvmlite.binding
 import numba
@@ -113,8 +114,64 @@ def jt(J, rows, n, free, y, dq):
 
 
 @njit
+def clamp_max_abs(x, bound):
+    """armik.fast._clamp_max_abs, in place."""
+    peak = 0.0
+    for j in range(x.size):
+        peak = max(peak, abs(x[j]))
+    if peak > bound:
+        s = bound / peak
+        for j in range(x.size):
+            x[j] = x[j] * s
+
+
+@njit
+def sdls(J, rows, n, free, e, gamma_max, dq):
+    """armik.fast.sdls (one end effector) on J with its columns outside `free` zeroed."""
+    Jf = np.zeros((rows, n))
+    for r in range(rows):
+        for j in range(n):
+            if free[j]:
+                Jf[r, j] = J[r, j]
+    U, s, Vt = np.linalg.svd(Jf, full_matrices=False)
+    rho = np.empty(n)
+    for j in range(n):
+        acc = 0.0
+        for r in range(rows):
+            acc += Jf[r, j] * Jf[r, j]
+        rho[j] = math.sqrt(acc)
+    phi = np.empty(n)
+    for j in range(n):
+        dq[j] = 0.0
+    for i in range(s.size):
+        sigma = s[i]
+        if sigma <= RANK_EPS * s[0]:
+            continue
+        alpha = 0.0
+        nn = 0.0
+        for r in range(rows):
+            alpha += U[r, i] * e[r]
+            nn += U[r, i] * U[r, i]
+        M = 0.0
+        for j in range(n):
+            M += abs(Vt[i, j]) * rho[j]
+        M = M / sigma
+        gamma = min(1.0, math.sqrt(nn) / M) * gamma_max
+        c = alpha / sigma
+        for j in range(n):
+            phi[j] = c * Vt[i, j]
+        clamp_max_abs(phi, gamma)
+        for j in range(n):
+            dq[j] = dq[j] + phi[j]
+    clamp_max_abs(dq, gamma_max)
+
+
+@njit
 def step(method, J, rows, n, free, e, p0, p1, kappa, A, y, dq):
     """Δθ of `method` on J with its columns outside `free` zeroed; False: defer to the reference."""
+    if method == 6:
+        sdls(J, rows, n, free, e, p0, dq)
+        return True
     if method == 0:  # transpose: g = Jᵀe (in dq), α = ⟨e, Jg⟩ / ‖Jg‖²
         jt(J, rows, n, free, e, dq)
         gg = 0.0

@@ -30,12 +30,14 @@ import numpy as np
 from armik.arm import Arm
 from armik.fast import Outcome
 
-COMPILED: dict[str, int] = {"transpose": 0, "pinv": 1, "svd": 2, "truncated": 3, "dls": 4, "adaptive_dls": 5}
+COMPILED: dict[str, int] = {"transpose": 0, "pinv": 1, "svd": 2, "truncated": 3, "dls": 4, "adaptive_dls": 5,
+                            "sdls": 6}
 """The methods the kernel runs (method name -> its code in the kernel)."""
 
 CONVERGED, MAX_ITER, STALLED, ABORT = 0, 1, 2, 3
 _KAPPA_MAX = 1e4  # armik.fast.KAPPA_MAX
 _ARMIJO = 0.1
+_RANK_EPS = 1e-13  # armik.inverses._RANK_EPS
 
 ENABLED = True
 """Set False to run `armik.fast` instead (the tests compare both); `ARMIK_JIT=0` does it for a process."""
@@ -135,6 +137,8 @@ def method_params(method: str, params: dict[str, Any]) -> tuple[float, float, fl
         return params["damping"], 0.0, _KAPPA_MAX
     if method == "adaptive_dls":
         return params["damping_max"], params["epsilon"], _KAPPA_MAX
+    if method == "sdls":
+        return (params["gamma_max"], 0.0, _KAPPA_MAX) if params.get("effectors", 1) == 1 else None
     return None
 
 
