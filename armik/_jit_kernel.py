@@ -167,8 +167,80 @@ def sdls(J, rows, n, free, e, gamma_max, dq):
 
 
 @njit
+def masked(J, rows, n, free):
+    """J with its columns outside `free` zeroed (a new array)."""
+    Jf = np.zeros((rows, n))
+    for r in range(rows):
+        for j in range(n):
+            if free[j]:
+                Jf[r, j] = J[r, j]
+    return Jf
+
+
+@njit
+def reference_step(method, J, rows, n, free, e, p0, p1, dq):
+    """The reference inverse of `armik.inverses` where the closed form does not apply (an ill-conditioned
+    or rank-deficient JJᵀ, Jᵀe ≈ 0): the same SVD formulas, with numba's LAPACK."""
+    Jf = masked(J, rows, n, free)
+    ev = e[:rows].copy()
+    if method == 0:  # transpose, exactly as the reference: zero step only when ‖JJᵀe‖ = 0
+        g = Jf.T @ ev
+        Jg = Jf @ g
+        denom = Jg @ Jg
+        if denom == 0.0:
+            dq[:] = 0.0
+        else:
+            dq[:] = (ev @ Jg) / denom * g
+        return
+    if method == 1:  # pinv with the lecture's halving (p0 = halving_tol, < 0 for None)
+        A = Jf @ Jf.T
+        S = np.linalg.svd(A)[1]
+        tol = S.max() * rows * np.finfo(np.float64).eps
+        if np.sum(S > tol) == rows:
+            Jp = Jf.T @ np.linalg.inv(A)
+        else:
+            u, sv, vt = np.linalg.svd(Jf, full_matrices=False)
+            large = sv > 1e-13 * sv.max()
+            sinv = np.zeros(sv.size)
+            for i in range(sv.size):
+                if large[i]:
+                    sinv[i] = 1.0 / sv[i]
+            Jp = vt.T @ (sinv.reshape(-1, 1) * u.T)
+        if p0 >= 0.0:
+            P = np.eye(rows) - Jf @ Jp
+            for _ in range(30):
+                if np.linalg.norm(P @ ev) <= p0:
+                    break
+                ev = 0.5 * ev
+        dq[:] = Jp @ ev
+        return
+    U, sv, Vt = np.linalg.svd(Jf, full_matrices=False)
+    smax = sv[0] if sv.size else 0.0
+    filt = np.zeros(sv.size)
+    for i in range(sv.size):
+        si = sv[i]
+        if method == 2:  # svd: every σᵢ > rcond·σ_max (p0 = rcond)
+            if si > p0 * smax:
+                filt[i] = 1.0 / si
+        elif method == 3:  # truncated: σᵢ ≥ threshold·σ_max and > 0 (p0 = threshold)
+            if si >= p0 * smax and si > RANK_EPS * smax:
+                filt[i] = 1.0 / si
+        elif method == 4:  # dls in its filter form (p0 = λ)
+            if si > RANK_EPS * smax:
+                filt[i] = si / (si * si + p0 * p0)
+    if method == 5:  # adaptive_dls (p0 = λ_max, p1 = ε)
+        smin = sv[sv.size - 1] if rows <= n else 0.0
+        lam = 0.0 if smin >= p1 else p0 * math.sqrt(1.0 - (smin / p1) ** 2)
+        for i in range(sv.size):
+            d = sv[i] * sv[i] + lam * lam
+            if d > 0:
+                filt[i] = sv[i] / d
+    dq[:] = Vt.T @ (filt * (U.T @ ev))
+
+
+@njit
 def step(method, J, rows, n, free, e, p0, p1, kappa, A, y, dq):
-    """Δθ of `method` on J with its columns outside `free` zeroed; False: defer to the reference."""
+    """Δθ of `method` on J with its columns outside `free` zeroed (always True: kept for the ABORT path)."""
     if method == 6:
         sdls(J, rows, n, free, e, p0, dq)
         return True
@@ -186,7 +258,8 @@ def step(method, J, rows, n, free, e, p0, p1, kappa, A, y, dq):
         for r in range(rows):
             se += e[r] * e[r]
         if gg <= 1e-20 * (sj * se):
-            return False
+            reference_step(method, J, rows, n, free, e, p0, p1, dq)
+            return True
         num = 0.0
         den = 0.0
         for r in range(rows):
@@ -217,12 +290,11 @@ def step(method, J, rows, n, free, e, p0, p1, kappa, A, y, dq):
             if smin < p1:
                 lam = p0 * math.sqrt(1.0 - (smin / p1) ** 2)
         else:
-            return False
+            smin = 0.0
         shift = lam * lam
-    elif rows > n:
-        return False
-    if not sym_solve(A, rows, e, shift, kappa, y):
-        return False
+    if (rows > n and method != 4) or not sym_solve(A, rows, e, shift, kappa, y):
+        reference_step(method, J, rows, n, free, e, p0, p1, dq)
+        return True
     jt(J, rows, n, free, y, dq)
     return True
 

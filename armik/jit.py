@@ -1,19 +1,21 @@
 """The compiled fast path (optional): `armik.fast`'s loop compiled with numba, MuJoCo called from it.
 
-`armik.fast` removes numpy's overhead but is still Python: a step costs about 20 µs, ten times
+`armik.fast` removes numpy's overhead but is still Python: a step costs 10-20 µs, ten times
 MuJoCo's own kinematics and Jacobian. Here one attempt of the loop (from a start posture until
-it converges, runs out of steps or stalls) is one compiled function: it writes `qpos`, calls
-`mj_kinematics`, `mj_comPos` and `mj_jacSite` of the same libmujoco that the `mujoco` package
-loaded (through ctypes, on `MjModel._address` / `MjData._address`), and does the arithmetic of
-`armik.fast` in the same order. Python keeps what happens between attempts (the seeded restarts,
-the best posture, the status), so the random restarts are numpy's, exactly.
+it converges, runs out of steps or stalls) is one compiled function (`armik._jit_kernel`): it
+writes `qpos`, calls `mj_kinematics`, `mj_comPos` and `mj_jacSite` of the libmujoco that the
+`mujoco` package loaded (linked by symbol name, on `MjModel._address` / `MjData._address`), and
+does the arithmetic of `armik.fast` in the same order: the closed-form m×m solves where they are
+accurate, and the reference's SVD formulas (numba's LAPACK) where they are not (an
+ill-conditioned or rank-deficient JJᵀ, Jᵀe ≈ 0). Python keeps what happens between attempts (the
+seeded restarts, the best posture, the status), so the random restarts are numpy's, exactly.
 
 When it is used: numba is installed (`pip install numba`; not a dependency of armik), libmujoco
-can be found next to the `mujoco` package, the environment does not set `ARMIK_JIT=0`, and the
-method is one of `COMPILED` with options its closed form covers (as in `armik.fast`). Otherwise,
-and whenever a step needs the reference inverse (an ill-conditioned system, Jᵀe ≈ 0), the solve
-runs on `armik.fast` instead, from the start: the results are the same to rounding either way.
-The first use compiles the kernel (a few seconds) and caches it on disk (numba's `cache=True`).
+is found next to the `mujoco` package, the environment does not set `ARMIK_JIT=0`, `ENABLED` is
+True, and the method is one of `COMPILED`. Otherwise the solve runs on `armik.fast`: the results
+are the same to rounding either way (tests/test_fast.py). If the kernel fails to compile or run,
+a RuntimeWarning says so and armik.fast takes over for the rest of the process. The first use
+compiles the kernel (5-10 s) and caches it on disk (numba's `cache=True`; then ~0.5 s to load).
 """
 
 from __future__ import annotations
@@ -121,18 +123,26 @@ def compiled_floor_us(arm: Arm, calls: int = 20000, repeats: int = 7) -> float |
     return statistics.median(times)
 
 
+def _disable(reason: str) -> None:
+    global _state, unavailable_reason
+    _state, unavailable_reason = "unavailable", reason
+    import warnings
+
+    warnings.warn(f"armik: compiled path off ({reason}); solving on armik.fast", RuntimeWarning, stacklevel=3)
+
+
 def method_params(method: str, params: dict[str, Any]) -> tuple[float, float, float] | None:
-    """(p0, p1, kappa) for the kernel, or None when the closed form does not cover these options."""
+    """(p0, p1, kappa) for the kernel (see its `step`), or None for a method it does not run."""
     if method == "transpose":
         return 0.0, 0.0, _KAPPA_MAX
     if method == "pinv":
         tol = params["halving_tol"]
-        return (0.0, 0.0, _KAPPA_MAX) if tol is None or tol >= 1e-9 else None
+        return (-1.0 if tol is None else tol), 0.0, (_KAPPA_MAX if tol is None or tol >= 1e-9 else 0.0)
     if method == "svd":
-        return (0.0, 0.0, _KAPPA_MAX) if params["rcond"] <= 1e-3 else None
+        return params["rcond"], 0.0, (_KAPPA_MAX if params["rcond"] <= 1e-3 else 0.0)
     if method == "truncated":
         t = params["threshold"]
-        return 0.0, 0.0, (_KAPPA_MAX if t == 0 else min(_KAPPA_MAX, 0.5 / t**2))
+        return t, 0.0, (_KAPPA_MAX if t == 0 else min(_KAPPA_MAX, 0.5 / t**2))
     if method == "dls":
         return params["damping"], 0.0, _KAPPA_MAX
     if method == "adaptive_dls":
@@ -196,12 +206,16 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     rng = None
     status = None
     while True:
-        if TIME_KERNEL:
-            t0 = time.perf_counter()
-            _kernel(*args, q, *tail)
-            STATS["kernel_s"] += time.perf_counter() - t0
-        else:
-            _kernel(*args, q, *tail)
+        try:
+            if TIME_KERNEL:
+                t0 = time.perf_counter()
+                _kernel(*args, q, *tail)
+                STATS["kernel_s"] += time.perf_counter() - t0
+            else:
+                _kernel(*args, q, *tail)
+        except Exception as exc:  # numba could not compile or run it here: armik.fast from now on
+            _disable(f"the kernel failed: {type(exc).__name__}: {str(exc)[:200]}")
+            return None
         code = ints[11]
         if code == ABORT:
             STATS["deferred"] += 1

@@ -194,16 +194,17 @@ def test_compiled_equals_python_path(human):
         assert len(differ) <= 2 and (dq <= 1e-11 or method in LONG), (method, differ, dq)
 
 
-def test_compiled_falls_back_where_a_step_needs_the_reference(planar):
-    """A pseudo-inverse from the stretched start: the kernel defers, armik.fast runs, same result."""
+@pytest.mark.parametrize("method", METHODS)
+def test_compiled_singular_steps(method, planar):
+    """From the stretched start (Jᵀe = 0, JJᵀ singular) the kernel takes the reference's SVD forms itself."""
     if not jit.available():
         pytest.skip(f"no compiled path: {jit.unavailable_reason}")
-    deferred = jit.STATS["deferred"]
     target = (0.5 * planar.max_reach, 0.0)
-    a = solve_all(planar, [target], "pinv", "python", q0=np.zeros(3))[0]
-    b = solve_all(planar, [target], "pinv", "compiled", q0=np.zeros(3))[0]
-    assert jit.STATS["deferred"] > deferred
-    assert a.q.tobytes() == b.q.tobytes() and a.iterations == b.iterations
+    before = dict(jit.STATS)
+    a = armik.solve(planar, target, q0=np.zeros(3), method=method, fast=False)
+    b = solve_all(planar, [target], method, "compiled", q0=np.zeros(3))[0]
+    assert jit.STATS["compiled"] == before["compiled"] + 1 and jit.STATS["deferred"] == before["deferred"]
+    assert a.status == b.status and np.all(np.isfinite(b.history.q))
 
 
 def test_fast_path_results_are_complete(planar):
