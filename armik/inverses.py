@@ -15,6 +15,13 @@ J = U S Vᵀ, singular values σᵢ and singular vectors uᵢ, vᵢ. Sources:
 - Laczkó, J. & Tibold, R., lecture "Solving inverse kinematics for neuromorphic movement
   control": the pseudo-inverse iteration with Δe halving. Two of its formulas are misprinted;
   the corrected forms are used here and marked where they occur.
+
+These functions are the definitions. For speed, `armik.solve` and `armik.velocity_ik` run each
+through a twin that computes the same step without numpy's per-call overhead: `armik.fast` (Python
+floats, closed-form 2×2/3×3 solves) and, when numba is installed, `armik._jit_kernel` (compiled);
+`tests/test_fast.py` holds the twins equal to these functions. A method added to METHOD_INFO runs
+in the reference loop as it is. If you change one of these functions, change its twins too (the
+test fails until you do), or solve with `fast=False` to try it out.
 """
 
 from __future__ import annotations

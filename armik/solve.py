@@ -25,6 +25,12 @@ over 4 × `stall_window` steps, the error fell by less than 100 × `stall_rtol`,
 dithering at a stretched arm). See `_stalled`. Inside reach, a stall starts a
 seeded random restart (`restarts`, `seed`), deterministic for a given seed. `iterations`
 counts every step taken, across restarts.
+
+Speed: the loop below, numpy throughout, is the reference. Position targets without a secondary
+objective run the same loop on a fast path (`fast=True`, the default): compiled with numba when
+it is installed (`armik.jit`), else on Python floats (`armik.fast`). Both take the same steps to
+rounding (tests/test_fast.py), at 2-5× the cost of MuJoCo's own kinematics and Jacobian per
+iteration compiled, 10-20× on Python floats, against about 100× for this loop.
 """
 
 from __future__ import annotations
