@@ -64,7 +64,7 @@ def sym_solve(A, rows, e, shift, kappa, y):
     det = a * c00 + b * c01 + c * c02
     nA = a * a + dd * dd + g * g + 2.0 * (b * b + c * c + f * f)
     nC = c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12)
-    if not det > 0.0 or det * det < 1e-18 * nA**3 or nA * nC > (kappa * det) ** 2:
+    if not det > 0.0 or det * det < 1e-18 * (nA * nA * nA) or nA * nC > (kappa * det) * (kappa * det):
         return False
     e0, e1, e2 = e[0], e[1], e[2]
     y0 = (c00 * e0 + c01 * e1 + c02 * e2) / det

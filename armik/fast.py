@@ -87,7 +87,7 @@ def sym_solve(A: list[list[float]], e: list[float], shift: float = 0.0,
     nA = a * a + d * d + g * g + 2.0 * (b * b + c * c + f * f)
     nC = c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12)
     # det must stand above its own rounding (about ε‖A‖³: a rank-deficient A gives noise there)
-    if not det > 0.0 or det * det < 1e-18 * nA**3 or nA * nC > (kappa * det) ** 2:
+    if not det > 0.0 or det * det < 1e-18 * (nA * nA * nA) or nA * nC > (kappa * det) * (kappa * det):
         return None
     e0, e1, e2 = e
     y0 = (c00 * e0 + c01 * e1 + c02 * e2) / det
@@ -181,7 +181,7 @@ def truncated(J: np.ndarray, Jl: list[list[float]], e: list[float], threshold: f
 
 def dls(J: np.ndarray, Jl: list[list[float]], e: list[float], damping: float = 0.05) -> list[float]:
     """Twin of `inverses.dls`: Jᵀ(JJᵀ + λ²I)⁻¹Δe by cofactors."""
-    y = sym_solve(gram(J), e, damping**2)
+    y = sym_solve(gram(J), e, damping * damping)  # (** would raise OverflowError for a huge boosted λ)
     if y is None:
         return _ref(inverses.dls, J, e, damping=damping)
     return jt(Jl, y)
