@@ -23,7 +23,9 @@ Sections, per arm (planar and human), each written to the JSON as soon as it is 
 - record:     steps per second written to an .rrd (`armik.record` of a simulated reach).
 - solve_many: targets per second on `batch` targets of the human arm with 1 worker (in-process)
               and with every core, the speedup, and whether the results are identical; on the
-              compiled path and on the Python path (ARMIK_JIT off).
+              compiled path and on the Python path (ARMIK_JIT off). `capacity`: how many cores a
+              CPU-bound loop got in parallel processes right after (the cores of an idle machine;
+              fewer when other work shares it): the speedup cannot exceed it.
 
 Ratios are taken within the run; the machine may be shared, so compare figures of one run. Ctrl-C
 keeps the finished sections (in the JSON and the printed table) and raises `BenchInterrupted`.
@@ -195,6 +197,35 @@ def record_speed(arm: Arm, steps: int, repeats: int) -> dict[str, Any]:
             "steps_per_s": len(run.time) / wall, "file_mb": size / 1e6}
 
 
+def _spin(k: int) -> int:
+    x = 0
+    for i in range(k):
+        x += i * i
+    return x
+
+
+def parallel_capacity(cores: int, seconds: float = 0.3) -> float:
+    """How many cores a CPU-bound Python loop gets here: `cores` × the time of one loop alone over the
+    time of `cores` loops in parallel processes (`cores` on an idle machine, less when others use it)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    k = 200_000
+    t0 = time.perf_counter()
+    _spin(k)
+    k = max(k, int(k * seconds / max(time.perf_counter() - t0, 1e-6)))
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    with ProcessPoolExecutor(cores, mp_context=multiprocessing.get_context(method)) as pool:
+        list(pool.map(_spin, [1000] * cores))  # started
+        t0 = time.perf_counter()
+        _spin(k)
+        alone = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        list(pool.map(_spin, [k] * cores))
+        together = time.perf_counter() - t0
+    return cores * alone / together
+
+
 def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> dict[str, Any]:
     """Targets per second of `solve_many` with 1 worker (in-process) and every core; identical results?"""
     from armik.batch import solve_many
@@ -218,7 +249,8 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
                     for a, b in zip(results[1], results[cores]))
     return {"arm": arm.name, "path": path, "n": n, "cores": cores,
             "targets_per_s_1": n / walls[1], "targets_per_s_all": n / walls[cores],
-            "speedup": walls[1] / walls[cores], "identical": identical}
+            "speedup": walls[1] / walls[cores], "identical": identical,
+            "capacity": parallel_capacity(cores) if cores > 1 else 1.0}
 
 
 # --- the run -----------------------------------------------------------------------------
@@ -394,10 +426,11 @@ def format_table(f: dict[str, Any]) -> str:
     if f["solve_many"]:
         lines += ["", "solve_many (human arm): 1 worker (in-process) against every core",
                   f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
-                  f"{'identical':>10}"]
+                  f"{'identical':>10}{'capacity':>9}"]
         lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
                   f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{str(r['identical']):>10}"
-                  for r in f["solve_many"]]
+                  f"{r.get('capacity', 1.0):>9.2f}" for r in f["solve_many"]]
+        lines.append("(capacity: the cores a CPU-bound loop got in parallel processes just after: the speedup's ceiling)")
     if f["interrupted"]:
         lines += ["", "INTERRUPTED: finished sections: " + (", ".join(f["finished"]) or "none")]
     return "\n".join(lines)
