@@ -76,10 +76,12 @@ class BenchInterrupted(KeyboardInterrupt):
 
 # --- measurements ------------------------------------------------------------------------
 
-def floor_us(arm: Arm, calls: int = 5000, repeats: int = 7) -> float:
-    """`mj_kinematics + mj_comPos + mj_jacSite` (position Jacobian) per call from Python, µs, median of repeats."""
+def floor_us(arm: Arm, calls: int = 5000, repeats: int = 7, rotation: bool = False) -> float:
+    """`mj_kinematics + mj_comPos + mj_jacSite` per call from Python, µs, median of repeats: the position
+    Jacobian (what the IK uses), or with `rotation` the rotation Jacobian too."""
     m, d, sid = arm.model, arm.data, arm.site_id
     jac = np.empty((3, m.nv))
+    jacr = np.empty((3, m.nv)) if rotation else None
     kin, com, jsite = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
     arm.set_q(arm.q_home)
     times = []
@@ -88,7 +90,7 @@ def floor_us(arm: Arm, calls: int = 5000, repeats: int = 7) -> float:
         for _ in range(calls):
             kin(m, d)
             com(m, d)
-            jsite(m, d, jac, None, sid)
+            jsite(m, d, jac, jacr, sid)
         times.append((time.perf_counter() - t0) / calls * 1e6)
     return statistics.median(times)
 
@@ -319,6 +321,7 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
         for name, arm in loaded.items():
             if "floor" in sections:
                 figures["floor"].append({"arm": name, "python_us": floor_us(arm),
+                                         "python_with_rotation_us": floor_us(arm, rotation=True),
                                          "compiled_us": jit.compiled_floor_us(arm)})
                 _done(figures, f"floor:{name}", out_path)
             if "methods" in sections:
@@ -398,9 +401,11 @@ def format_table(f: dict[str, Any]) -> str:
              f"machine: {m['platform']}, {m['cpu_count']} cores, load {m['load_average_at_start']}",
              "versions: " + ", ".join(f"{k} {x}" for k, x in v.items())]
     if f["floor"]:
-        lines += ["", "Floor: mj_kinematics + mj_comPos + mj_jacSite per call (us)",
-                  f"{'arm':<8}{'from Python':>12}{'compiled':>10}"]
-        lines += [f"{r['arm']:<8}{r['python_us']:>12.2f}{_f(r['compiled_us'], '.2f'):>10}" for r in f["floor"]]
+        lines += ["", "Floor: mj_kinematics + mj_comPos + mj_jacSite per call (us; position Jacobian, as the IK "
+                      "uses it; 'with rotation': jacr too)",
+                  f"{'arm':<8}{'from Python':>12}{'with rotation':>14}{'compiled':>10}"]
+        lines += [f"{r['arm']:<8}{r['python_us']:>12.2f}{_f(r.get('python_with_rotation_us'), '.2f'):>14}"
+                  f"{_f(r['compiled_us'], '.2f'):>10}" for r in f["floor"]]
     if f["methods"]:
         lines += ["", "IK on the same targets (us/iter = total solve time / total iterations; x floor: over the "
                       "Python floor measured just before; mink/armik: mink's median solve time over the method's)",
