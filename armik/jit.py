@@ -87,6 +87,12 @@ def _load() -> None:
     except ImportError:
         unavailable_reason = "numba is not installed"
         return
+    except Exception as exc:  # an installed numba that cannot load here (e.g. a numpy it does not support)
+        unavailable_reason = f"numba does not load: {type(exc).__name__}: {exc}"
+        return
+    if numba.config.DISABLE_JIT:  # the kernel would run as Python, without its MuJoCo calls
+        unavailable_reason = "NUMBA_DISABLE_JIT is set"
+        return
     path = _libmujoco_path()
     if path is None:
         unavailable_reason = "libmujoco not found next to the mujoco package"
