@@ -176,7 +176,9 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
                 if bar is not None:
                     bar.update(len(packed["iterations"]))
     finally:
-        pool.shutdown(wait=False, cancel_futures=True)
+        # Cancel what has not started; wait for the chunks running (short), so that no worker or
+        # pipe outlives the call (an unjoined executor makes noise at interpreter exit).
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 _ARM: Arm | None = None  # the worker's arm

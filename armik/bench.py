@@ -84,6 +84,8 @@ def floor_us(arm: Arm, calls: int = 5000, repeats: int = 7, rotation: bool = Fal
     jacr = np.empty((3, m.nv)) if rotation else None
     kin, com, jsite = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
     arm.set_q(arm.q_home)
+    for _ in range(calls):  # warm-up
+        kin(m, d)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
