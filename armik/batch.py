@@ -160,7 +160,9 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
 
         jit.available()  # load (or compile) the kernel once, before the workers inherit it
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
-    spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy())
+    from armik import jit
+
+    spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(), jit.ENABLED)
     pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_init_worker, initargs=spec)
     try:
         pending = {pool.submit(_solve_chunk, s, T[s:s + size], Q0[s:s + size], method, options)
@@ -184,8 +186,12 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
 _ARM: Arm | None = None  # the worker's arm
 
 
-def _init_worker(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray) -> None:
+def _init_worker(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray,
+                 compiled: bool) -> None:
     global _ARM
+    from armik import jit
+
+    jit.ENABLED = compiled  # the parent's choice of path (a spawned worker starts afresh)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     _ARM = Arm(model, site=site, joints=list(joints), name=name)
     _ARM.data.qpos[:] = qpos
