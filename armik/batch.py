@@ -9,8 +9,8 @@ Every target is solved by `armik.solve` with the same options, independently of 
 chunking or the number of workers: a parallel run gives exactly the results of the serial one.
 
 Workers: each worker process rebuilds the arm from its compiled model (`arm.model`, which
-pickles exactly), its site, joints and name, and the current `arm.data.qpos` (joints the IK does
-not move keep those values). The batch is cut into chunks; a worker returns a chunk's results
+pickles exactly), its site, joints and name, the current `arm.data.qpos` (joints the IK does
+not move keep those values), and its `lower`, `upper` and `q_home`. The batch is cut into chunks; a worker returns a chunk's results
 packed into a few arrays (a pickled `IKResult` costs about as much as a solve), and they are
 rebuilt here in input order. On Linux the workers are forked (fast to start); elsewhere spawned.
 
@@ -162,7 +162,8 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
     from armik import jit
 
-    spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(), jit.ENABLED)
+    spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(),
+            (arm.lower.copy(), arm.upper.copy(), arm.q_home.copy()), jit.ENABLED)
     pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_init_worker, initargs=spec)
     try:
         pending = {pool.submit(_solve_chunk, s, T[s:s + size], Q0[s:s + size], method, options)
@@ -187,7 +188,7 @@ _ARM: Arm | None = None  # the worker's arm
 
 
 def _init_worker(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray,
-                 compiled: bool) -> None:
+                 bounds: tuple[np.ndarray, np.ndarray, np.ndarray], compiled: bool) -> None:
     global _ARM
     from armik import jit
 
@@ -195,6 +196,7 @@ def _init_worker(model: mujoco.MjModel, site: str, joints: Sequence[str], name: 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     _ARM = Arm(model, site=site, joints=list(joints), name=name)
     _ARM.data.qpos[:] = qpos
+    _ARM.lower, _ARM.upper, _ARM.q_home = bounds  # as the caller's arm has them (if changed after loading)
 
 
 def _solve_chunk(start: int, T: np.ndarray, Q0: list, method: str, options: dict[str, Any]) -> tuple[int, dict]:

@@ -113,3 +113,14 @@ def test_bad_input(planar, kwargs, match):
 
 def test_empty_batch(planar):
     assert solve_many(planar, np.zeros((0, 2))) == []
+
+
+def test_workers_see_the_callers_ranges():
+    arm = armik.Arm.load("planar")
+    arm.upper = arm.upper.copy()
+    arm.upper[1] = np.radians(60.0)  # a narrower elbow range, set after loading
+    _, targets = random_reachable(armik.Arm.load("planar"), 30, seed=9)
+    serial = solve_many(arm, targets)
+    parallel = solve_many(arm, targets, workers=2, chunksize=4)
+    assert all(same(a, b) for a, b in zip(serial, parallel))
+    assert max(r.q[1] for r in parallel) <= np.radians(60.0)
