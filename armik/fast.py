@@ -259,10 +259,6 @@ class Outcome(NamedTuple):
 class _ArmConstants(NamedTuple):
     all_dofs: bool  # the arm's dofs are all of the model's, in order: J is jac[:rows] as it stands
     base: list[float]
-    lower: np.ndarray  # arm.lower and arm.upper as these lists were made from
-    upper: np.ndarray
-    lo: list[float]
-    hi: list[float]
     jac: np.ndarray  # (3, nv) buffer for `jacobian`
 
 
@@ -271,10 +267,10 @@ _CONSTANTS: weakref.WeakKeyDictionary[Arm, _ArmConstants] = weakref.WeakKeyDicti
 
 def _constants(arm: Arm) -> _ArmConstants:
     c = _CONSTANTS.get(arm)
-    if c is None or c.lower is not arm.lower or c.upper is not arm.upper:
+    if c is None:
         nv = arm.model.nv
         c = _ArmConstants(arm.n == nv and bool(np.all(arm.dof_adr == np.arange(nv))), arm.base.tolist(),
-                          arm.lower, arm.upper, arm.lower.tolist(), arm.upper.tolist(), np.empty((3, nv)))
+                          np.empty((3, nv)))
         _CONSTANTS[arm] = c
     return c
 
@@ -289,9 +285,8 @@ def jacobian(arm: Arm) -> np.ndarray:
 
 
 def bounds(arm: Arm) -> tuple[list[float], list[float]]:
-    """arm.lower and arm.upper as lists (cached; rebuilt if the arrays are replaced)."""
-    c = _constants(arm)
-    return c.lo, c.hi
+    """arm.lower and arm.upper as lists (read afresh: they may have been changed in place)."""
+    return arm.lower.tolist(), arm.upper.tolist()
 
 
 def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastInverse, params: dict[str, Any],

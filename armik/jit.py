@@ -205,10 +205,11 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     best = np.array([math.inf])
     t = target.tolist()
     within_reach = math.sqrt(sum([(a - b) ** 2 for a, b in zip(t, ws.base)])) <= arm.max_reach
-    tgt = target if target.flags.c_contiguous else np.ascontiguousarray(target)
+    tgt = _f64(target)
     args = (m._address, d._address, d.qpos, d.site_xpos, ws.jac, ws.qadr, ws.dofs, tgt)
+    lower, upper = _f64(lower), _f64(upper)
     tail = (lower, upper, P, ints, best, H_q, H_x, H_d, H_a, H_J)
-    q = q0 if q0.flags.c_contiguous else np.ascontiguousarray(q0)
+    q = _f64(q0)
     rng = None
     status = None
     while True:
@@ -254,6 +255,11 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     # the error is the last row's distance: the same FK and formula as armik.fast's final error
     return Outcome(status, H_q[k - 1].copy(), float(H_d[k - 1]), iterations, int(ints[7]), H_q[:k].copy(),
                    H_x[:k].copy(), H_d[:k].copy(), H_a[:k].astype(int), Js)
+
+
+def _f64(a: np.ndarray) -> np.ndarray:
+    """a as a C-contiguous float64 array (the kernel's one signature), without a copy when it is one."""
+    return a if a.dtype == np.float64 and a.flags.c_contiguous else np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _record_best(arm: Arm, ws: _Workspace, k: int, best_row: int) -> None:
