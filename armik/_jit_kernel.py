@@ -21,10 +21,6 @@ CONVERGED, MAX_ITER, STALLED, ABORT = jit.CONVERGED, jit.MAX_ITER, jit.STALLED, 
 _ARMIJO = jit._ARMIJO
 RANK_EPS = jit._RANK_EPS
 
-import llvmlite.binding
-import numba
-from numba import types
-
 ctypes.CDLL(jit.LIBMUJOCO)  # the same library the mujoco bindings loaded
 llvmlite.binding.load_library_permanently(jit.LIBMUJOCO)  # its symbols, for the compiled code to link to
 # Pointers are passed as integers (MjModel._address, array.ctypes.data): same registers on x86-64 and arm64.

@@ -304,8 +304,8 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastIn
     qpos, xpos, qs = d.qpos, d.site_xpos[sid], arm._qpos_slice
     all_dofs, base = _constants(arm)[:2]
     dofs = arm.dof_adr
-    kinematics, com_pos, jac_site, empty, sqrt, hypot = (mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite,
-                                                         np.empty, math.sqrt, math.hypot)
+    kinematics, com_pos, jac_site, empty, sqrt = (mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite,
+                                                  np.empty, math.sqrt)
     tgt = target.tolist()[:rows]
     lo, hi = lower.tolist(), upper.tolist()
     limited = any(map(math.isfinite, lo)) or any(map(math.isfinite, hi))
