@@ -201,15 +201,18 @@ def _check_nonneg(name: str, value: Any, positive: bool = False) -> float:
 
 def method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
     """The method's options with defaults filled in; raises ArmikError for unknown ones or bad values."""
-    if not options and method in _DEFAULT_PARAMS and inverses.METHOD_INFO.get(method) is _DEFAULT_PARAMS[method][0]:
-        return dict(_DEFAULT_PARAMS[method][1])  # checked once
+    cached = _DEFAULT_PARAMS.get(method) if not options else None
+    if cached is not None and inverses.METHOD_INFO.get(method) is cached[0] and cached[0].options == cached[1]:
+        return dict(cached[2])  # the defaults, checked once (unless METHOD_INFO changed since)
     params = _method_options(method, options)
     if not options:
-        _DEFAULT_PARAMS[method] = (inverses.METHOD_INFO[method], dict(params))
+        info = inverses.METHOD_INFO[method]
+        _DEFAULT_PARAMS[method] = (info, dict(info.options), dict(params))
     return params
 
 
-_DEFAULT_PARAMS: dict[str, tuple[Any, dict[str, Any]]] = {}  # method -> (its MethodInfo, checked defaults)
+# method -> (its MethodInfo, its options then, the checked defaults)
+_DEFAULT_PARAMS: dict[str, tuple[Any, dict[str, Any], dict[str, Any]]] = {}
 
 
 def _method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
