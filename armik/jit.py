@@ -21,6 +21,7 @@ compiles the kernel (5-10 s) and caches it on disk (numba's `cache=True`; then ~
 from __future__ import annotations
 
 import glob
+import inspect
 import math
 import os
 import time
@@ -138,24 +139,33 @@ def _disable(reason: str) -> None:
 
 
 def method_params(method: str, params: dict[str, Any]) -> tuple[float, float, float] | None:
-    """(p0, p1, kappa) for the kernel (see its `step`), or None for a method it does not run."""
+    """(p0, p1, kappa) for the kernel (see its `step`), or None for a method it does not run. `method`
+    names the reference inverse; an option missing from `params` takes that function's default."""
+    if method not in COMPILED:
+        return None
+    from armik import inverses
+
+    def opt(name: str) -> Any:
+        if name in params:
+            return params[name]
+        return inspect.signature(getattr(inverses, method)).parameters[name].default
+
     if method == "transpose":
         return 0.0, 0.0, _KAPPA_MAX
     if method == "pinv":
-        tol = params["halving_tol"]
+        tol = opt("halving_tol")
         return (-1.0 if tol is None else tol), 0.0, (_KAPPA_MAX if tol is None or tol >= 1e-9 else 0.0)
     if method == "svd":
-        return params["rcond"], 0.0, (_KAPPA_MAX if params["rcond"] <= 1e-3 else 0.0)
+        rcond = opt("rcond")
+        return rcond, 0.0, (_KAPPA_MAX if rcond <= 1e-3 else 0.0)
     if method == "truncated":
-        t = params["threshold"]
+        t = opt("threshold")
         return t, 0.0, (_KAPPA_MAX if t == 0 else min(_KAPPA_MAX, 0.5 / t**2))
     if method == "dls":
-        return params["damping"], 0.0, _KAPPA_MAX
+        return opt("damping"), 0.0, _KAPPA_MAX
     if method == "adaptive_dls":
-        return params["damping_max"], params["epsilon"], _KAPPA_MAX
-    if method == "sdls":
-        return (params["gamma_max"], 0.0, _KAPPA_MAX) if params.get("effectors", 1) == 1 else None
-    return None
+        return opt("damping_max"), opt("epsilon"), _KAPPA_MAX
+    return (opt("gamma_max"), 0.0, _KAPPA_MAX) if opt("effectors") == 1 else None  # sdls
 
 
 class _Workspace:
