@@ -357,11 +357,8 @@ def test_bug_secondary_converged_reported_max_iter(planar):
     assert r.status is Status.CONVERGED, r
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError,
-                   reason="bug F: fast path, adaptive_dls with damping_max=0: the oscillation boost of the "
-                          "damping grows without bound and fast.sym_solve raises OverflowError "
-                          "((kappa*det)**2 on Python floats); fast=False converges")
-def test_bug_fast_adaptive_dls_overflow():
+# Bug F (reported, fixed in the fast path since): adaptive_dls with damping_max=0 raised OverflowError there.
+def test_fast_adaptive_dls_zero_damping_stays_finite():
     from conftest_hypothesis import build_chain3d
 
     arm = armik.Arm(build_chain3d(((0.0, 0.0, 0.1), (0.46875, 0.0, 0.0), (0.2025, 0.0, 0.0), (0.37305, 0.0, 0.0),
