@@ -382,3 +382,17 @@ def test_bug_mink_leaves_range():
                                   (None, (0.0, math.radians(1.0))), (0.3, 0.0, 0.0)).compile(), site="tip")
     r = armik.solve(arm, [-0.8, -9.797174393178826e-17, 0.1], method="mink")  # behind the stretched arm
     assert np.all(r.history.q >= arm.lower) and np.all(r.history.q <= arm.upper), np.max(arm.lower - r.history.q)
+
+
+@pytest.mark.xfail(strict=True, reason="bug O: the fast paths test 'within reach' as sqrt(sum((t - b)**2)) <= max_reach, "
+                                       "the reference loop as numpy.linalg.norm(t - b) <= max_reach; at a target on the "
+                                       "boundary they disagree by an ulp, and with a stretched start pointing away "
+                                       "(bug C) one gives up (unreachable, 0 restarts, 3.1 m off) and the other converges")
+def test_bug_boundary_target_fast_and_reference_agree():
+    arm = armik.Arm.load("planar", lengths=[0.738, 0.81])
+    target = (-0.47091848940885256, 1.474632081684406)  # the stretched arm's tip: exactly at max_reach
+    q0 = [5.02149895058341, 0.0]  # stretched, pointing away from it
+    fast = armik.solve(arm, target, q0=q0)
+    reference = armik.solve(arm, target, q0=q0, fast=False)
+    assert (fast.status, fast.restarts) == (reference.status, reference.restarts), (fast, reference)
+    assert fast.converged
