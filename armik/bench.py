@@ -25,7 +25,9 @@ Sections, per arm (planar and human), each written to the JSON as soon as it is 
               and with every core, the speedup, and whether the results are identical; on the
               compiled path and on the Python path (ARMIK_JIT off). `capacity`: how many cores a
               CPU-bound loop got in parallel processes right after (the cores of an idle machine;
-              fewer when other work shares it): the speedup cannot exceed it.
+              fewer when other work shares it): the speedup cannot exceed it. `cpu_efficiency`:
+              CPU seconds of the serial run over those of the parallel run (parent and workers):
+              what the workers' overhead costs, whatever the load.
 
 Ratios are taken within the run; the machine may be shared, so compare figures of one run. Ctrl-C
 keeps the finished sections (in the JSON and the printed table) and raises `BenchInterrupted`.
@@ -245,7 +247,9 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
         def batch(workers: int) -> None:
             results[workers] = solve_many(arm, targets, workers=None if workers == 1 else workers)
 
-        walls = {w: _median_wall(lambda w=w: batch(w), repeats) for w in sorted({1, cores})}
+        timed = {w: _median_wall_cpu(lambda w=w: batch(w), repeats) for w in sorted({1, cores})}
+        walls = {w: t[0] for w, t in timed.items()}
+        cpu = {w: t[1] for w, t in timed.items()}
     finally:
         jit.ENABLED = saved
     identical = all(a.q.tobytes() == b.q.tobytes() and a.status == b.status and a.iterations == b.iterations
@@ -253,7 +257,27 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
     return {"arm": arm.name, "path": path, "n": n, "cores": cores,
             "targets_per_s_1": n / walls[1], "targets_per_s_all": n / walls[cores],
             "speedup": walls[1] / walls[cores], "identical": identical,
-            "capacity": parallel_capacity(cores) if cores > 1 else 1.0}
+            "capacity": parallel_capacity(cores) if cores > 1 else 1.0,
+            "cpu_efficiency": cpu[1] / cpu[cores]}
+
+
+def _median_wall_cpu(fn: Callable[[], Any], repeats: int) -> tuple[float, float]:
+    """Median wall time and median CPU time (s) of fn, the CPU of this process and of its children
+    (the worker processes, joined when fn returns), after a warm-up."""
+    import resource
+
+    def cpu() -> float:
+        me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+    fn()
+    walls, cpus = [], []
+    for _ in range(repeats):
+        c0, t0 = cpu(), time.perf_counter()
+        fn()
+        walls.append(time.perf_counter() - t0)
+        cpus.append(cpu() - c0)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 # --- the run -----------------------------------------------------------------------------
@@ -432,11 +456,13 @@ def format_table(f: dict[str, Any]) -> str:
     if f["solve_many"]:
         lines += ["", "solve_many (human arm): 1 worker (in-process) against every core",
                   f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
-                  f"{'identical':>10}{'capacity':>9}"]
+                  f"{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
         lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
                   f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{str(r['identical']):>10}"
-                  f"{r.get('capacity', 1.0):>9.2f}" for r in f["solve_many"]]
-        lines.append("(capacity: the cores a CPU-bound loop got in parallel processes just after: the speedup's ceiling)")
+                  f"{r.get('capacity', 1.0):>9.2f}{_f(r.get('cpu_efficiency'), '.2f'):>9}" for r in f["solve_many"]]
+        lines.append("(capacity: the cores a CPU-bound loop got in parallel processes just after: the speedup's "
+                     "ceiling here; cpu eff.: CPU time of the serial run over that of the parallel run, all "
+                     "processes: an idle machine's speedup is about cores x cpu eff.)")
     if f["interrupted"]:
         lines += ["", "INTERRUPTED: finished sections: " + (", ".join(f["finished"]) or "none")]
     return "\n".join(lines)
