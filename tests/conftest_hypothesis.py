@@ -152,8 +152,8 @@ def make_start(arm: armik.Arm, kind: str, u: np.ndarray) -> np.ndarray | None:
     lo, hi = arm.sample_bounds()
     if kind == "home":
         return None
-    if kind == "random":
-        return lo + u * (hi - lo)
+    if kind == "random":  # clipped: lo + 1·(hi − lo) can round to an ulp above hi
+        return np.clip(lo + u * (hi - lo), arm.lower, arm.upper)
     if kind == "stretched":
         return np.clip(np.zeros(arm.n), arm.lower, arm.upper)
     if kind == "folded":

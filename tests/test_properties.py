@@ -31,11 +31,12 @@ from hypothesis import strategies as st
 
 import armik
 from armik import Status
-from conftest_hypothesis import (START_KINDS, TARGET_KINDS, Chain3DSpec, PlanarSpec, check_result, closest_slack,
+from conftest_hypothesis import (PROFILE, START_KINDS, TARGET_KINDS, Chain3DSpec, PlanarSpec, check_result, closest_slack,
                                  examples, local_closest_point_violation, make_start, make_target,
                                  results_identical)
 
 ARMIK_METHODS = [m for m in armik.METHODS if m != "mink"]
+STRICT = PROFILE == "ci"  # xfail strictness of the hypothesis tests: strict only where the examples are fixed
 
 # --- strategies ------------------------------------------------------------------------------
 
@@ -231,7 +232,7 @@ def test_mink_invariants(data):
     assert results_identical(r, run(arm, target, q0, "mink", opts))
 
 
-@pytest.mark.xfail(strict=True, reason="reported: mink's iterates can leave a joint range by ~1e-13 rad "
+@pytest.mark.xfail(strict=STRICT, reason="reported: mink's iterates can leave a joint range by ~1e-13 rad "
                                        "(daqp's tolerance); armik's methods clip, mink does not")
 @examples(ci=25)
 @given(data=st.data())
@@ -243,7 +244,7 @@ def test_mink_stays_within_ranges(data):
     assert below <= 0 and above <= 0, f"outside the ranges by {max(below, above):.3g} rad"
 
 
-@pytest.mark.xfail(strict=True, reason="reported: with a secondary objective, a solve whose task is within tol "
+@pytest.mark.xfail(strict=STRICT, reason="reported: with a secondary objective, a solve whose task is within tol "
                                        "when the step budget runs out during null-space polishing ends max_iter")
 @examples(ci=30)
 @given(data=st.data())
@@ -261,8 +262,8 @@ def test_invariants_with_secondary(data):
 
 # --- unreachable ⇒ a local closest point ------------------------------------------------------
 
-# Known failures, reported (minimal reproductions: test_bug_* below); strict, so
-# a fix shows up as XPASS and the mark must go.
+# Known failures, reported (minimal reproductions: test_bug_* below). Strict in the derandomized ci
+# profile, so a fix shows up as XPASS and the mark must go; not strict in the random long profile.
 CLOSEST_XFAIL = {
     m: "reported: unreachable ends away from a local closest point (stall test relative to a far target's "
        "error; clamping drops every joint at limits; Jᵀe = 0 behind a stretched arm; pseudo-inverses dither)"
@@ -270,7 +271,7 @@ CLOSEST_XFAIL = {
 }
 
 
-@pytest.mark.parametrize("method", [pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=CLOSEST_XFAIL[m]))
+@pytest.mark.parametrize("method", [pytest.param(m, marks=pytest.mark.xfail(strict=STRICT, reason=CLOSEST_XFAIL[m]))
                                     if m in CLOSEST_XFAIL else m for m in ARMIK_METHODS])
 @examples(ci=25)
 @given(data=st.data())
@@ -396,3 +397,13 @@ def test_bug_boundary_target_fast_and_reference_agree():
     reference = armik.solve(arm, target, q0=q0, fast=False)
     assert (fast.status, fast.restarts) == (reference.status, reference.restarts), (fast, reference)
     assert fast.converged
+
+
+@pytest.mark.xfail(strict=True, reason="bug P: q0 up to 1e-9 rad outside a range is accepted (check_q's slack) but not "
+                                       "clipped: history row 0 and, when the first attempt stalls, the returned q lie "
+                                       "outside the ranges")
+def test_bug_q0_just_outside_a_range_is_returned_outside():
+    arm = armik.Arm.load("planar", lengths=[1.0, 1.0], ranges=[[-90, 90], [0, 1]])
+    q0 = np.array([0.0, arm.upper[1] + 1e-12])  # accepted: within check_q's 1e-9 slack
+    r = armik.solve(arm, (-3.0, 0.0), q0=q0)  # stalls at once (bug C), so q0 is what it returns
+    assert np.all(r.q <= arm.upper) and np.all(r.history.q <= arm.upper), r.q - arm.upper
