@@ -45,7 +45,10 @@ def start(cmd: list[str], cwd: Path, logs: Path | None = None) -> subprocess.Pop
     """Start cmd; with `logs` (a directory) its stderr goes to logs/stderr.txt (read it while it runs)."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     err = subprocess.PIPE if logs is None else (logs / "stderr.txt").open("w")
-    return subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=err, text=True, env=env)
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=err, text=True, env=env)
+    if logs is not None:
+        proc.stderr_log = logs / "stderr.txt"
+    return proc
 
 
 def csv_rows(path: Path) -> list[dict[str, str]] | None:
@@ -62,6 +65,7 @@ def wait_for(predicate, proc: subprocess.Popen, timeout: float, what: str) -> No
     while not predicate():
         if proc.poll() is not None:
             out, err = proc.communicate()
+            err = err if err is not None else getattr(proc, "stderr_log", Path(os.devnull)).read_text()
             pytest.fail(f"the run ended (code {proc.returncode}) before {what}:\n{err[-2000:]}")
         if time.monotonic() - t0 > timeout:
             proc.kill()
@@ -212,22 +216,51 @@ def test_solve_many_interrupted_keeps_finished_results(tmp_path, workers):
 
 # --- bench -------------------------------------------------------------------------------------
 
+BENCH_ARGS = ["--arm", "planar", "--arm", "human", "--sections", "floor", "methods", "--methods", "mink", "dls", "sdls",
+              "transpose", "--n", "2000", "--repeats", "3"]
+
+
+def bench_doc(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):  # the atomic write never leaves half a file, but be safe
+        return None
+
+
 @pytest.mark.skipif(importlib.util.find_spec("armik.bench") is None,
-                    reason="armik.bench (`armik bench`) is not in this checkout yet (git log has no bench commit); "
-                           "its interrupt behaviour cannot be tested")
-def test_bench_interrupted_keeps_finished_results(tmp_path):
-    help_text = subprocess.run([sys.executable, "-m", "armik.cli", "bench", "--help"], capture_output=True, text=True,
-                               timeout=120).stdout
-    if "--out" not in help_text:
-        pytest.skip("armik bench has no --out option: it writes no results to keep")
-    out = tmp_path / "bench.csv"
-    proc = start([sys.executable, "-m", "armik.cli", "bench", "--out", str(out)], tmp_path)
-    wait_for(lambda: out.exists() or out.with_suffix(".json").exists(), proc, timeout=600, what="a first result")
-    code, stdout, stderr = interrupt(proc)
-    assert code != 0 and "interrupted" in stderr.lower() and "Traceback" not in stderr
-    for p in (out, out.with_suffix(".json")):
-        if p.exists() and p.suffix == ".json":
-            assert json.loads(p.read_text()).get("complete") is False
-        elif p.exists():
-            assert list(csv.DictReader(p.open()))
-    no_temporary_files(tmp_path)
+                    reason="armik.bench (`armik bench`) is not in this checkout yet")
+def test_bench_interrupted_keeps_finished_sections(tmp_path):
+    (tmp_path / "out").mkdir()
+    out = tmp_path / "out" / "bench.json"
+    proc = start([sys.executable, "-m", "armik.cli", "bench", *BENCH_ARGS, "--out", str(out)], tmp_path, logs=tmp_path)
+    wait_for(lambda: bool((bench_doc(out) or {}).get("finished")), proc, timeout=300, what="a finished section")
+    code, stdout, stderr = interrupt(proc, logs=tmp_path)
+    assert code != 0 and "interrupted" in stderr.lower() and "Traceback" not in stderr, stderr[-2000:]
+    assert str(out) in stderr  # says where the finished sections are
+    doc = bench_doc(out)
+    assert doc is not None, "the JSON is not valid"
+    assert doc["complete"] is False and doc["interrupted"] is True
+    finished = doc["finished"]
+    assert finished and len(finished) < 4  # floor and methods for two arms: it stopped in the middle
+    # exactly the finished sections have figures
+    assert len(doc["floor"]) == sum(f.startswith("floor:") for f in finished)
+    assert {r["arm"] for r in doc["methods"]} == {f.split(":")[1] for f in finished if f.startswith("methods:")}
+    no_temporary_files(tmp_path / "out")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("armik.bench") is None,
+                    reason="armik.bench (`armik bench`) is not in this checkout yet")
+@pytest.mark.xfail(strict=True, reason="reported: bench rewrites --out after every section (and on Ctrl-C, also "
+                                       "before any section finished), so an interrupted run silently replaces an "
+                                       "existing file")
+def test_interrupted_bench_does_not_silently_replace_an_existing_file(tmp_path):
+    (tmp_path / "out").mkdir()
+    out = tmp_path / "out" / "bench.json"
+    out.write_text(SENTINEL_JSON)
+    proc = start([sys.executable, "-m", "armik.cli", "bench", *BENCH_ARGS, "--out", str(out)], tmp_path, logs=tmp_path)
+    wait_for(lambda: "planar" in (tmp_path / "stderr.txt").read_text(), proc, timeout=300, what="the bench under way")
+    code, stdout, stderr = interrupt(proc, logs=tmp_path)
+    assert code != 0
+    kept = [p for p in (tmp_path / "out").iterdir() if p.is_file() and p.read_text() == SENTINEL_JSON]
+    assert kept, f"the existing {out.name} was replaced"
+    assert kept == [out] or any(p.name in stderr for p in kept), stderr
