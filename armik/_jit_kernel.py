@@ -17,7 +17,7 @@ from numba import types
 
 from armik import jit
 
-CONVERGED, MAX_ITER, STALLED, ABORT = jit.CONVERGED, jit.MAX_ITER, jit.STALLED, jit.ABORT
+CONVERGED, MAX_ITER, STALLED, ABORT, CLOSEST = jit.CONVERGED, jit.MAX_ITER, jit.STALLED, jit.ABORT, jit.CLOSEST
 _ARMIJO = jit._ARMIJO
 RANK_EPS = jit._RANK_EPS
 
@@ -202,7 +202,14 @@ def reference_step(method, J, rows, n, free, e, p0, p1, dq):
                 if large[i]:
                     sinv[i] = 1.0 / sv[i]
             Jp = vt.T @ (sinv.reshape(-1, 1) * u.T)
-        if p0 >= 0.0:
+        nonzero = 0
+        for j in range(n):
+            if free[j]:
+                for r in range(rows):
+                    if Jf[r, j] != 0.0:
+                        nonzero += 1
+                        break
+        if p0 >= 0.0 and nonzero >= rows:  # the rule is for singular configurations (armik.inverses.pinv)
             P = np.eye(rows) - Jf @ Jp
             for _ in range(30):
                 if np.linalg.norm(P @ ev) <= p0:
@@ -329,6 +336,8 @@ def record(mp, dp, jac, dofs, sid, rows, n, q, x, dist, att, H_q, H_x, H_d, H_a,
 def kernel(mp, dp, qpos, xpos, jac, qadr, dofs, tgt, q_start, lo, hi, P, ints, best, H_q, H_x, H_d, H_a, H_J):
     """One attempt from q_start; the outcome code in ints[11] (see CONVERGED ...)."""
     p0, p1, kappa, tol, cap, clamp, boost_floor, rtol, qtol = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8]
+    fl = max(P[9], 0.0)  # the least error any posture can have (armik.solve.reach_floor)
+    beyond, ctol = P[9] >= 0.0, P[10]  # the target is out of reach (P[9] < 0 within reach)
     max_iter, line_search, w, boostable, method = ints[0], ints[1] != 0, ints[2], ints[3] != 0, ints[4]
     rows, sid, attempt, iterations, row, best_row = ints[5], ints[6], ints[7], ints[8], ints[9], ints[10]
     n = q_start.size
@@ -349,6 +358,9 @@ def kernel(mp, dp, qpos, xpos, jac, qadr, dofs, tgt, q_start, lo, hi, P, ints, b
     trust, boost, have_prev, prev_norm = cap, 1.0, False, 0.0
     code = STALLED
     while True:
+        if beyond and merit - fl <= ctol and merit > tol:
+            code = CLOSEST
+            break
         if merit <= tol:
             code = CONVERGED
             break
@@ -379,13 +391,14 @@ def kernel(mp, dp, qpos, xpos, jac, qadr, dofs, tgt, q_start, lo, hi, P, ints, b
                     if not step(method, J, rows, n, free, e_step, a0, a1, kappa, A, y, dq):
                         code = ABORT
                         break
-                pushed = False
+                worst, push = -1, -1.0  # drop one joint at a time, the one pushed hardest
                 for j in range(n):
                     if free[j] and ((q[j] <= lo[j] and dq[j] < 0) or (q[j] >= hi[j] and dq[j] > 0)):
-                        pushed = True
-                        free[j] = False
-                if not pushed:
+                        if abs(dq[j]) > push:
+                            worst, push = j, abs(dq[j])
+                if worst < 0:
                     break
+                free[worst] = False
             if code == ABORT:
                 break
             for j in range(n):
@@ -464,14 +477,14 @@ def kernel(mp, dp, qpos, xpos, jac, qadr, dofs, tgt, q_start, lo, hi, P, ints, b
                 sw = 0.0
                 for i in range(k - w, k):
                     sw += steps[i]
-                if old - merit <= rtol * old and sw <= qtol:
+                if old - merit <= rtol * (old - fl) and sw <= qtol:
                     is_stalled = True
                 elif k > 4 * w:
                     old = merits[k - 1 - 4 * w]
                     nrev = 0
                     for i in range(k - 4 * w, k):
                         nrev += revs[i]
-                    if old - merit <= 100 * rtol * old or (nrev >= 2 and old - merit <= 1e-2 * old):
+                    if old - merit <= 100 * rtol * (old - fl) or (nrev >= 2 and old - merit <= 1e-2 * (old - fl)):
                         is_stalled = True
         if is_stalled and not merit <= tol:
             code = STALLED

@@ -14,6 +14,9 @@ from armik.errors import ArmikError
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 _BALL, _FREE = int(mujoco.mjtJoint.mjJNT_BALL), int(mujoco.mjtJoint.mjJNT_FREE)
 _OBJ_SITE, _OBJ_JOINT = mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_JOINT
+MAX_TARGET_REACHES = 1e6
+"""Targets farther than this many arm reaches from the shoulder are refused: beyond it the distance
+to the target swamps, in double precision, every change the arm can make (no honest status exists)."""
 
 
 class Arm:
@@ -225,6 +228,10 @@ class Arm:
             raise ArmikError(f"target must have {want} in metres, got {t.size}")
         if not np.all(np.isfinite(t)):
             raise ArmikError(f"target must be finite, got {t}")
+        far = float(np.max(np.abs(t - self.base)))  # (no overflow for huge coordinates)
+        if far > MAX_TARGET_REACHES * max(self.max_reach, 1.0):
+            raise ArmikError(f"target is {far:.3g} m from the shoulder, more than {MAX_TARGET_REACHES:.0e} times the "
+                             f"arm's reach ({self.max_reach:.3g} m, at least 1 m counted): give a target in metres near the arm")
         if self.task_dims == 2 and abs(t[2] - self.plane_z) > 1e-9:
             raise ArmikError(f"this planar arm reaches in the plane z = {self.plane_z:g} m; got z = {t[2]:g} "
                              "(give (x, y) only)")

@@ -292,7 +292,8 @@ def bounds(arm: Arm) -> tuple[list[float], list[float]]:
 def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastInverse, params: dict[str, Any],
                    damping_option: str | None, tol: float, max_iter: int, lower: np.ndarray, upper: np.ndarray,
                    restarts: int, seed: int, cap: float, clamp: float, line_search: bool,
-                   singular_tol: float, stall_window: int, stall_rtol: float, stall_qtol: float) -> Outcome:
+                   singular_tol: float, stall_window: int, stall_rtol: float, stall_qtol: float,
+                   within_reach: bool, floor: float, closest_tol: float) -> Outcome:
     """The loop of `armik.solve` for a position target, step for step (see its docstring).
 
     Arguments are `solve`'s, checked: target (3,) m, q0 (n,) rad, lower/upper (n,) rad (±inf
@@ -310,7 +311,6 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastIn
     lo, hi = lower.tolist(), upper.tolist()
     limited = any(map(math.isfinite, lo)) or any(map(math.isfinite, hi))
     boost_floor = 1e-3 * arm.max_reach
-    within_reach = sqrt(sum((t - b) ** 2 for t, b in zip(tgt, base))) <= arm.max_reach
     w, w4 = stall_window, 4 * stall_window
 
     # history rows
@@ -351,6 +351,9 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastIn
     rng = None
     status = None
     while True:
+        if not within_reach and merit - floor <= closest_tol and merit > tol:
+            status = "unreachable"  # at the least error any posture can have (armik.solve)
+            break
         if merit <= tol:
             status = "converged"
             break
@@ -414,17 +417,20 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastIn
             k = len(merits)
             if k > w:  # the stall test, `armik.solve._stalled`, on the window kept as three lists
                 old = merits[-1 - w]
-                if old - merit <= stall_rtol * old and sum(steps[k - w:]) <= stall_qtol:
+                if old - merit <= stall_rtol * (old - floor) and sum(steps[k - w:]) <= stall_qtol:
                     is_stalled = True
                 elif k > w4:
                     old = merits[-1 - w4]
-                    if old - merit <= 100 * stall_rtol * old or (sum(revs[k - w4:]) >= 2 and old - merit <= 1e-2 * old):
+                    if (old - merit <= 100 * stall_rtol * (old - floor)
+                            or (sum(revs[k - w4:]) >= 2 and old - merit <= 1e-2 * (old - floor))):
                         is_stalled = True
         if is_stalled and not merit <= tol:
-            if not within_reach:
-                status = "unreachable"
+            if not within_reach and merit - floor <= tol:
+                status = "unreachable"  # within tol of the least possible error (armik.solve)
                 break
-            if attempt < restarts:
+            if not within_reach and not _stationary(J, e, q, lower, upper):
+                break  # out of reach: no restart mends this stall (armik.solve); status from the best below
+            if attempt < restarts and iterations + attempt < max_iter:  # a restart costs a unit of budget
                 attempt += 1
                 if rng is None:
                     rng = np.random.default_rng(seed)
@@ -445,10 +451,17 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastIn
             record(q, x, merit, best_att)
     Js = np.array(H_J)
     if status is None:
-        sigma = np.linalg.svd(Js[-1], compute_uv=False)[-1] if rows <= arm.n else 0.0
-        status = "singular" if sigma < singular_tol else "unreachable"
+        from armik.jit import _classify
+
+        status = _classify(arm, Js[-1], np.array(q), np.array(x), target, lower, upper, within_reach, singular_tol)
     return Outcome(status, np.array(q), sqrt(sum([v * v for v in e])), iterations, attempt, np.array(H_q),
                    np.array(H_x), np.array(H_dist), np.array(H_att, dtype=int), Js)
+
+
+def _stationary(J: np.ndarray, e: list[float], q: list[float], lower: np.ndarray, upper: np.ndarray) -> bool:
+    from armik.solve import stationary
+
+    return stationary(J, np.array(e), np.array(q), lower, upper)
 
 
 def _clamped(inverse: FastInverse, opts: dict[str, Any], J: np.ndarray, e: list[float], q: list[float],
@@ -464,6 +477,5 @@ def _clamped(inverse: FastInverse, opts: dict[str, Any], J: np.ndarray, e: list[
         push = [i for i in pinned if free[i] and ((q[i] <= lo[i] and dq[i] < 0) or (q[i] >= hi[i] and dq[i] > 0))]
         if not push:
             break
-        for i in push:
-            free[i] = False
+        free[max(push, key=lambda i: abs(dq[i]))] = False  # one at a time, the one pushed hardest
     return [v if f else 0.0 for v, f in zip(dq, free)]

@@ -86,7 +86,8 @@ def pinv(J: np.ndarray, e: np.ndarray, halving_tol: float | None = 1e-4) -> np.n
     dimensions do not match (I − J⁺J is joints × joints). We implement the consistent reading:
     halve Δe while the part of it that J cannot produce, ‖(I − JJ⁺)Δe‖, exceeds `halving_tol`
     (m), at most 30 times. At full row rank that part is 0 and nothing is halved; it acts only
-    at (near-)singular configurations. `halving_tol=None` turns the rule off.
+    at (near-)singular configurations (not when fewer joints are free than the task has rows, as
+    when joints are pinned at limits). `halving_tol=None` turns the rule off.
     """
     m = J.shape[0]
     JJt = J @ J.T
@@ -94,7 +95,9 @@ def pinv(J: np.ndarray, e: np.ndarray, halving_tol: float | None = 1e-4) -> np.n
         Jp = J.T @ np.linalg.inv(JJt)  # right inverse, full row rank
     else:
         Jp = np.linalg.pinv(J, rcond=_RANK_EPS)
-    if halving_tol is not None:
+    # The rule is for singular configurations: with fewer free joints (nonzero columns) than task
+    # rows J is rank-deficient everywhere and halving would only slow every step, so it is skipped.
+    if halving_tol is not None and np.count_nonzero(np.any(J != 0.0, axis=0)) >= m:
         unreachable = np.eye(m) - J @ Jp  # projector onto what J cannot produce
         for _ in range(30):
             if np.linalg.norm(unreachable @ e) <= halving_tol:

@@ -37,7 +37,7 @@ COMPILED: dict[str, int] = {"transpose": 0, "pinv": 1, "svd": 2, "truncated": 3,
                             "sdls": 6}
 """The methods the kernel runs (method name -> its code in the kernel)."""
 
-CONVERGED, MAX_ITER, STALLED, ABORT = 0, 1, 2, 3
+CONVERGED, MAX_ITER, STALLED, ABORT, CLOSEST = 0, 1, 2, 3, 4
 _KAPPA_MAX = 1e4  # armik.fast.KAPPA_MAX
 _ARMIJO = 0.1
 _RANK_EPS = 1e-13  # armik.inverses._RANK_EPS
@@ -193,7 +193,8 @@ _WORKSPACES: weakref.WeakKeyDictionary[Arm, _Workspace] = weakref.WeakKeyDiction
 def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, params: dict[str, Any],
                    damping_option: str | None, tol: float, max_iter: int, lower: np.ndarray, upper: np.ndarray,
                    restarts: int, seed: int, cap: float, clamp: float, line_search: bool, singular_tol: float,
-                   stall_window: int, stall_rtol: float, stall_qtol: float):
+                   stall_window: int, stall_rtol: float, stall_qtol: float, within_reach: bool, floor: float,
+                   closest_tol: float):
     """`armik.fast.solve_position` with each attempt compiled; an `armik.fast.Outcome`, or None when a
     step needs the reference inverse (then the caller runs `armik.fast`). Not thread-safe for one Arm
     (nor is its MjData)."""
@@ -205,16 +206,15 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     ws = _WORKSPACES.get(arm)
     if ws is None:
         ws = _WORKSPACES[arm] = _Workspace(arm)
-    ws.grow(max_iter + restarts + 2, arm)
+    ws.grow(max_iter + min(restarts, max_iter) + 2, arm)  # a restart costs a unit of the budget
     H_q, H_x, H_d, H_a, H_J = ws.H_q, ws.H_x, ws.H_d, ws.H_a, ws.H_J
     m, d = arm.model, arm.data
     rows, n = arm.task_dims, arm.n
-    P = np.array([p[0], p[1], p[2], tol, cap, clamp, 1e-3 * arm.max_reach, stall_rtol, stall_qtol])
+    P = np.array([p[0], p[1], p[2], tol, cap, clamp, 1e-3 * arm.max_reach, stall_rtol, stall_qtol,
+                  floor if not within_reach else -1.0, closest_tol])
     ints = np.array([max_iter, line_search, stall_window, damping_option is not None, COMPILED[method],
                      rows, arm.site_id, 0, 0, 0, 0, 0], dtype=np.int64)  # [7:] attempt, iterations, row, best_row, code
     best = np.array([math.inf])
-    t = target.tolist()
-    within_reach = math.sqrt(sum([(a - b) ** 2 for a, b in zip(t, ws.base)])) <= arm.max_reach
     tgt = _f64(target)
     args = (m._address, d._address, d.qpos, d.site_xpos, ws.jac, ws.qadr, ws.dofs, tgt)
     lower, upper = _f64(lower), _f64(upper)
@@ -243,10 +243,20 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
         if code == MAX_ITER:
             status = "max_iter"
             break
-        if not within_reach:  # stalled
-            status = "unreachable"
+        if code == CLOSEST:
+            status = "unreachable"  # at the least error any posture can have (armik.solve)
             break
-        if ints[7] >= restarts:
+        # stalled: the rules of armik.solve
+        if not within_reach:
+            from armik.solve import stationary
+
+            r = int(ints[9]) - 1
+            if H_d[r] - floor <= tol:
+                status = "unreachable"  # within tol of the least possible error
+                break
+            if not stationary(H_J[r], (target - H_x[r])[:rows], H_q[r], lower, upper):
+                break  # no restart mends this stall; status from the best below
+        if ints[7] >= restarts or ints[8] + ints[7] >= max_iter:
             break
         ints[7] += 1
         if rng is None:
@@ -259,12 +269,20 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
             k += 1
     Js = H_J[:k].copy()
     if status is None:
-        sigma = np.linalg.svd(Js[-1], compute_uv=False)[-1] if rows <= n else 0.0
-        status = "singular" if sigma < singular_tol else "unreachable"
+        status = _classify(arm, Js[-1], H_q[k - 1], H_x[k - 1], target, lower, upper, within_reach, singular_tol)
     STATS["compiled"] += 1
     # the error is the last row's distance: the same FK and formula as armik.fast's final error
     return Outcome(status, H_q[k - 1].copy(), float(H_d[k - 1]), iterations, int(ints[7]), H_q[:k].copy(),
                    H_x[:k].copy(), H_d[:k].copy(), H_a[:k].astype(int), Js)
+
+
+def _classify(arm: Arm, J: np.ndarray, q: np.ndarray, x: np.ndarray, target: np.ndarray, lower: np.ndarray,
+              upper: np.ndarray, within_reach: bool, singular_tol: float) -> str:
+    """`armik.solve.classify` of the returned posture (shared by the fast paths)."""
+    from armik.solve import classify, is_singular, stationary
+
+    at_closest = stationary(J, (target - x)[: arm.task_dims], q, lower, upper)
+    return classify(within_reach, at_closest, is_singular(J, singular_tol)).value
 
 
 def _f64(a: np.ndarray) -> np.ndarray:

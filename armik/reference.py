@@ -35,7 +35,7 @@ The loop, its stall test and its statuses are armik's (see `armik.solve`): the s
 step budget, history rows (row 0 = q0, then one row per step; `sigma_min` and `manipulability` of
 armik's position Jacobian), and the same rules: converged (error ≤ tol), unreachable (stalled with
 the target beyond `max_reach`, or stalled within reach without a singularity: pinned at the joint
-limits or in a local minimum), singular (stalled within reach with σ_min < `singular_tol`),
+limits or in a local minimum), singular (stalled at σ_min/σ_max < `singular_tol`),
 max_iter. mink has no restarts (`restarts` = 0, `attempt` = 0) and no line search: it returns its
 last iterate, which for an unreachable target may be worse than the best one it passed.
 """
@@ -53,7 +53,8 @@ import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.solve import History, IKResult, Status, _as_quat, _check_nonneg, _stalled, _Task, solve
+from armik.solve import (SINGULAR_TOL, History, IKResult, Status, _as_quat, _check_nonneg, _stalled, _Task, classify,
+                         is_singular, solve, stationary)
 
 SOLVER = "daqp"
 # daqp's default primal tolerance (1e-6) let a step overshoot a joint limit by up to 2e-7 rad
@@ -136,7 +137,7 @@ def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500
     tol = _check_nonneg("tol", tol, positive=True)
     if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
         raise ArmikError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
-    singular_tol = 1e-3 * arm.max_reach if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
+    singular_tol = SINGULAR_TOL if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
     orientation_tol = _check_nonneg("orientation_tol", orientation_tol, positive=True)
     quat = None if orientation is None else _as_quat(orientation)
     params = mink_options(options, quat is not None)
@@ -198,7 +199,8 @@ def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500
                 mink.SO3.from_matrix(site_xmat.reshape(3, 3)), target))
         v = mink.solve_ik(cfg, [frame, posture], dt, SOLVER, **solve_kw)
         cfg.integrate_inplace(v, dt)
-        q_new = cfg.data.qpos[arm.qpos_adr].copy()
+        # daqp meets the limits to its primal tolerance: clip the rounding (≤ 1e-12 rad) into the ranges
+        q_new = np.clip(cfg.data.qpos[arm.qpos_adr], arm.lower, arm.upper)
         dq = q_new - q
         stalled = not np.any(dq)  # e.g. Jᵀe = 0 at a stretched arm with nothing else pulling
         if not stalled:
@@ -209,11 +211,15 @@ def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500
             window.append((merit, float(np.max(np.abs(dq))), reversed_))
             stalled = (_stalled(window, _STALL_WINDOW, _STALL_RTOL, _STALL_QTOL)
                        and not (pos_err <= tol and (quat is None or rot_err <= orientation_tol)))
-        if stalled:
-            if not within_reach:
+        if stalled:  # armik's rules (armik.solve.classify), on the last iterate
+            floor = max(0.0, float(np.linalg.norm((target - arm.base)[: arm.task_dims])) - arm.max_reach)
+            Jp = arm.jacobian(q)
+            if not within_reach and pos_err - floor <= tol:
                 status = Status.UNREACHABLE
             else:
-                status = Status.SINGULAR if rows["sigma"][-1] < singular_tol else Status.UNREACHABLE
+                e_pos = (target - arm.endpoint())[: arm.task_dims]
+                status = classify(within_reach, stationary(Jp, e_pos, q, arm.lower, arm.upper),
+                                  is_singular(Jp, singular_tol))
             break
 
     history = History(q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]),

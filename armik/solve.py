@@ -266,7 +266,7 @@ def _floats(value: Any) -> list[float] | None:
 def _checked_target(arm: Arm, target: Any) -> np.ndarray:
     """`arm.check_target(target)`, with a cheap path for a valid target (the common case)."""
     t = _floats(target)
-    if t is not None and all(map(math.isfinite, t)):
+    if t is not None and all(map(math.isfinite, t)) and max(map(abs, t)) <= 1e3 * max(arm.max_reach, 1e-9):
         if arm.task_dims == 2 and len(t) == 2:
             return np.array([t[0], t[1], arm.plane_z])
         if len(t) == 3 and (arm.task_dims == 3 or abs(t[2] - arm.plane_z) <= 1e-9):
@@ -333,7 +333,9 @@ def _clamped_step(inverse, J: np.ndarray, e: np.ndarray, q: np.ndarray, lower: n
         push = free & ((at_low & (dq < 0)) | (at_high & (dq > 0)))
         if not push.any():
             break
-        free &= ~push
+        # Drop one joint at a time, the one pushed hardest: once it is out, the others' steps change
+        # and may point back into their ranges (dropping all at once can leave no joint free).
+        free[np.argmax(np.where(push, np.abs(dq), -1.0))] = False
         Jf = J * free
     return np.where(free, dq, 0.0), free
 
@@ -370,7 +372,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                   or "manipulability" (see `armik.redundancy`), weight `secondary_weight`; after
                   the task has converged, up to `secondary_iters` more null-space steps (within
                   tol) let the objective settle.
-      singular_tol  σ_min (m/rad) below which a stall counts as singular (default 1e-3·max_reach).
+      singular_tol  σ_min/σ_max below which a stall counts as singular (default SINGULAR_TOL, 0.02).
       stall_window, stall_rtol, stall_qtol  the stall test: over the last stall_window steps
                   the error fell by less than stall_rtol (relative) and the joints moved less than
                   stall_qtol (rad, summed largest step).
@@ -385,6 +387,14 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     if method == "mink":
         from armik import reference  # optional import: mink loads only when asked for
 
+        ignored = [name for name, given in (
+            ("limits", limits is not True), ("restarts", restarts != 10), ("seed", seed != 0),
+            ("step_cap", step_cap is not None), ("clamp", clamp is not None), ("line_search", line_search is not True),
+            ("orientation_weight", orientation_weight != 0.2), ("secondary", secondary is not None),
+            ("posture", posture is not None)) if given]
+        if ignored:
+            raise ArmikError(f"option(s) {', '.join(ignored)} apply to armik's methods, not to 'mink' (its options: "
+                             f"{', '.join(reference.MINK_OPTIONS)})")
         return reference.solve_mink(arm, target, q0=q0, tol=tol, max_iter=max_iter, orientation=orientation,
                                     orientation_tol=orientation_tol, singular_tol=singular_tol, **options)
     params = method_options(method, options)
@@ -394,15 +404,17 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     tol = _check_nonneg("tol", tol, positive=True)
     if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
         raise ArmikError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
-    if not isinstance(restarts, (int, np.integer)) or restarts < 0:
+    if not isinstance(restarts, (int, np.integer)) or isinstance(restarts, bool) or restarts < 0:
         raise ArmikError(f"restarts must be a whole number >= 0, got {restarts!r}")
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise ArmikError(f"seed must be a whole number >= 0, got {seed!r}")
     if not isinstance(stall_window, (int, np.integer)) or stall_window < 1:
         raise ArmikError(f"stall_window must be a whole number >= 1, got {stall_window!r}")
     stall_rtol = _check_nonneg("stall_rtol", stall_rtol)
     stall_qtol = _check_nonneg("stall_qtol", stall_qtol)
     cap = math.radians(info.step_cap_deg) if step_cap is None else _check_nonneg("step_cap", step_cap, positive=True)
     clamp = arm.max_reach / 4 if clamp is None else _check_nonneg("clamp", clamp, positive=True)
-    singular_tol = 1e-3 * arm.max_reach if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
+    singular_tol = SINGULAR_TOL if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
     quat = None if orientation is None else _as_quat(orientation)
     orientation_weight = _check_nonneg("orientation_weight", orientation_weight, positive=True)
     orientation_tol = _check_nonneg("orientation_tol", orientation_tol, positive=True)
@@ -419,7 +431,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     twin = _fast.INVERSES.get(info.inverse) if fast and quat is None and secondary is None else None
     if twin is not None:
         args = (params, info.damping_option, tol, max_iter, lower, upper, restarts, seed, cap, clamp, line_search,
-                singular_tol, stall_window, stall_rtol, stall_qtol)
+                singular_tol, stall_window, stall_rtol, stall_qtol, *reach_floor(arm, target),
+                closest_tolerance(tol, arm))
         out = _jit.solve_position(arm, target, q0, info.inverse.__name__, *args) if _jit.ENABLED else None
         if out is None:  # no compiled kernel here, or a step that needs the reference inverse
             out = _fast.solve_position(arm, target, q0, twin, *args)
@@ -436,7 +449,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
 
     task = _Task(arm, target, quat, orientation_weight)
     rng = np.random.default_rng(seed)
-    within_reach = np.linalg.norm((target - arm.base)[: arm.task_dims]) <= arm.max_reach
+    within_reach, floor = reach_floor(arm, target)
 
     rows: dict[str, list] = {k: [] for k in ("q", "endpoint", "distance", "rot", "sigma", "manip", "attempt")}
 
@@ -467,11 +480,16 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     trust, boost, prev_dq = cap, 1.0, None
     polished, settled = 0, False
     status = None
+    closest_tol = closest_tolerance(tol, arm)
     while status is None:
+        if not within_reach and pos_err - floor <= closest_tol and not done(q, pos_err, rot_err):
+            status = Status.UNREACHABLE  # at the least error any posture can have: the arm points at the target
+            break
         if done(q, pos_err, rot_err):
             # With a secondary objective, keep moving in the null space (the task staying within
-            # tolerance) until the objective settles or `secondary_iters` steps have been spent.
-            if secondary is None or secondary_weight == 0 or polished >= secondary_iters or settled:
+            # tolerance) until the objective settles, `secondary_iters` steps or the budget are spent.
+            if (secondary is None or secondary_weight == 0 or polished >= secondary_iters or settled
+                    or iterations >= max_iter):
                 status = Status.CONVERGED
                 break
             polished += 1
@@ -534,13 +552,20 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
             if merit < best[0]:
                 best = (merit, q.copy(), attempt, len(rows["q"]) - 1)
             window.append((merit, float(np.max(np.abs(dq))), reversed_))
-            stalled = _stalled(window, stall_window, stall_rtol, stall_qtol)
+            stalled = _stalled(window, stall_window, stall_rtol, stall_qtol, floor)
         if stalled and polished:
             status = Status.CONVERGED  # polishing could not move further without leaving the tolerance
         elif stalled and not done(q, pos_err, rot_err):
-            if not within_reach:
-                status = Status.UNREACHABLE
-            elif attempt < restarts:
+            if not within_reach and pos_err - floor <= tol:
+                status = Status.UNREACHABLE  # within tol of the least possible error: as close as it gets
+            elif not within_reach and not stationary(Jp, e[: arm.task_dims], q, lower, upper):
+                # Out of reach, stalled away from any closest point (a pseudo-inverse dithering at the
+                # stretched arm): the method's failure, which a restart does not mend. Only a stall at a
+                # local closest point that is not the best (pinned at the limits, the arm stretched away
+                # from the target) restarts.
+                status = None
+                break
+            elif attempt < restarts and iterations + attempt < max_iter:  # a restart costs a unit of budget
                 attempt += 1
                 q = arm.random_q(rng) if limits else arm.random_q(rng)
                 q = np.clip(q, lower, upper)
@@ -564,7 +589,9 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
             merit = best[0]
             record(q, pos_err, rot_err, best[2])
         if status is None:
-            status = Status.SINGULAR if rows["sigma"][-1] < singular_tol else Status.UNREACHABLE
+            J, Jp = task.jacobian()
+            e_pos = (target - arm.endpoint())[: arm.task_dims]
+            status = classify(within_reach, stationary(Jp, e_pos, q, lower, upper), is_singular(Jp, singular_tol))
     history = History(
         q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]), distance=np.array(rows["distance"]),
         sigma_min=np.array(rows["sigma"]), manipulability=np.array(rows["manip"]),
@@ -576,25 +603,81 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                     arm=arm.name)
 
 
-def _stalled(window: list[tuple[float, float, bool]], w: int, rtol: float, qtol: float) -> bool:
+def _stalled(window: list[tuple[float, float, bool]], w: int, rtol: float, qtol: float, floor: float = 0.0) -> bool:
     """The stall test on an attempt's (error, largest joint step, step reversed) rows.
 
-    Stalled: over the last w steps the error fell by less than rtol (relative) and the joints
-    moved less than qtol rad in all; or over the last 4w steps the error fell by less than
-    100·rtol; or it fell by less than 1 % while the steps kept turning back (at least two
+    Progress is measured on the error's excess over `floor`, the least error any posture can have
+    (the target's distance beyond max_reach; 0 within reach), so that a far target's large error
+    does not hide real progress. Stalled: over the last w steps the excess fell by less than rtol
+    (relative) and the joints moved less than qtol rad in all; or over the last 4w steps it fell by
+    less than 100·rtol; or by less than 1 % while the steps kept turning back (at least two
     reversals): moving, but going nowhere (e.g. a pseudo-inverse dithering at a stretched arm).
     """
     merit = window[-1][0]
     if len(window) > w:
         old = window[-1 - w][0]
-        if old - merit <= rtol * old and sum(step for _, step, _ in window[-w:]) <= qtol:
+        if old - merit <= rtol * (old - floor) and sum(step for _, step, _ in window[-w:]) <= qtol:
             return True
     if len(window) > 4 * w:
         old = window[-1 - 4 * w][0]
         reversals = sum(rev for _, _, rev in window[-4 * w:])
-        if old - merit <= 100 * rtol * old or (reversals >= 2 and old - merit <= 1e-2 * old):
+        if old - merit <= 100 * rtol * (old - floor) or (reversals >= 2 and old - merit <= 1e-2 * (old - floor)):
             return True
     return False
+
+
+STATIONARY_RTOL = 1e-3
+"""A posture is a local closest point when ‖projected Jᵀe‖ ≤ STATIONARY_RTOL·‖J‖‖e‖ (see `stationary`)."""
+
+
+def closest_tolerance(tol: float, arm: Arm) -> float:
+    """How close (m) to the least possible error (`reach_floor`) an out-of-reach solve must get to end
+    there: 10·tol²/max_reach. Then the arm is stretched to within that of its reach, and the endpoint
+    lies within about √(2·max_reach·that) ≈ 0.5 mm of the closest point for tol = 1e-4 m."""
+    return 10.0 * tol * tol / max(arm.max_reach, tol)
+
+
+def reach_floor(arm: Arm, target: np.ndarray) -> tuple[bool, float]:
+    """(target within max_reach of the base, the least endpoint error any posture can have, m)."""
+    d = float(np.linalg.norm((target - arm.base)[: arm.task_dims]))
+    return d <= arm.max_reach, max(0.0, d - arm.max_reach)
+
+
+def stationary(J: np.ndarray, e: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+               rtol: float = STATIONARY_RTOL) -> bool:
+    """Whether q is a local closest point to the target: the error's gradient Jᵀe (position rows),
+    less the components a pinned joint cannot follow out of its range, is small against ‖J‖‖e‖."""
+    g = J.T @ e  # the joint motion that reduces ½‖e‖² fastest
+    g = np.where(((q <= lower) & (g < 0)) | ((q >= upper) & (g > 0)), 0.0, g)
+    scale = float(np.linalg.norm(J) * np.linalg.norm(e))
+    return scale == 0.0 or float(np.linalg.norm(g)) <= rtol * scale
+
+
+SINGULAR_TOL = 0.02
+"""A posture counts as (near-)singular when σ_min/σ_max of its position Jacobian is below this
+(a condition number above 50): where the pseudo-inverses' steps blow up and truncation cuts."""
+
+
+def is_singular(J: np.ndarray, singular_tol: float = SINGULAR_TOL) -> bool:
+    """Whether σ_min/σ_max of J (rows ≤ columns; else always) is below singular_tol."""
+    if J.shape[0] > J.shape[1]:
+        return True
+    s = np.linalg.svd(J, compute_uv=False)
+    return not s[0] > 0 or s[-1] < singular_tol * s[0]
+
+
+def classify(within_reach: bool, at_closest_point: bool, singular: bool) -> Status:
+    """The status of a solve whose every attempt stalled, from its best posture.
+
+    unreachable: a local closest point (stationary), not explained by a singularity within reach
+    (beyond reach, or pinned at the joint limits); singular: σ_min/σ_max < singular_tol; max_iter:
+    it stopped away from any closest point without a singularity (e.g. steps too small to count).
+    """
+    if at_closest_point and (not within_reach or not singular):
+        return Status.UNREACHABLE
+    if singular:
+        return Status.SINGULAR
+    return Status.MAX_ITER
 
 
 def _boosted(params: dict[str, Any], option: str, boost: float, floor: float) -> dict[str, Any]:

@@ -3,7 +3,8 @@
 1. The successful reach: start shoulder 10°, elbow 20°, wrist 30°; target (0.5, 0.5) m.
 2. The singularity: a target the stretched arm cannot reach, (0.7, 0.7) m, 0.99 m from the
    shoulder (reach 0.77 m). As the arm stretches toward it, σ_min → 0, the angle changes shrink
-   and the target is never found; each method ends `unreachable` at (or near) the closest point.
+   and the target is never found: pinv stalls short of the closest point, at the singularity
+   (`singular`); truncated and dls end at the closest point (`unreachable`).
 
 Writes, into --out (default out/lecture): lecture_reach.rrd / .png and lecture_singularity.rrd /
 .png (all three methods overlaid in each recording), and prints each method's status.
@@ -29,7 +30,8 @@ EXAMPLES = {
     "singularity": ((0.7, 0.7), "the singularity: (0.7, 0.7) m, out of the stretched arm's reach"),
 }
 # What the README states each method ends with (tests/test_lecture_examples.py holds the two equal).
-EXPECTED = {"reach": {m: "converged" for m in METHODS}, "singularity": {m: "unreachable" for m in METHODS}}
+EXPECTED = {"reach": {m: "converged" for m in METHODS},
+            "singularity": {"pinv": "singular", "truncated": "unreachable", "dls": "unreachable"}}
 
 
 def run(out: Path, plot: bool = True) -> dict[str, dict[str, armik.IKResult]]:

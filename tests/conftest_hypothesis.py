@@ -23,6 +23,7 @@ import numpy as np
 from hypothesis import HealthCheck, Phase, settings
 
 import armik
+from armik.solve import SINGULAR_TOL, is_singular
 from armik import Status
 
 # --- profiles ------------------------------------------------------------------------------
@@ -217,7 +218,7 @@ def descend(arm: armik.Arm, q: np.ndarray, target: np.ndarray, iters: int = 300)
         g, free, J, e = free_gradient(arm, q, target)
         g = np.where(free, g, 0.0)
         Jg = J @ g
-        if not np.any(g) or not np.any(Jg):
+        if not np.any(g) or not float(Jg @ Jg) > 0.0:  # (also when it underflows)
             break
         alpha = float(e @ Jg) / float(Jg @ Jg)
         for _ in range(40):
@@ -311,18 +312,16 @@ def check_result(arm: armik.Arm, r: armik.IKResult, *, target: np.ndarray, q0: n
         assert math.isfinite(r.orientation_error) and r.orientation_error == h.orientation_error[-1]
         ok = r.error <= tol and r.orientation_error <= orientation_tol
         assert (r.status is Status.CONVERGED) == ok, (r.status, r.error, tol, r.orientation_error)
-    if r.status is Status.MAX_ITER:
-        assert r.iterations == max_iter, (r.iterations, max_iter)
     within = np.linalg.norm((target - arm.base)[: arm.task_dims]) <= arm.max_reach
+    J_end = arm.jacobian(r.q)
+    if r.status is Status.MAX_ITER:  # the budget ran out, or no step could make progress away from a
+        # closest point without a singularity to blame (e.g. steps capped to nothing)
+        assert r.iterations == max_iter or not is_singular(J_end, singular_tol or SINGULAR_TOL)
     if r.status is Status.SINGULAR:
-        st = 1e-3 * arm.max_reach if singular_tol is None else singular_tol
-        assert within, "singular for a target beyond max_reach"
-        assert h.sigma_min[-1] < st, (h.sigma_min[-1], st)
-        if restarts is not None:
-            assert r.restarts == restarts, "singular before every restart was tried"
+        assert is_singular(J_end, singular_tol or SINGULAR_TOL), "singular, but σ_min/σ_max is not small"
     if r.status is Status.UNREACHABLE:
-        if within and restarts is not None:
-            assert r.restarts == restarts, (
+        if within and restarts is not None:  # every restart was tried, or the budget ran out (a restart costs 1)
+            assert r.restarts == restarts or r.iterations + r.restarts >= max_iter, (
                 f"unreachable within reach after {r.restarts} of {restarts} restarts")
         if closest and limits:
             why = local_closest_point_violation(arm, r.q, target, slack=closest_slack(arm, tol))

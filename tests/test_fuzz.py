@@ -330,11 +330,8 @@ def test_bad_planar_builds(options, match):
     (dict(q0=[0.0, 0.0]), "q0 must have 3 values"),
     (dict(q0=[math.nan, 0.0, 0.0]), "q0 must be finite"),
     (dict(q0=[10.0, 0.0, 0.0]), "outside the joint ranges"),
-    pytest.param(dict(seed=-1), "seed", marks=pytest.mark.xfail(
-        strict=True, raises=ValueError, reason="bug L: seed=-1 is not checked: numpy's ValueError mid-solve, at the "
-                                               "first restart")),
-    pytest.param(dict(seed=1.5), "seed", marks=pytest.mark.xfail(
-        strict=True, raises=TypeError, reason="bug L: seed=1.5 is not checked: numpy's TypeError mid-solve")),
+    (dict(seed=-1), "seed"),
+    (dict(seed=1.5), "seed"),
 ])
 def test_bad_options_are_clear_errors(planar, kwargs, match):
     target = (-0.3, -0.5)  # within reach, out of the ranges: the solve needs its restarts
@@ -377,9 +374,6 @@ def test_extreme_options_give_finite_honest_results(planar, method, case):
         assert r.status is Status.CONVERGED and r.iterations == 0
 
 
-@pytest.mark.xfail(strict=True, reason="bug J: steps too small to count (damping 1e6, step_cap or clamp 1e-300) make "
-                                       "every attempt stall at once, and a reachable target is reported unreachable "
-                                       "(error 0.093 m, 0-55 iterations) instead of e.g. max_iter")
 @pytest.mark.parametrize("opts", [dict(damping=1e6), dict(step_cap=1e-300), dict(clamp=1e-300)])
 def test_tiny_steps_do_not_claim_unreachable(planar, opts):
     r = solve_checked(planar, (0.3, 0.4), **opts)
@@ -388,47 +382,36 @@ def test_tiny_steps_do_not_claim_unreachable(planar, opts):
 
 
 def _target_cases():
-    for target in [(1e150, 0.0), (-1e100, 1e100), (1e15, 0.0), (1e-300, -1e-300), (5e-324, 0.0), (-0.0, 0.5),
-                   (0.5, -0.0)]:
+    for target in [(1e150, 0.0), (-1e100, 1e100), (1e15, 0.0), (1e4, 0.0), (1e-300, -1e-300), (5e-324, 0.0),
+                   (-0.0, 0.5), (0.5, -0.0)]:
         for method in armik.METHODS:
-            marks = ()
-            if method == "mink" and max(map(abs, target)) > 1e19:
-                from mink.exceptions import NoSolutionFound
-
-                marks = pytest.mark.xfail(strict=True, raises=NoSolutionFound, reason=(
-                    "bug I (mink): a target beyond ~1e20 m raises mink.exceptions.NoSolutionFound (daqp fails), "
-                    "not a result or an ArmikError"))
-            elif method == "mink" and target == (1e15, 0.0):
-                marks = pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-                    "bug G (mink): its last iterate is 2.2e-15 rad beyond the elbow's upper bound"))
-            yield pytest.param(target, method, marks=marks, id=f"{method}-{target}")
+            yield pytest.param(target, method, id=f"{method}-{target}")
 
 
 @pytest.mark.parametrize("target, method", list(_target_cases()))
 def test_huge_tiny_and_signed_zero_targets(planar, method, target):
-    """Far (1e150 m), tiny, subnormal and −0.0 coordinates: finite, honest results."""
+    """Far (1e4 m: a result; beyond 1e6 reaches: a clear error), tiny, subnormal and −0.0 coordinates."""
+    if max(map(abs, target)) > 1e6 * max(planar.max_reach, 1.0):
+        with pytest.raises(ArmikError, match="times the arm's reach"):
+            armik.solve(planar, target, method=method)
+        return
     r = solve_checked(planar, target, method=method)
-    if abs(target[0]) > 1e6:
-        assert r.status is Status.UNREACHABLE
+    if abs(target[0]) > 1e3:  # the pseudo-inverses may dither at the stretched arm (singular), mink thrash
+        allowed = {Status.UNREACHABLE} | ({Status.SINGULAR, Status.MAX_ITER} if method in ("pinv", "svd", "mink")
+                                          else set())
+        assert r.status in allowed, r
     if 0.0 in target and -0.0 in target and math.copysign(1, min(target, key=abs)) < 0:
         plus = armik.solve(planar, tuple(abs(v) if v == 0 else v for v in target), method=method)
         np.testing.assert_allclose(r.q, plus.q, atol=1e-12)  # the sign of a zero coordinate does not matter
 
 
-@pytest.mark.xfail(strict=True, raises=(OverflowError, np.linalg.LinAlgError, AssertionError),
-                   reason="bug I: a finite target beyond ~1.3e154 m overflows: OverflowError in every armik method "
-                          "(Python float squares in the fast/jit path), LinAlgError in mink, error = inf with "
-                          "fast=False; the CLI prints a traceback")
 @pytest.mark.parametrize("method", ["dls", "sdls", "mink"])
 @pytest.mark.parametrize("target", [(1e155, 0.0), (1e300, 1e300)])
 def test_astronomic_targets(planar, method, target):
-    solve_checked(planar, target, method=method)
+    with pytest.raises(ArmikError, match="times the arm's reach"):
+        armik.solve(planar, target, method=method)
 
 
-@pytest.mark.xfail(strict=True, raises=(Hang, MemoryError),
-                   reason="bug N: attempts without a step are not counted against max_iter, so `restarts` alone bounds "
-                          "the work (~20 µs and a history row per restart that takes no step); the fast path even "
-                          "preallocates (restarts + max_iter) Jacobian rows: 44.7 GiB for restarts=10**9")
 def test_restarts_are_bounded_by_the_step_budget(planar):
     with time_limit(10):
         r = armik.solve(planar, (0.3, 0.4), step_cap=1e-300, restarts=10**9, max_iter=500)
@@ -481,8 +464,7 @@ def test_any_option_values(planar, method, options, target, q0):
     ["--target", "1"], ["--target", "nan", "0"], ["--target", "0.1", "0.2", "0.3", "0.4"], ["--q0", "999", "0", "0"],
     ["--q0", "1"], ["--method", "bogus"], ["--arm", "/nonexistent/arm.xml"], ["--arm", "no_such_model"],
     ["--site", "nosuch", "--arm", str(FIXTURES / "scene_arm.xml")], ["--arm", str(FIXTURES / "ball_arm.xml")],
-    pytest.param(["--target", "1e300", "1e300"], marks=pytest.mark.xfail(
-        strict=True, reason="bug I at the CLI: OverflowError traceback, exit 1")),
+    ["--target", "1e300", "1e300"],
 ])
 def test_cli_bad_input_is_one_line_and_exit_2(args):
     proc = subprocess.run([sys.executable, "-m", "armik.cli", "reach", *args], capture_output=True, text=True,

@@ -36,7 +36,6 @@ from conftest_hypothesis import (PROFILE, START_KINDS, TARGET_KINDS, Chain3DSpec
                                  results_identical)
 
 ARMIK_METHODS = [m for m in armik.METHODS if m != "mink"]
-STRICT = PROFILE == "ci"  # xfail strictness of the hypothesis tests: strict only where the examples are fixed
 
 # --- strategies ------------------------------------------------------------------------------
 
@@ -232,8 +231,6 @@ def test_mink_invariants(data):
     assert results_identical(r, run(arm, target, q0, "mink", opts))
 
 
-@pytest.mark.xfail(strict=STRICT, reason="reported: mink's iterates can leave a joint range by ~1e-13 rad "
-                                       "(daqp's tolerance); armik's methods clip, mink does not")
 @examples(ci=25)
 @given(data=st.data())
 def test_mink_stays_within_ranges(data):
@@ -244,8 +241,6 @@ def test_mink_stays_within_ranges(data):
     assert below <= 0 and above <= 0, f"outside the ranges by {max(below, above):.3g} rad"
 
 
-@pytest.mark.xfail(strict=STRICT, reason="reported: with a secondary objective, a solve whose task is within tol "
-                                       "when the step budget runs out during null-space polishing ends max_iter")
 @examples(ci=30)
 @given(data=st.data())
 def test_invariants_with_secondary(data):
@@ -264,11 +259,8 @@ def test_invariants_with_secondary(data):
 
 # Known failures, reported (minimal reproductions: test_bug_* below). Strict in the derandomized ci
 # profile, so a fix shows up as XPASS and the mark must go; not strict in the random long profile.
-CLOSEST_XFAIL = {
-    m: "reported: unreachable ends away from a local closest point (stall test relative to a far target's "
-       "error; clamping drops every joint at limits; Jᵀe = 0 behind a stretched arm; pseudo-inverses dither)"
-    for m in ARMIK_METHODS
-}
+STRICT = PROFILE == "ci"
+CLOSEST_XFAIL: dict[str, str] = {}
 
 
 @pytest.mark.parametrize("method", [pytest.param(m, marks=pytest.mark.xfail(strict=STRICT, reason=CLOSEST_XFAIL[m]))
@@ -297,9 +289,6 @@ def _closest(arm, r, target):
     return local_closest_point_violation(arm, r.q, np.asarray(target, float), slack=closest_slack(arm, 1e-4))
 
 
-@pytest.mark.xfail(strict=True, reason="bug A: the stall test is relative to the error, so at a far target "
-                                       "(2000 m, 1000 x reach) 20 steps of < 1e-4 relative progress = 0.2 m count "
-                                       "as a stall and it ends unreachable short of the closest point")
 @pytest.mark.parametrize("method, q0", [("sdls", [-1.0, -2.0]), ("dls", [3.0, 1.0])])
 def test_bug_far_target_stops_short(method, q0):
     arm = armik.Arm.load("planar", lengths=[1.0, 1.0])
@@ -310,9 +299,6 @@ def test_bug_far_target_stops_short(method, q0):
     assert _closest(arm, r, target) is None
 
 
-@pytest.mark.xfail(strict=True, reason="bug B: clamping drops every joint (each pinned at a limit, the DLS step "
-                                       "pushing outward) although the gradient Jᵀe points into the ranges for the "
-                                       "elbow; zero step = stall = unreachable after 0 iterations")
 @pytest.mark.parametrize("method", ["dls", "adaptive_dls", "pinv", "svd", "truncated"])
 def test_bug_clamping_drops_every_joint(method):
     arm = armik.Arm.load("planar", lengths=[1.0, 1.0], ranges=[[-90, 90], [30, 150]])
@@ -325,9 +311,6 @@ def test_bug_clamping_drops_every_joint(method):
     assert _closest(arm, r, target) is None
 
 
-@pytest.mark.xfail(strict=True, reason="bug C: a stretched start pointing away from an out-of-reach target has "
-                                       "Jᵀe = 0 exactly: the step is 0, a stall, so unreachable at the farthest "
-                                       "point (5 m) instead of the closest (1 m); no restart or perturbation")
 @pytest.mark.parametrize("method", ARMIK_METHODS)
 def test_bug_stretched_away_from_target(method):
     arm = armik.Arm.load("planar", lengths=[1.0, 1.0])
@@ -350,8 +333,6 @@ def test_bug_pseudo_inverse_unreachable_not_closest(planar, method):
     assert _closest(planar, r, target) is None
 
 
-@pytest.mark.xfail(strict=True, reason="bug E: with secondary=..., a task converged within tol whose step "
-                                       "budget runs out during null-space polishing ends max_iter, not converged")
 def test_bug_secondary_converged_reported_max_iter(planar):
     r = armik.solve(planar, (0.5, 0.3), method="dls", secondary="posture", max_iter=10)
     assert r.error <= r.tol
@@ -374,8 +355,6 @@ def test_fast_adaptive_dls_zero_damping_stays_finite():
     assert np.all(np.isfinite(r.q))
 
 
-@pytest.mark.xfail(strict=True, reason="bug G: mink's last iterate is 1.4e-13 rad below a joint's lower bound "
-                                       "(daqp's primal tolerance); armik promises no q outside the ranges")
 def test_bug_mink_leaves_range():
     from conftest_hypothesis import build_chain3d
 
@@ -385,10 +364,6 @@ def test_bug_mink_leaves_range():
     assert np.all(r.history.q >= arm.lower) and np.all(r.history.q <= arm.upper), np.max(arm.lower - r.history.q)
 
 
-@pytest.mark.xfail(strict=True, reason="bug O: the fast paths test 'within reach' as sqrt(sum((t - b)**2)) <= max_reach, "
-                                       "the reference loop as numpy.linalg.norm(t - b) <= max_reach; at a target on the "
-                                       "boundary they disagree by an ulp, and with a stretched start pointing away "
-                                       "(bug C) one gives up (unreachable, 0 restarts, 3.1 m off) and the other converges")
 def test_bug_boundary_target_fast_and_reference_agree():
     arm = armik.Arm.load("planar", lengths=[0.738, 0.81])
     target = (-0.47091848940885256, 1.474632081684406)  # the stretched arm's tip: exactly at max_reach

@@ -62,10 +62,13 @@ def test_unreachable_stops_on_a_stall(planar):
     check_mink_result(planar, r, planar.q_home)
     assert r.status is Status.UNREACHABLE and r.iterations < 100
     assert r.error == pytest.approx(0.2 * planar.max_reach, abs=1e-3)  # the stretched arm, pointing at it
-    # mink's own default (lm_damping 0) thrashes at an unreachable target, but still stops and says so.
+    # mink's own default (lm_damping 0) thrashes at an unreachable target, but still stops, and says
+    # honestly that it did not end at a closest point (max_iter), or at the closest point (unreachable).
     r0 = armik.solve(planar, target, method="mink")
     check_mink_result(planar, r0, planar.q_home)
-    assert r0.status is Status.UNREACHABLE and r0.iterations < 100
+    assert r0.iterations < 100
+    at_closest = abs(r0.error - 0.2 * planar.max_reach) < 1e-3
+    assert r0.status is (Status.UNREACHABLE if at_closest else Status.MAX_ITER)
 
 
 def test_stretched_start_without_posture_pull_is_singular(planar):

@@ -171,10 +171,6 @@ def test_reachable_targets_converge_and_other_joints_keep_their_values(case, met
     np.testing.assert_array_equal(before, key_qpos(arm))
 
 
-@pytest.mark.xfail(strict=True, reason="bug H: pinv's lecture halving rule (halving_tol=1e-4) halves Δe up to 30 "
-                                       "times whenever the clamped Jacobian cannot produce it (a joint pinned at a "
-                                       "limit, or fewer joints than task rows): it crawls to max_iter on reachable "
-                                       "targets (35-40 % converge here; 100 % with halving_tol=None)")
 @pytest.mark.parametrize("fixture, kw", [("free_base_arm", {}), ("ball_arm", {"joints": ["elbow", "wrist"]})])
 def test_pinv_reaches_reachable_targets(fixture, kw):
     arm = load(fixture, **kw)
