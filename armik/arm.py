@@ -35,6 +35,9 @@ class Arm:
 
     def __init__(self, model: mujoco.MjModel, site: str = "hand", joints: Sequence[str] | None = None,
                  name: str | None = None):
+        for field in ("body_pos", "body_quat", "body_mass", "jnt_pos", "jnt_axis", "jnt_range", "site_pos", "site_quat"):
+            if not np.all(np.isfinite(getattr(model, field))):  # MuJoCo compiles NaN with only a warning
+                raise ArmikError(f"the model has a non-finite value in {field.replace('_', ' ')} (NaN or inf in the MJCF)")
         self.model = model
         self.data = mujoco.MjData(model)
         self.name = name or model.names[: model.names.find(b"\0")].decode() or "arm"
@@ -113,7 +116,11 @@ class Arm:
                     raise ArmikError(f"bad options for model {name!r}: {exc}") from None
                 except ValueError as exc:
                     raise ArmikError(str(exc)) from None
-                return cls(spec.compile(), site=site, joints=joints, name=name)
+                try:
+                    compiled = spec.compile()
+                except ValueError as exc:
+                    raise ArmikError(f"could not build model {name!r}: {' '.join(str(exc).split())}") from None
+                return cls(compiled, site=site, joints=joints, name=name)
             path = models.bundled_path(name)
             return cls(_compile_file(path), site=site, joints=joints, name=name)
         path = Path(name)
@@ -213,6 +220,7 @@ class Arm:
                                 f"{np.degrees(self.lower[i]):.1f}..{np.degrees(self.upper[i]):.1f})"
                                 for i in np.flatnonzero(out))
                 raise ArmikError(f"{name} is outside the joint ranges: {bad}")
+            q = np.clip(q, self.lower, self.upper)  # within the rounding slack: onto the range
         return q
 
     def check_target(self, target: Sequence[float]) -> np.ndarray:

@@ -300,11 +300,16 @@ def machine() -> dict[str, Any]:
 
 
 def _write(path: Path | None, figures: dict[str, Any]) -> None:
+    """The figures as JSON: at `path` once complete, at its partial path until then (an interrupted run
+    never replaces an existing file)."""
     if path is None:
         return
-    from armik.compare import _atomic_write
+    from armik.compare import _atomic_write, partial_path
 
-    _atomic_write(path, json.dumps(figures, indent=2, default=float) + "\n")
+    _atomic_write(path if figures.get("complete") else partial_path(path),
+                  json.dumps(figures, indent=2, default=float) + "\n")
+    if figures.get("complete"):
+        partial_path(path).unlink(missing_ok=True)
 
 
 def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats: int | None = None,
@@ -492,7 +497,12 @@ def run_from_args(args: argparse.Namespace) -> int:
                       methods=args.methods, batch=args.batch)
     except BenchInterrupted as exc:
         print(format_table(exc.figures))
-        where = f"; the finished sections are in {args.out}" if args.out else ""
+        if args.out:
+            from armik.compare import partial_path
+
+            where = f"; the finished sections are in {partial_path(args.out)} ({args.out} was left as it was)"
+        else:
+            where = ""
         sys.stderr.write(f"armik bench: interrupted{where}\n")
         return 130
     print(format_table(figures))

@@ -268,16 +268,28 @@ def csv_text(rows: Sequence[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
+def partial_path(path: str | Path) -> Path:
+    """Where an unfinished run keeps its results: `<stem>.partial<suffix>` beside `path`, so that an
+    interrupted or failed run never replaces an existing complete file."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
 def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, settings: dict[str, Any],
                   complete: bool) -> tuple[Path, Path]:
-    """Write the CSV at `out` and the JSON (settings, versions, machine, rows) beside it, atomically."""
-    csv_path = Path(out)
+    """Write the CSV and the JSON (settings, versions, machine, rows) beside it, atomically: at `out`
+    when complete (removing the partial files), else at `partial_path(out)`. Returns the paths."""
+    final = Path(out)
+    csv_path = final if complete else partial_path(final)
     json_path = csv_path.with_suffix(".json")
     _atomic_write(csv_path, csv_text(rows))
     doc = {"complete": complete, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
            "settings": settings, "versions": versions(), "machine": machine(), "columns": COLUMNS,
            "suites": {s: _SUITE_DOC[s] for s in settings["suites"]}, "rows": list(rows)}
     _atomic_write(json_path, json.dumps(doc, indent=1) + "\n")
+    if complete:
+        for p in (partial_path(final), partial_path(final.with_suffix(".json"))):
+            p.unlink(missing_ok=True)
     return csv_path, json_path
 
 
@@ -364,8 +376,10 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     """Run every method on every suite of every arm; one row per (arm, suite, method).
 
     mink runs first in each suite so that the others' posture difference can be taken. With `out`
-    the CSV (and the JSON beside it) is rewritten after every finished row; on Ctrl-C the finished
-    rows stay written (marked incomplete) and KeyboardInterrupt is raised again. `record` writes a
+    the finished rows are written after every row to `<stem>.partial.csv` (and .json) beside it, and
+    to `out` itself only when the run completes, so that an interrupted run never replaces an
+    existing table; on Ctrl-C the finished rows stay in the partial files (marked incomplete) and
+    KeyboardInterrupt is raised again. `record` writes a
     Rerun recording of the first `examples` tasks of each suite (all methods overlaid).
     """
     from tqdm import tqdm
@@ -413,7 +427,7 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
         if out is not None:
             csv_path, _ = write_outputs(rows, out, settings, complete=False)
             sys.stderr.write(f"compare: interrupted; {len(rows)} finished row(s) written to {csv_path} "
-                             "(and .json, marked incomplete)\n")
+                             f"(and .json, marked incomplete); {Path(out).name} was left as it was\n")
         else:
             sys.stderr.write(f"compare: interrupted after {len(rows)} finished row(s)\n")
         raise

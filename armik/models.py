@@ -85,8 +85,8 @@ def build_planar(
             q_home = np.deg2rad(PLANAR_HOME_DEG)
     else:
         lengths = [float(L) for L in lengths]
-        if len(lengths) < 1 or not all(np.isfinite(L) and L > 0 for L in lengths):
-            raise ValueError(f"lengths must be one or more positive numbers (m), got {lengths}")
+        if len(lengths) < 1 or not all(np.isfinite(L) and 1e-6 <= L <= 1e4 for L in lengths):
+            raise ValueError(f"lengths must be one or more positive numbers, between 1e-6 and 1e4 m, got {lengths}")
         masses = [1.0 * L for L in lengths] if masses is None else [float(m) for m in masses]
         if len(masses) != len(lengths) or not all(np.isfinite(m) and m > 0 for m in masses):
             raise ValueError("masses must be one positive number (kg) per link")

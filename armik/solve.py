@@ -280,7 +280,7 @@ def _checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
         return arm.q_home.copy()
     q = _floats(q0)
     if q is not None and len(q) == arm.n and all(map(math.isfinite, q)):
-        if not limits or all(a - 1e-9 <= v <= b + 1e-9 for v, a, b in zip(q, *_fast.bounds(arm))):
+        if not limits or all(a <= v <= b for v, a, b in zip(q, *_fast.bounds(arm))):
             return q0 if type(q0) is np.ndarray else np.array(q)
     return arm.check_q(q0, "q0", within_limits=limits)
 

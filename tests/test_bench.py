@@ -58,7 +58,10 @@ def test_interrupt_keeps_the_finished_sections(tmp_path, monkeypatch):
     with pytest.raises(bench.BenchInterrupted) as info:
         bench.run(arms=["planar"], methods=["dls"], sections=["floor", "methods", "simulate"], out=out, **SMALL)
     assert isinstance(info.value, KeyboardInterrupt)
-    kept = json.loads(out.read_text())
+    from armik.compare import partial_path
+
+    assert not out.exists()  # an interrupted run writes its partial file only
+    kept = json.loads(partial_path(out).read_text())
     assert kept["interrupted"] and not kept["complete"]
     assert kept["finished"] == ["floor:planar", "methods:planar"]
     assert kept["floor"][0]["arm"] == "planar" and kept["methods"][0]["method"] == "dls"
@@ -96,5 +99,7 @@ def test_command_line_exit_code_when_interrupted(tmp_path, monkeypatch, capsys):
                        "simulate", "--out", str(out), "--no-progress"])
     assert code == 130
     captured = capsys.readouterr()
-    assert "interrupted" in captured.err and str(out) in captured.err and "Floor" in captured.out
-    assert json.loads(out.read_text())["finished"] == ["floor:planar"]
+    from armik.compare import partial_path
+
+    assert "interrupted" in captured.err and str(partial_path(out)) in captured.err and "Floor" in captured.out
+    assert json.loads(partial_path(out).read_text())["finished"] == ["floor:planar"]

@@ -131,8 +131,10 @@ def test_interrupt_keeps_finished_rows(tmp_path, monkeypatch):
     out = tmp_path / "part.csv"
     with pytest.raises(KeyboardInterrupt):
         C.compare(arms=["planar"], suites=["reachable"], methods=FAST_METHODS, n=3, out=out, progress=False)
-    assert [r["method"] for r in read_csv(out)] == ["mink", "dls"]
-    doc = json.loads(out.with_suffix(".json").read_text())
+    assert not out.exists()  # an interrupted run keeps its rows in the partial files only
+    part = C.partial_path(out)
+    assert [r["method"] for r in read_csv(part)] == ["mink", "dls"]
+    doc = json.loads(part.with_suffix(".json").read_text())
     assert doc["complete"] is False and len(doc["rows"]) == 2
     assert not list(tmp_path.glob(".*.tmp"))
 

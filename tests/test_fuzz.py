@@ -208,9 +208,6 @@ def test_directory_is_not_a_file(tmp_path):
         armik.Arm.load(tmp_path)
 
 
-@pytest.mark.xfail(strict=True, reason="bug M: Arm.load accepts NaN in a joint range or a body position (MuJoCo "
-                                       "only warns); the error comes later and misleads ('q must be finite', "
-                                       "'target must be finite') or max_reach is nan")
 @pytest.mark.parametrize("xml", [
     '<mujoco><worldbody><body><joint name="j" range="nan 1" limited="true"/><geom size="0.1"/>'
     '<site name="hand" pos="1 0 0"/></body></worldbody></mujoco>',
@@ -291,11 +288,8 @@ def test_site_on_the_hinge_axis(tmp_path, method):
     (dict(lengths=[1.0, 1.0], ranges=[(0, 1)]), "2 \\(low, high\\) pairs"),
     (dict(lengths=[1.0], bogus=1), "bad options"),
     (dict(height=-1.0), "positive"),
-    pytest.param(dict(lengths=[1e300, 1.0]), "", marks=pytest.mark.xfail(
-        strict=True, reason="bug K: lengths=[1e300, 1.0] raises OverflowError, not ArmikError")),
-    pytest.param(dict(lengths=[1e-300, 1.0]), "", marks=pytest.mark.xfail(
-        strict=True, reason="bug K: lengths=[1e-300, 1.0] raises mujoco's ValueError 'fromto points too close "
-                            "in geom' (compile outside the try), not ArmikError")),
+    pytest.param(dict(lengths=[1e300, 1.0]), ""),
+    pytest.param(dict(lengths=[1e-300, 1.0]), ""),
 ])
 def test_bad_planar_builds(options, match):
     with pytest.raises(ArmikError, match=match):

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from armik.compare import COLUMNS
+from armik.compare import partial_path, COLUMNS
 
 ROOT = Path(__file__).resolve().parent.parent
 SENTINEL_CSV = "arm,suite,method\nprecious,results,from-last-week\n"
@@ -117,13 +117,15 @@ def no_temporary_files(directory: Path) -> None:
 def test_compare_interrupted_keeps_finished_rows(tmp_path, tool):
     (tmp_path / "out").mkdir()
     out, rrd = tmp_path / "out" / "cmp.csv", tmp_path / "out" / "cmp.rrd"
+    partial = partial_path(out)  # an unfinished run writes here; `out` only when complete
     proc = start(commands(out, rrd)[tool], tmp_path, logs=tmp_path)
-    wait_for(lambda: bool(csv_rows(out)), proc, timeout=240, what="a first finished row")
+    wait_for(lambda: bool(csv_rows(partial)), proc, timeout=240, what="a first finished row")
     code, stdout, stderr = interrupt(proc, logs=tmp_path)
     assert code != 0, "an interrupted run must exit non-zero"
     assert "interrupted" in stderr.lower() and "Traceback" not in stderr, stderr[-2000:]
     assert "wrote" not in stdout  # no claim of a finished table
-    rows = check_tables(out)
+    rows = check_tables(partial)
+    assert not out.exists()  # no claim of a complete table
     assert 1 <= len(rows) < 12  # 3 suites × 4 methods: it stopped in the middle
     assert f"{len(rows)} finished row" in stderr, stderr  # says what it kept
     if rrd.exists():  # a recording, where one is written, is whole
@@ -134,9 +136,6 @@ def test_compare_interrupted_keeps_finished_rows(tmp_path, tool):
     no_temporary_files(tmp_path / "out")
 
 
-@pytest.mark.xfail(strict=True, reason="reported: compare rewrites --out (and the .json) with the rows finished so "
-                                       "far, from the first row on, and with an empty table when interrupted before "
-                                       "any row, so an interrupted run silently replaces an existing table")
 @pytest.mark.parametrize("when", ["before the first row", "after the first row"])
 def test_interrupted_compare_does_not_silently_replace_an_existing_table(tmp_path, when):
     (tmp_path / "out").mkdir()
@@ -148,7 +147,7 @@ def test_interrupted_compare_does_not_silently_replace_an_existing_table(tmp_pat
         wait_for(lambda: "planar/reachable/mink" in (tmp_path / "stderr.txt").read_text(), proc, timeout=240,
                  what="the first row under way")
     else:
-        wait_for(lambda: out.read_text() != SENTINEL_CSV, proc, timeout=240, what="a first finished row")
+        wait_for(lambda: bool(csv_rows(partial_path(out))), proc, timeout=240, what="a first finished row")
     code, stdout, stderr = interrupt(proc, logs=tmp_path)
     assert code != 0 and "interrupted" in stderr.lower()
     # The old table is still there, or kept under a name the run reports (or the run refused to start).
@@ -233,11 +232,13 @@ def test_bench_interrupted_keeps_finished_sections(tmp_path):
     (tmp_path / "out").mkdir()
     out = tmp_path / "out" / "bench.json"
     proc = start([sys.executable, "-m", "armik.cli", "bench", *BENCH_ARGS, "--out", str(out)], tmp_path, logs=tmp_path)
-    wait_for(lambda: bool((bench_doc(out) or {}).get("finished")), proc, timeout=300, what="a finished section")
+    partial = partial_path(out)  # an unfinished run writes here; `out` only when complete
+    wait_for(lambda: bool((bench_doc(partial) or {}).get("finished")), proc, timeout=300, what="a finished section")
     code, stdout, stderr = interrupt(proc, logs=tmp_path)
     assert code != 0 and "interrupted" in stderr.lower() and "Traceback" not in stderr, stderr[-2000:]
-    assert str(out) in stderr  # says where the finished sections are
-    doc = bench_doc(out)
+    assert str(partial) in stderr  # says where the finished sections are
+    assert not out.exists()
+    doc = bench_doc(partial)
     assert doc is not None, "the JSON is not valid"
     assert doc["complete"] is False and doc["interrupted"] is True
     finished = doc["finished"]
@@ -250,9 +251,6 @@ def test_bench_interrupted_keeps_finished_sections(tmp_path):
 
 @pytest.mark.skipif(importlib.util.find_spec("armik.bench") is None,
                     reason="armik.bench (`armik bench`) is not in this checkout yet")
-@pytest.mark.xfail(strict=True, reason="reported: bench rewrites --out after every section (and on Ctrl-C, also "
-                                       "before any section finished), so an interrupted run silently replaces an "
-                                       "existing file")
 def test_interrupted_bench_does_not_silently_replace_an_existing_file(tmp_path):
     (tmp_path / "out").mkdir()
     out = tmp_path / "out" / "bench.json"

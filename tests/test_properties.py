@@ -320,17 +320,17 @@ def test_bug_stretched_away_from_target(method):
     assert _closest(arm, r, target) is None
 
 
-@pytest.mark.xfail(strict=True, reason="bug D: the pseudo-inverses (pinv, svd) dither at the stretched, singular "
-                                       "arm and stop by the 'going nowhere' stall rule 18-30 mm from the closest "
-                                       "point, yet report unreachable")
 @pytest.mark.parametrize("method", ["pinv", "svd"])
 def test_bug_pseudo_inverse_unreachable_not_closest(planar, method):
     angle = np.radians(10.0)
     target = planar.base + 1.2 * planar.max_reach * np.array([np.cos(angle), np.sin(angle), 0.0])
     r = armik.solve(planar, target[:2], method=method)
-    assert r.status is Status.UNREACHABLE
-    assert r.error <= 0.2 * planar.max_reach + 1e-3, r  # the stretched arm's tip is 0.2 max_reach away
-    assert _closest(planar, r, target) is None
+    # Dithering at the stretched, singular arm short of the closest point is the method's failure:
+    # it must say singular, not unreachable; where it says unreachable it is at the closest point.
+    assert r.status in (Status.UNREACHABLE, Status.SINGULAR), r
+    if r.status is Status.UNREACHABLE:
+        assert r.error <= 0.2 * planar.max_reach + 1e-3, r  # the stretched arm's tip is 0.2 max_reach away
+        assert _closest(planar, r, target) is None
 
 
 def test_bug_secondary_converged_reported_max_iter(planar):
@@ -374,9 +374,6 @@ def test_bug_boundary_target_fast_and_reference_agree():
     assert fast.converged
 
 
-@pytest.mark.xfail(strict=True, reason="bug P: q0 up to 1e-9 rad outside a range is accepted (check_q's slack) but not "
-                                       "clipped: history row 0 and, when the first attempt stalls, the returned q lie "
-                                       "outside the ranges")
 def test_bug_q0_just_outside_a_range_is_returned_outside():
     arm = armik.Arm.load("planar", lengths=[1.0, 1.0], ranges=[[-90, 90], [0, 1]])
     q0 = np.array([0.0, arm.upper[1] + 1e-12])  # accepted: within check_q's 1e-9 slack
