@@ -36,7 +36,7 @@ def main() -> None:
     parser.add_argument("-n", type=int, default=1000, help="number of targets")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random postures")
     parser.add_argument("--tol", type=float, default=1e-4)
-    parser.add_argument("--restarts", type=int, default=5)
+    parser.add_argument("--restarts", type=int, default=10, help="restarts allowed (default: armik's, 10)")
     parser.add_argument("--methods", nargs="+", default=list(armik.METHODS))
     parser.add_argument("--show", type=int, default=5, help="failures to print per method")
     args = parser.parse_args()
@@ -53,7 +53,8 @@ def main() -> None:
         t0 = time.perf_counter()
         ok, iters, restarts, with_restart, out_of_range, fails = 0, [], 0, 0, 0, []
         for i, t in enumerate(targets):
-            r = armik.solve(arm, t, method=method, tol=args.tol, restarts=args.restarts, seed=i)
+            seeded = {} if method == "mink" else {"restarts": args.restarts, "seed": i}  # mink has no restarts
+            r = armik.solve(arm, t, method=method, tol=args.tol, **seeded)
             restarts += r.restarts
             with_restart += r.restarts > 0
             out_of_range += bool(np.any(r.q < arm.lower - 1e-12) or np.any(r.q > arm.upper + 1e-12))
