@@ -379,3 +379,17 @@ def test_bug_q0_just_outside_a_range_is_returned_outside():
     q0 = np.array([0.0, arm.upper[1] + 1e-12])  # accepted: within check_q's 1e-9 slack
     r = armik.solve(arm, (-3.0, 0.0), q0=q0)  # stalls at once (bug C), so q0 is what it returns
     assert np.all(r.q <= arm.upper) and np.all(r.history.q <= arm.upper), r.q - arm.upper
+
+
+@pytest.mark.xfail(strict=True, reason="bug Q: from an exactly folded start (Jᵀe = 0, a saddle of the distance) beyond "
+                                       "reach, pinv and svd restart once, fold again into another singular stationary "
+                                       "point, then return the folded start (the best so far, 2.0 m) as unreachable; "
+                                       "the closest point is 1.0 m (dls finds it)")
+@pytest.mark.parametrize("method", ["pinv", "svd"])
+def test_bug_folded_start_beyond_reach(method):
+    arm = armik.Arm.load("planar", lengths=[1.0, 0.5])
+    target = np.array([-2.5, 0.0, 0.0])
+    r = armik.solve(arm, target[:2], q0=[math.pi, math.pi], method=method)
+    if r.status is Status.UNREACHABLE:
+        assert _closest(arm, r, target) is None, r
+    assert r.error <= 1.0 + closest_slack(arm, 1e-4) or r.status is not Status.UNREACHABLE, r
