@@ -208,9 +208,12 @@ def reduced_hessian_min_eig(arm: armik.Arm, q: np.ndarray, target: np.ndarray, f
     return float(w[0]), v
 
 
-def descend(arm: armik.Arm, q: np.ndarray, target: np.ndarray, iters: int = 300) -> tuple[np.ndarray, float]:
+def descend(arm: armik.Arm, q: np.ndarray, target: np.ndarray, iters: int = 300,
+            max_step: float = 0.05) -> tuple[np.ndarray, float]:
     """Projected gradient descent on ½‖e‖² within the ranges from q (Armijo backtracking, the
-    transpose method's step length as the first trial): an independent local optimiser.
+    transpose method's step length as the first trial, no joint moving more than `max_step` rad
+    per step, so that it follows a descent path from q and cannot jump to another basin, which
+    the transpose step length alone would at a far target): an independent local optimiser.
     Returns (q, distance) where it ends; the distance never increases along the way."""
     q = np.asarray(q, dtype=float).copy()
     dist = float(np.linalg.norm((target - arm.forward(q))[: arm.task_dims]))
@@ -221,6 +224,7 @@ def descend(arm: armik.Arm, q: np.ndarray, target: np.ndarray, iters: int = 300)
         if not np.any(g) or not float(Jg @ Jg) > 0.0:  # (also when it underflows)
             break
         alpha = float(e @ Jg) / float(Jg @ Jg)
+        alpha = min(alpha, max_step / float(np.max(np.abs(g))))
         for _ in range(40):
             q_try = np.clip(q + alpha * g, arm.lower, arm.upper)
             d_try = float(np.linalg.norm((target - arm.forward(q_try))[: arm.task_dims]))
