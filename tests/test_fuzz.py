@@ -288,8 +288,8 @@ def test_site_on_the_hinge_axis(tmp_path, method):
     (dict(lengths=[1.0, 1.0], ranges=[(0, 1)]), "2 \\(low, high\\) pairs"),
     (dict(lengths=[1.0], bogus=1), "bad options"),
     (dict(height=-1.0), "positive"),
-    pytest.param(dict(lengths=[1e300, 1.0]), ""),
-    pytest.param(dict(lengths=[1e-300, 1.0]), ""),
+    (dict(lengths=[1e300, 1.0]), "between 1e-6 and 1e4 m"),
+    (dict(lengths=[1e-300, 1.0]), "between 1e-6 and 1e4 m"),
 ])
 def test_bad_planar_builds(options, match):
     with pytest.raises(ArmikError, match=match):
