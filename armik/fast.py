@@ -453,7 +453,8 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, inverse: FastIn
     if status is None:
         from armik.jit import _classify
 
-        status = _classify(arm, Js[-1], np.array(q), np.array(x), target, lower, upper, within_reach, singular_tol)
+        status = _classify(arm, Js[-1], np.array(q), np.array(x), target, lower, upper, within_reach, singular_tol,
+                           floor, tol)
     return Outcome(status, np.array(q), sqrt(sum([v * v for v in e])), iterations, attempt, np.array(H_q),
                    np.array(H_x), np.array(H_dist), np.array(H_att, dtype=int), Js)
 

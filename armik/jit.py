@@ -269,7 +269,8 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
             k += 1
     Js = H_J[:k].copy()
     if status is None:
-        status = _classify(arm, Js[-1], H_q[k - 1], H_x[k - 1], target, lower, upper, within_reach, singular_tol)
+        status = _classify(arm, Js[-1], H_q[k - 1], H_x[k - 1], target, lower, upper, within_reach, singular_tol,
+                           floor, tol)
     STATS["compiled"] += 1
     # the error is the last row's distance: the same FK and formula as armik.fast's final error
     return Outcome(status, H_q[k - 1].copy(), float(H_d[k - 1]), iterations, int(ints[7]), H_q[:k].copy(),
@@ -277,12 +278,13 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
 
 
 def _classify(arm: Arm, J: np.ndarray, q: np.ndarray, x: np.ndarray, target: np.ndarray, lower: np.ndarray,
-              upper: np.ndarray, within_reach: bool, singular_tol: float) -> str:
-    """`armik.solve.classify` of the returned posture (shared by the fast paths)."""
-    from armik.solve import classify, is_singular, stationary
+              upper: np.ndarray, within_reach: bool, singular_tol: float, floor: float, tol: float) -> str:
+    """`armik.solve.final_status` of the returned posture (shared by the fast paths)."""
+    from armik.solve import final_status
 
-    at_closest = stationary(J, (target - x)[: arm.task_dims], q, lower, upper)
-    return classify(within_reach, at_closest, is_singular(J, singular_tol)).value
+    e = (target - x)[: arm.task_dims]
+    return final_status(J, e, q, lower, upper, within_reach, float(np.linalg.norm(e)) - floor, tol,
+                        singular_tol).value
 
 
 def _f64(a: np.ndarray) -> np.ndarray:

@@ -53,8 +53,8 @@ import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.solve import (SINGULAR_TOL, History, IKResult, Status, _as_quat, _check_nonneg, _stalled, _Task, classify,
-                         is_singular, solve, stationary)
+from armik.solve import (SINGULAR_TOL, History, IKResult, Status, _as_quat, _check_nonneg, _stalled, _Task,
+                         final_status, solve)
 
 SOLVER = "daqp"
 # daqp's default primal tolerance (1e-6) let a step overshoot a joint limit by up to 2e-7 rad
@@ -218,8 +218,8 @@ def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500
                 status = Status.UNREACHABLE
             else:
                 e_pos = (target - arm.endpoint())[: arm.task_dims]
-                status = classify(within_reach, stationary(Jp, e_pos, q, arm.lower, arm.upper),
-                                  is_singular(Jp, singular_tol))
+                status = final_status(Jp, e_pos, q, arm.lower, arm.upper, within_reach, pos_err - floor, tol,
+                                      singular_tol)
             break
 
     history = History(q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]),

@@ -8,23 +8,28 @@ halved, a backtracking line search); forward kinematics; repeat.
 
 How a solve ends (`Status`):
 - converged:    the endpoint error is ≤ tol (and the orientation error ≤ orientation_tol).
-- unreachable:  it stalled and the target is out of reach as far as the solver can tell: beyond
-                `arm.max_reach` from the shoulder (then the endpoint is at the closest point it
-                found), or, within reach, still stalled after every restart with no singularity
-                (the arm is pinned at its joint limits).
-- singular:     it stalled after every restart at a configuration whose smallest singular value
-                is below `singular_tol` although the target lies within reach.
-- max_iter:     it was still making progress when the `max_iter` step budget ran out.
+- unreachable:  the endpoint is at a local closest point of a target it cannot reach: beyond
+                `arm.max_reach`, with the error within `closest_tolerance` of the least any
+                posture can have (`reach_floor`: the arm points at the target), or within tol of it
+                at a stall; or, after every restart, stalled where no feasible joint motion reduces
+                the error (`stationary`: the arm pinned at its joint limits, not at a singularity).
+- singular:     stalled at a (near-)singular posture, σ_min/σ_max < `singular_tol` (0.02),
+                away from any closest point (e.g. a pseudo-inverse dithering at the stretched arm,
+                or a saddle where Jᵀe = 0), after the restarts that can help.
+- max_iter:     the step budget ran out while still making progress, or the solve could make no
+                progress away from any closest point with no singularity to blame (e.g. steps
+                capped to nothing). See `final_status`.
 
-A stall is an attempt that makes no meaningful progress: the line search finds no step that
-reduces the error, the step is zero (e.g. Jᵀe = 0 at a stretched arm), or over the last
-`stall_window` steps the error fell by less than a fraction `stall_rtol` while the joints moved
-less than `stall_qtol` rad (a slow but real approach to the closest point is not a stall), or,
-over 4 × `stall_window` steps, the error fell by less than 100 × `stall_rtol`, or by less than
-1 % while the steps kept turning back (moving, but going nowhere: e.g. a pseudo-inverse
-dithering at a stretched arm). See `_stalled`. Inside reach, a stall starts a
-seeded random restart (`restarts`, `seed`), deterministic for a given seed. `iterations`
-counts every step taken, across restarts.
+A stall is an attempt that makes no meaningful progress, measured on the error's excess over the
+least possible error (`reach_floor`): the line search finds no step that reduces the error, the
+step is zero (e.g. Jᵀe = 0 at a stretched arm), or over the last `stall_window` steps the excess
+fell by less than a fraction `stall_rtol` while the joints moved less than `stall_qtol` rad (a
+slow but real approach to the closest point is not a stall), or, over 4 × `stall_window` steps,
+it fell by less than 100 × `stall_rtol`, or by less than 1 % while the steps kept turning back
+(moving, but going nowhere). See `_stalled`. A stall within reach starts a seeded random restart
+(`restarts`, `seed`; deterministic for a given seed; each costs one unit of `max_iter`); beyond
+reach only a stall at a stationary posture that is not the best (pinned at the limits, or the arm
+stretched away from the target) restarts. `iterations` counts every step taken, across restarts.
 
 Speed: the loop below, numpy throughout, is the reference. Position targets without a secondary
 objective run the same loop on a fast path (`fast=True`, the default): compiled with numba when
@@ -358,7 +363,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
       max_iter    step budget across all attempts (>= 1); default DEFAULT_MAX_ITER (500), four
                   times that with an orientation (the 6-row task converges more slowly).
       limits      keep q within the joint ranges (clip and clamp); on by default.
-      restarts    seeded random restarts allowed after a stall within reach; `seed` fixes them.
+      restarts    seeded random restarts allowed after a stall (see above); `seed` (>= 0) fixes them;
+                  each restart costs one unit of max_iter.
       step_cap    largest joint step per iteration (rad); default per method (Buss: transpose
                   30°, pseudo-inverses 5°, DLS and SDLS 45°).
       clamp       largest task error handed to the inverse per step (m; Buss's target clamping);
@@ -408,6 +414,9 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
         raise ArmikError(f"restarts must be a whole number >= 0, got {restarts!r}")
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ArmikError(f"seed must be a whole number >= 0, got {seed!r}")
+    for flag, value in (("limits", limits), ("line_search", line_search), ("fast", fast)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ArmikError(f"{flag} must be True or False, got {value!r}")
     if not isinstance(stall_window, (int, np.integer)) or stall_window < 1:
         raise ArmikError(f"stall_window must be a whole number >= 1, got {stall_window!r}")
     stall_rtol = _check_nonneg("stall_rtol", stall_rtol)
@@ -591,7 +600,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
         if status is None:
             J, Jp = task.jacobian()
             e_pos = (target - arm.endpoint())[: arm.task_dims]
-            status = classify(within_reach, stationary(Jp, e_pos, q, lower, upper), is_singular(Jp, singular_tol))
+            status = final_status(Jp, e_pos, q, lower, upper, within_reach, pos_err - floor, tol, singular_tol)
     history = History(
         q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]), distance=np.array(rows["distance"]),
         sigma_min=np.array(rows["sigma"]), manipulability=np.array(rows["manip"]),
@@ -666,18 +675,27 @@ def is_singular(J: np.ndarray, singular_tol: float = SINGULAR_TOL) -> bool:
     return not s[0] > 0 or s[-1] < singular_tol * s[0]
 
 
-def classify(within_reach: bool, at_closest_point: bool, singular: bool) -> Status:
-    """The status of a solve whose every attempt stalled, from its best posture.
-
-    unreachable: a local closest point (stationary), not explained by a singularity within reach
-    (beyond reach, or pinned at the joint limits); singular: σ_min/σ_max < singular_tol; max_iter:
-    it stopped away from any closest point without a singularity (e.g. steps too small to count).
-    """
-    if at_closest_point and (not within_reach or not singular):
+def classify(at_closest_point: bool, singular: bool) -> Status:
+    """The status of a solve whose every attempt stalled, from its best posture (see `final_status`):
+    unreachable at a local closest point; else singular where σ_min/σ_max < singular_tol; else
+    max_iter (it stopped away from any closest point with no singularity to blame)."""
+    if at_closest_point:
         return Status.UNREACHABLE
-    if singular:
-        return Status.SINGULAR
-    return Status.MAX_ITER
+    return Status.SINGULAR if singular else Status.MAX_ITER
+
+
+def final_status(J: np.ndarray, e: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                 within_reach: bool, excess: float, tol: float, singular_tol: float) -> Status:
+    """The status of a solve whose every attempt stalled, at its returned posture q.
+
+    J, e: position Jacobian and error there; excess: the error above the least possible (m). A
+    stationary posture (`stationary`) is a local closest point unless it is singular: at a singular
+    posture Jᵀe = 0 also at saddles (the arm stretched away from the target, or folded), so there it
+    counts only beyond reach within tol of the least possible error (the arm pointing at the target).
+    """
+    singular = is_singular(J, singular_tol)
+    at_closest = stationary(J, e, q, lower, upper) and (not singular or (not within_reach and excess <= tol))
+    return classify(at_closest, singular)
 
 
 def _boosted(params: dict[str, Any], option: str, boost: float, floor: float) -> dict[str, Any]:

@@ -381,10 +381,6 @@ def test_bug_q0_just_outside_a_range_is_returned_outside():
     assert np.all(r.q <= arm.upper) and np.all(r.history.q <= arm.upper), r.q - arm.upper
 
 
-@pytest.mark.xfail(strict=True, reason="bug Q: from an exactly folded start (Jᵀe = 0, a saddle of the distance) beyond "
-                                       "reach, pinv and svd restart once, fold again into another singular stationary "
-                                       "point, then return the folded start (the best so far, 2.0 m) as unreachable; "
-                                       "the closest point is 1.0 m (dls finds it)")
 @pytest.mark.parametrize("method", ["pinv", "svd"])
 def test_bug_folded_start_beyond_reach(method):
     arm = armik.Arm.load("planar", lengths=[1.0, 0.5])
