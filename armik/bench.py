@@ -37,11 +37,9 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import importlib.metadata
 import json
 import math
 import os
-import platform
 import statistics
 import sys
 import tempfile
@@ -57,6 +55,7 @@ from armik import jit
 from armik.arm import Arm
 from armik.errors import ArmikError
 from armik.inverses import METHOD_INFO
+from armik.compare import machine, versions  # one definition for both reports
 from armik.solve import solve
 
 ARMS: tuple[str, ...] = ("planar", "human")
@@ -281,23 +280,6 @@ def _median_wall_cpu(fn: Callable[[], Any], repeats: int) -> tuple[float, float]
 
 
 # --- the run -----------------------------------------------------------------------------
-
-def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for pkg in ("armik", "mujoco", "numpy", "numba", "llvmlite", "mink", "daqp", "rerun-sdk", "tqdm"):
-        try:
-            out[pkg] = importlib.metadata.version(pkg)
-        except importlib.metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def machine() -> dict[str, Any]:
-    load = os.getloadavg() if hasattr(os, "getloadavg") else None
-    return {"platform": platform.platform(), "machine": platform.machine(),
-            "processor": platform.processor() or "unknown", "cpu_count": os.cpu_count(),
-            "load_average_at_start": load}
-
 
 def _write(path: Path | None, figures: dict[str, Any]) -> None:
     """The figures as JSON: at `path` once complete, at its partial path until then (an interrupted run

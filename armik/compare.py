@@ -230,7 +230,7 @@ def summarize(arm: Arm, suite: str, method: str, runs: Sequence[Run],
 def versions() -> dict[str, str]:
     """Versions of Python and the packages the numbers depend on."""
     out = {"python": platform.python_version()}
-    for pkg in ("armik", "mujoco", "mink", "daqp", "qpsolvers", "numpy"):
+    for pkg in ("armik", "mujoco", "numpy", "numba", "llvmlite", "mink", "daqp", "qpsolvers", "rerun-sdk", "tqdm"):
         try:
             out[pkg] = importlib.metadata.version(pkg)
         except importlib.metadata.PackageNotFoundError:
@@ -240,8 +240,10 @@ def versions() -> dict[str, str]:
 
 def machine() -> dict[str, Any]:
     """The machine the times were measured on."""
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
     return {"platform": platform.platform(), "machine": platform.machine(),
-            "processor": platform.processor() or "unknown", "cpu_count": os.cpu_count()}
+            "processor": platform.processor() or "unknown", "cpu_count": os.cpu_count(),
+            "load_average_at_start": load}
 
 
 def _atomic_write(path: Path, text: str) -> None:

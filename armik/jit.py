@@ -209,7 +209,7 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     ws.grow(max_iter + min(restarts, max_iter) + 2, arm)  # a restart costs a unit of the budget
     H_q, H_x, H_d, H_a, H_J = ws.H_q, ws.H_x, ws.H_d, ws.H_a, ws.H_J
     m, d = arm.model, arm.data
-    rows, n = arm.task_dims, arm.n
+    rows = arm.task_dims
     P = np.array([p[0], p[1], p[2], tol, cap, clamp, 1e-3 * arm.max_reach, stall_rtol, stall_qtol,
                   floor if not within_reach else -1.0, closest_tol])
     ints = np.array([max_iter, line_search, stall_window, damping_option is not None, COMPILED[method],

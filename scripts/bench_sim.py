@@ -13,10 +13,7 @@ The figure is the median over the repeats of (simulated time / wall time).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
-import numpy as np
 
 import armik
 from armik import simulate as sim
@@ -26,13 +23,10 @@ MOVES = {"planar": (0.15, 0.10, 0.0), "human": (0.10, 0.10, 0.10)}
 
 
 def median_time(fn, repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    """Median wall time (s) of fn over repeats, after a warm-up call."""
+    from armik.bench import _median_wall
+
+    return _median_wall(fn, repeats)
 
 
 def count_solves(fn) -> int:
