@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armik.errors import ArmikError
+from armik.errors import ArmikError, positive
 
 PEAK_OVER_MEAN_SPEED = 1.875
 """Peak / mean speed of a minimum-jerk reach: ds/dτ at τ = 0.5 is 30/16."""
@@ -255,13 +255,7 @@ def _check_dims(pos: np.ndarray, dims: int | None) -> None:
 
 
 def _positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ArmikError(f"{name} must be a number of seconds, got {value!r}") from None
-    if not np.isfinite(v) or v <= 0:
-        raise ArmikError(f"{name} must be positive and finite (s), got {value!r}")
-    return v
+    return positive(name, value, "s")
 
 
 def _point(name: str, p) -> np.ndarray:

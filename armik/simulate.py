@@ -38,7 +38,7 @@ import numpy as np
 
 from armik import control, inverses
 from armik.arm import Arm
-from armik.errors import ArmikError
+from armik.errors import ArmikError, positive
 from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
 from armik.solve import IKResult, Status, method_options, solve, velocity_ik
 
@@ -351,7 +351,7 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
         raise ArmikError(f"dt = {dt:g} s gives only {len(grid) - 1} control steps for a {duration:g} s movement; "
                          f"use dt <= {duration / MIN_STEPS:g} s")
     hold_steps = _hold_steps(hold, dt)
-    settle_tol = _positive_float("settle_tol", settle_tol)
+    settle_tol = positive("settle_tol", settle_tol, "m")
     q0 = arm.check_q(q0, "q0", within_limits=ik_options.get("limits", True))
     method_opts = {k: v for k, v in ik_options.items() if k in inverses.METHOD_INFO[method].options}
     method_options(method, method_opts)  # validates them
@@ -435,16 +435,6 @@ def _hold_steps(hold: float, dt: float) -> int:
     if abs(h / dt - steps) > 1e-6 * max(1.0, h / dt):
         raise ArmikError(f"dt = {dt:g} s must divide the hold {h:g} s into a whole number of steps")
     return steps
-
-
-def _positive_float(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ArmikError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(v) or v <= 0:
-        raise ArmikError(f"{name} must be positive and finite, got {value!r}")
-    return v
 
 
 # --- inverse dynamics ----------------------------------------------------------------------
