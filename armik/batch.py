@@ -8,11 +8,14 @@ Every target is solved by `armik.solve` with the same options, independently of 
 (each solve seeds its own restarts with `seed`), so the results do not depend on the order, the
 chunking or the number of workers: a parallel run gives exactly the results of the serial one.
 
-Workers: each worker process rebuilds the arm from its compiled model (`arm.model`, which
-pickles exactly), its site, joints and name, the current `arm.data.qpos` (joints the IK does
-not move keep those values), and its `lower`, `upper` and `q_home`. The batch is cut into chunks; a worker returns a chunk's results
-packed into a few arrays (a pickled `IKResult` costs about as much as a solve), and they are
-rebuilt here in input order. On Linux the workers are forked (fast to start); elsewhere spawned.
+Workers: `workers=k` means k processes at work, this one and k - 1 worker processes; all take
+chunks of the batch from one shared counter. Each worker rebuilds the arm from its compiled
+model (`arm.model`, which pickles exactly), its site, joints and name, the current
+`arm.data.qpos` (joints the IK does not move keep those values), and its `lower`, `upper` and
+`q_home`. This process stores its own results directly; a worker returns a chunk's results
+packed into a few arrays (a pickled `IKResult` costs about as much as a solve), unpacked here
+between this process's own chunks. On Linux the workers are forked (fast to start); elsewhere
+spawned.
 
 Interruption (Ctrl-C): `SolveManyInterrupted`, a KeyboardInterrupt, carries the results that
 finished (`.results`, None where not solved); `on_result` sees each result as it arrives.
@@ -23,10 +26,10 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import pickle
 import signal
 import sys
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
 import mujoco
@@ -63,7 +66,8 @@ def solve_many(arm: Arm, targets, q0=None, method: str = "dls", workers: int | N
     targets   (N, 3) positions in m, or (N, 2) for a planar arm.
     q0        start posture (n,) rad for all targets, or (N, n), one per target; default q_home.
     method    any of `armik.METHODS`; **options go to `armik.solve` (tol, max_iter, damping, ...).
-    workers   None or 1: in this process; k > 1: k worker processes; -1: one per core.
+    workers   None or 1: in this process; k > 1: k processes, this one and k - 1 workers; -1: one
+              per core.
     progress  a tqdm bar on stderr: True, False, or None = for batches of >= PROGRESS_MIN targets
               when stderr is a terminal.
     on_result called as on_result(index, result) as each result arrives (in chunk order when parallel).
@@ -147,60 +151,142 @@ def _bar(n: int, progress: bool | None):
 
 
 # --- parallel ----------------------------------------------------------------------------
+#
+# The calling process works too: `workers=k` starts k - 1 worker processes, and all k take chunks
+# of the batch from one shared counter until none is left. The caller stores its own results
+# directly (nothing to pack or send); a worker sends each chunk's results back packed into a few
+# arrays (`_pack`), which the caller unpacks between its own chunks. A chunk that a worker took
+# but never returned (the worker died) is solved here at the end, with a warning.
 
 def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str, Any], k: int,
               chunksize: int | None, results: list, on_result, bar) -> None:
     n = len(T)
-    size = chunksize or max(1, min(500, math.ceil(n / (16 * k))))
-    if size < 1:
-        raise ArmikError(f"chunksize must be >= 1, got {chunksize!r}")
+    size = chunksize or max(1, min(500, math.ceil(n / (32 * k))))
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
+        raise ArmikError(f"chunksize must be a whole number >= 1, got {chunksize!r}")
+    size = int(size)
+    from armik import jit
+
     fork = "fork" in multiprocessing.get_all_start_methods()
     if fork:
-        from armik import jit
-
         jit.available()  # load (or compile) the kernel once, before the workers inherit it
     ctx = multiprocessing.get_context("fork" if fork else "spawn")
-    from armik import jit
-
     spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(),
             (arm.lower.copy(), arm.upper.copy(), arm.q_home.copy()), jit.ENABLED)
-    pool = ProcessPoolExecutor(max_workers=k, mp_context=ctx, initializer=_init_worker, initargs=spec)
+    chunks = math.ceil(n / size)
+    counter = ctx.Value("q", 0)  # the next chunk to take, shared by all the processes
+    workers: list[tuple[Any, Any]] = []  # (process, receiving end of its pipe)
     try:
-        pending = {pool.submit(_solve_chunk, s, T[s:s + size], Q0[s:s + size], method, options)
-                   for s in range(0, n, size)}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                start, packed = fut.result()
-                for j, r in enumerate(_unpack(packed, arm, method)):
-                    results[start + j] = r
-                    if on_result is not None:
-                        on_result(start + j, r)
-                if bar is not None:
-                    bar.update(len(packed["iterations"]))
+        for _ in range(min(k, chunks) - 1):
+            recv, send = ctx.Pipe(duplex=False)
+            p = ctx.Process(target=_worker, args=(spec, T, Q0, method, options, size, chunks, counter, send),
+                            daemon=True)
+            p.start()
+            send.close()  # the worker holds the only sending end: its exit closes the pipe
+            workers.append((p, recv))
+
+        def store(start: int, rs: list[IKResult]) -> None:
+            for j, r in enumerate(rs):
+                results[start + j] = r
+                if on_result is not None:
+                    on_result(start + j, r)
+            if bar is not None:
+                bar.update(len(rs))
+
+        open_pipes = [recv for _, recv in workers]
+
+        def receive(timeout: float | None) -> None:
+            """Store every chunk the workers have sent (waiting up to `timeout` s for the first)."""
+            from multiprocessing.connection import wait as ready
+
+            for conn in ready(open_pipes, timeout):
+                try:
+                    message = pickle.loads(conn.recv_bytes())
+                except EOFError:  # the worker is gone
+                    open_pipes.remove(conn)
+                    continue
+                if isinstance(message, str):  # the worker failed: its traceback
+                    raise ArmikError(f"a solve_many worker failed:\n{message}")
+                start, packed = message
+                store(start, _unpack(packed, arm, method))
+
+        while (c := _take(counter, chunks)) is not None:
+            s = c * size
+            store(s, [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in range(s, min(s + size, n))])
+            if open_pipes:
+                receive(0)
+        while open_pipes:
+            receive(None)
+        missing = [i for i, r in enumerate(results) if r is None]
+        if missing:  # a worker died with a chunk in hand: solve it here
+            import warnings
+
+            codes = [p.exitcode for p, _ in workers]
+            warnings.warn(f"solve_many: a worker process ended early (exit codes {codes}); solving its "
+                          f"{len(missing)} targets in this process", RuntimeWarning, stacklevel=3)
+            for i in missing:
+                store(i, [solve(arm, T[i], q0=Q0[i], method=method, **options)])
     finally:
-        # Cancel what has not started; wait for the chunks running (short), so that no worker or
-        # pipe outlives the call (an unjoined executor makes noise at interpreter exit).
-        pool.shutdown(wait=True, cancel_futures=True)
+        for p, recv in workers:
+            if p.is_alive():  # interrupted or failed: the batch is over
+                p.terminate()
+            p.join()
+            recv.close()
 
 
-_ARM: Arm | None = None  # the worker's arm
+def _take(counter, chunks: int) -> int | None:
+    """The next chunk's index from the shared counter, or None when all are taken."""
+    with counter.get_lock():
+        c = counter.value
+        if c >= chunks:
+            return None
+        counter.value = c + 1
+    return c
 
 
-def _init_worker(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray,
-                 bounds: tuple[np.ndarray, np.ndarray, np.ndarray], compiled: bool) -> None:
-    global _ARM
+def _worker(spec: tuple, T: np.ndarray, Q0: list, method: str, options: dict[str, Any], size: int, chunks: int,
+            counter, conn) -> None:
+    """A worker process: solve chunks from the shared counter, send each one's packed results."""
+    import queue
+    import threading
+
+    # A thread sends, so that solving goes on while a message waits for the caller to read it
+    # (the caller reads between its own chunks; a full pipe would otherwise stall this process).
+    outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+
+    def send() -> None:
+        while (message := outbox.get()) is not None:
+            conn.send_bytes(message)
+
+    sender = threading.Thread(target=send, daemon=True)
+    sender.start()
+    try:
+        arm = _worker_arm(*spec)
+        while (c := _take(counter, chunks)) is not None:
+            s = c * size
+            rs = [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in range(s, min(s + size, len(T)))]
+            outbox.put(pickle.dumps((s, _pack(rs)), pickle.HIGHEST_PROTOCOL))
+    except Exception:
+        import traceback
+
+        outbox.put(pickle.dumps(traceback.format_exc()))
+    finally:
+        outbox.put(None)
+        sender.join()
+        conn.close()
+
+
+def _worker_arm(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray,
+                bounds: tuple[np.ndarray, np.ndarray, np.ndarray], compiled: bool) -> Arm:
+    """The caller's arm, rebuilt in a worker process."""
     from armik import jit
 
-    jit.ENABLED = compiled  # the parent's choice of path (a spawned worker starts afresh)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    _ARM = Arm(model, site=site, joints=list(joints), name=name)
-    _ARM.data.qpos[:] = qpos
-    _ARM.lower, _ARM.upper, _ARM.q_home = bounds  # as the caller's arm has them (if changed after loading)
-
-
-def _solve_chunk(start: int, T: np.ndarray, Q0: list, method: str, options: dict[str, Any]) -> tuple[int, dict]:
-    return start, _pack([solve(_ARM, t, q0=q, method=method, **options) for t, q in zip(T, Q0)])
+    jit.ENABLED = compiled  # the caller's choice of path (a spawned worker starts afresh)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the caller's to handle
+    arm = Arm(model, site=site, joints=list(joints), name=name)
+    arm.data.qpos[:] = qpos
+    arm.lower, arm.upper, arm.q_home = bounds  # as the caller's arm has them (if changed after loading)
+    return arm
 
 
 def _pack(results: list[IKResult]) -> dict[str, Any]:
