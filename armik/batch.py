@@ -23,6 +23,7 @@ finished (`.results`, None where not solved); `on_result` sees each result as it
 
 from __future__ import annotations
 
+import atexit
 import math
 import multiprocessing
 import os
@@ -152,11 +153,79 @@ def _bar(n: int, progress: bool | None):
 
 # --- parallel ----------------------------------------------------------------------------
 #
-# The calling process works too: `workers=k` starts k - 1 worker processes, and all k take chunks
+# The calling process works too: `workers=k` uses k - 1 worker processes, and all k take chunks
 # of the batch from one shared counter until none is left. The caller stores its own results
 # directly (nothing to pack or send); a worker sends each chunk's results back packed into a few
 # arrays (`_pack`), which the caller unpacks between its own chunks. A chunk that a worker took
 # but never returned (the worker died) is solved here at the end, with a warning.
+#
+# The workers are kept for the next batch. Forking anew for every batch costs more than starting
+# the process: afterwards both processes take a page fault on the first write to every page they
+# shared (about 15,000 in the caller for a 10,000-target batch, a tenth of its time). A kept
+# worker pays that once. A batch that is interrupted or fails ends the workers (the next batch
+# starts new ones); `shutdown()` ends them at any time, and they end with this process.
+
+_WORKERS: list[tuple[Any, Any]] = []  # (process, this end of its duplex pipe)
+_POOL: dict[str, Any] = {"owner": None, "counter": None, "ctx": None, "job": 0}
+
+LAST_BATCH: dict[str, int] = {}
+"""Who solved the last parallel batch: {"caller": targets solved in this process, "workers": by
+the worker processes, "processes": the worker processes used, "recovered": targets a worker took
+but never returned, solved here}."""
+
+
+def shutdown() -> None:
+    """End the worker processes kept for the next `solve_many` (they end with this process anyway)."""
+    workers, _WORKERS[:] = list(_WORKERS), []
+    if _POOL["owner"] != os.getpid():  # inherited through a fork: not ours to end
+        for _, conn in workers:
+            conn.close()
+        _POOL.update(owner=None, counter=None, ctx=None)
+        return
+    for _, conn in workers:
+        conn.close()  # the worker reads EOF and exits
+    for p, _ in workers:
+        p.join(timeout=2.0)
+        if p.is_alive():
+            p.terminate()
+            p.join()
+
+
+import multiprocessing.util  # noqa: E402  (registers its exit handler first, so that ours runs before it)
+
+atexit.register(shutdown)
+
+
+def _pool(count: int) -> list[tuple[Any, Any]]:
+    """`count` live worker processes (started as needed) and the shared chunk counter, reset to 0."""
+    if _POOL["owner"] != os.getpid():
+        shutdown()  # a forked copy of another process's pool (or none yet)
+        if multiprocessing.current_process().daemon:
+            raise ArmikError("solve_many cannot start worker processes from a daemonic process (a "
+                             "multiprocessing.Pool worker, say): use workers=None there")
+        from armik import jit
+
+        fork = "fork" in multiprocessing.get_all_start_methods()
+        if fork:
+            jit.available()  # load (or compile) the kernel once, before the workers inherit it
+        ctx = multiprocessing.get_context("fork" if fork else "spawn")
+        _POOL.update(owner=os.getpid(), ctx=ctx, counter=ctx.Value("q", 0))
+    ctx = _POOL["ctx"]
+    alive = [(p, c) for p, c in _WORKERS if p.is_alive()]
+    for p, c in _WORKERS:
+        if (p, c) not in alive:
+            c.close()
+            p.join()
+    while len(alive) < count:
+        mine, theirs = ctx.Pipe(duplex=True)
+        p = ctx.Process(target=_serve, args=(theirs, _POOL["counter"]), name="armik-solve_many", daemon=True)
+        p.start()
+        theirs.close()  # the worker holds the only other end: its exit is EOF here
+        alive.append((p, mine))
+    _WORKERS[:] = alive
+    _POOL["counter"].value = 0  # every kept worker is idle (it said so at the end of its last batch)
+    return alive[:count]
+
 
 def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str, Any], k: int,
               chunksize: int | None, results: list, on_result, bar) -> None:
@@ -164,28 +233,25 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
     size = chunksize or max(1, min(500, math.ceil(n / (32 * k))))
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
         raise ArmikError(f"chunksize must be a whole number >= 1, got {chunksize!r}")
-    size = int(size)
+    size, chunks = int(size), math.ceil(n / int(size))
     from armik import jit
 
-    fork = "fork" in multiprocessing.get_all_start_methods()
-    if fork:
-        jit.available()  # load (or compile) the kernel once, before the workers inherit it
-    ctx = multiprocessing.get_context("fork" if fork else "spawn")
-    spec = (arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(),
-            (arm.lower.copy(), arm.upper.copy(), arm.q_home.copy()), jit.ENABLED)
-    chunks = math.ceil(n / size)
-    counter = ctx.Value("q", 0)  # the next chunk to take, shared by all the processes
-    workers: list[tuple[Any, Any]] = []  # (process, receiving end of its pipe)
+    spec = pickle.dumps((arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(),
+                         (arm.lower.copy(), arm.upper.copy(), arm.q_home.copy()), jit.ENABLED))
+    ok = False
     try:
-        for _ in range(min(k, chunks) - 1):
-            recv, send = ctx.Pipe(duplex=False)
-            p = ctx.Process(target=_worker, args=(spec, T, Q0, method, options, size, chunks, counter, send),
-                            daemon=True)
-            p.start()
-            send.close()  # the worker holds the only sending end: its exit closes the pipe
-            workers.append((p, recv))
+        workers = _pool(min(k, chunks) - 1)
+        counter = _POOL["counter"]
+        _POOL["job"] += 1
+        job = pickle.dumps((_POOL["job"], spec, T, Q0, method, options, size, chunks), pickle.HIGHEST_PROTOCOL)
+        for _, conn in workers:
+            conn.send_bytes(job)
 
-        def store(start: int, rs: list[IKResult]) -> None:
+        LAST_BATCH.clear()
+        LAST_BATCH.update(caller=0, workers=0, processes=len(workers), recovered=0)
+
+        def store(start: int, rs: list[IKResult], by: str = "caller") -> None:
+            LAST_BATCH[by] += len(rs)
             for j, r in enumerate(rs):
                 results[start + j] = r
                 if on_result is not None:
@@ -193,45 +259,47 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
             if bar is not None:
                 bar.update(len(rs))
 
-        open_pipes = [recv for _, recv in workers]
+        busy = [conn for _, conn in workers]
 
         def receive(timeout: float | None) -> None:
             """Store every chunk the workers have sent (waiting up to `timeout` s for the first)."""
             from multiprocessing.connection import wait as ready
 
-            for conn in ready(open_pipes, timeout):
+            for conn in ready(busy, timeout):
                 try:
                     message = pickle.loads(conn.recv_bytes())
                 except EOFError:  # the worker is gone
-                    open_pipes.remove(conn)
+                    busy.remove(conn)
                     continue
-                if isinstance(message, str):  # the worker failed: its traceback
+                if message is None:  # the worker has finished this batch
+                    busy.remove(conn)
+                elif isinstance(message, str):  # the worker failed: its traceback
                     raise ArmikError(f"a solve_many worker failed:\n{message}")
-                start, packed = message
-                store(start, _unpack(packed, arm, method))
+                else:
+                    store(message[0], _unpack(message[1], arm, method), "workers")
 
         while (c := _take(counter, chunks)) is not None:
             s = c * size
             store(s, [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in range(s, min(s + size, n))])
-            if open_pipes:
+            if busy:
                 receive(0)
-        while open_pipes:
+        while busy:
             receive(None)
         missing = [i for i, r in enumerate(results) if r is None]
         if missing:  # a worker died with a chunk in hand: solve it here
             import warnings
 
-            codes = [p.exitcode for p, _ in workers]
-            warnings.warn(f"solve_many: a worker process ended early (exit codes {codes}); solving its "
-                          f"{len(missing)} targets in this process", RuntimeWarning, stacklevel=3)
+            warnings.warn(f"solve_many: a worker process ended early; solving its {len(missing)} targets in "
+                          "this process", RuntimeWarning, stacklevel=3)
             for i in missing:
-                store(i, [solve(arm, T[i], q0=Q0[i], method=method, **options)])
+                store(i, [solve(arm, T[i], q0=Q0[i], method=method, **options)], "recovered")
+        ok = True
     finally:
-        for p, recv in workers:
-            if p.is_alive():  # interrupted or failed: the batch is over
-                p.terminate()
-            p.join()
-            recv.close()
+        if not ok:  # interrupted or failed: workers may still be at this batch; end them
+            for p, _ in _WORKERS:
+                if p.is_alive():
+                    p.terminate()
+            shutdown()
 
 
 def _take(counter, chunks: int) -> int | None:
@@ -244,12 +312,16 @@ def _take(counter, chunks: int) -> int | None:
     return c
 
 
-def _worker(spec: tuple, T: np.ndarray, Q0: list, method: str, options: dict[str, Any], size: int, chunks: int,
-            counter, conn) -> None:
-    """A worker process: solve chunks from the shared counter, send each one's packed results."""
+def _serve(conn, counter) -> None:
+    """A worker process: for each batch sent, solve chunks from the shared counter and send each
+    one's packed results, then None (or a traceback if it failed); exit when the caller closes."""
     import queue
     import threading
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the caller's to handle
+    for _, inherited in _WORKERS:  # a forked copy of the caller's ends of the other workers' pipes
+        inherited.close()
+    _WORKERS.clear()
     # A thread sends, so that solving goes on while a message waits for the caller to read it
     # (the caller reads between its own chunks; a full pipe would otherwise stall this process).
     outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
@@ -260,16 +332,26 @@ def _worker(spec: tuple, T: np.ndarray, Q0: list, method: str, options: dict[str
 
     sender = threading.Thread(target=send, daemon=True)
     sender.start()
+    seen, arm = None, None
     try:
-        arm = _worker_arm(*spec)
-        while (c := _take(counter, chunks)) is not None:
-            s = c * size
-            rs = [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in range(s, min(s + size, len(T)))]
-            outbox.put(pickle.dumps((s, _pack(rs)), pickle.HIGHEST_PROTOCOL))
-    except Exception:
-        import traceback
+        while True:
+            try:
+                job = conn.recv_bytes()
+            except EOFError:
+                break
+            try:
+                _, spec, T, Q0, method, options, size, chunks = pickle.loads(job)
+                if spec != seen:
+                    arm, seen = _worker_arm(*pickle.loads(spec)), spec
+                while (c := _take(counter, chunks)) is not None:
+                    s = c * size
+                    rs = [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in range(s, min(s + size, len(T)))]
+                    outbox.put(pickle.dumps((s, _pack(rs)), pickle.HIGHEST_PROTOCOL))
+                outbox.put(pickle.dumps(None))
+            except Exception:
+                import traceback
 
-        outbox.put(pickle.dumps(traceback.format_exc()))
+                outbox.put(pickle.dumps(traceback.format_exc()))
     finally:
         outbox.put(None)
         sender.join()
@@ -282,7 +364,6 @@ def _worker_arm(model: mujoco.MjModel, site: str, joints: Sequence[str], name: s
     from armik import jit
 
     jit.ENABLED = compiled  # the caller's choice of path (a spawned worker starts afresh)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the caller's to handle
     arm = Arm(model, site=site, joints=list(joints), name=name)
     arm.data.qpos[:] = qpos
     arm.lower, arm.upper, arm.q_home = bounds  # as the caller's arm has them (if changed after loading)

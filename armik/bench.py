@@ -231,8 +231,11 @@ def parallel_capacity(cores: int, seconds: float = 0.3) -> float:
 
 
 def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> dict[str, Any]:
-    """Targets per second of `solve_many` with 1 worker (in-process) and every core; identical results?"""
-    from armik.batch import solve_many
+    """Targets per second of `solve_many` with 1 worker (in-process) and every core; identical results?
+
+    The parallel figure is with the worker processes already running (they are kept from one batch
+    to the next); `speedup_cold` times one batch that starts them (after `batch.shutdown()`)."""
+    from armik import batch
 
     cores = os.cpu_count() or 1
     rng = np.random.default_rng([seed, 7])
@@ -240,13 +243,17 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
     saved = jit.ENABLED
     jit.ENABLED = path == "compiled"
     try:
-        solve_many(arm, targets[:20])  # warm-up (loads the kernel)
+        batch.solve_many(arm, targets[:20])  # warm-up (loads the kernel)
         results: dict[int, list] = {}
 
-        def batch(workers: int) -> None:
-            results[workers] = solve_many(arm, targets, workers=None if workers == 1 else workers)
+        def run(workers: int) -> None:
+            results[workers] = batch.solve_many(arm, targets, workers=None if workers == 1 else workers)
 
-        timed = {w: _median_wall_cpu(lambda w=w: batch(w), repeats) for w in sorted({1, cores})}
+        batch.shutdown()
+        t0 = time.perf_counter()
+        run(cores)
+        cold = time.perf_counter() - t0
+        timed = {w: _median_wall_cpu(lambda w=w: run(w), repeats) for w in sorted({1, cores})}
         walls = {w: t[0] for w, t in timed.items()}
         cpu = {w: t[1] for w, t in timed.items()}
     finally:
@@ -255,19 +262,22 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
                     for a, b in zip(results[1], results[cores]))
     return {"arm": arm.name, "path": path, "n": n, "cores": cores,
             "targets_per_s_1": n / walls[1], "targets_per_s_all": n / walls[cores],
-            "speedup": walls[1] / walls[cores], "identical": identical,
+            "speedup": walls[1] / walls[cores], "speedup_cold": walls[1] / cold, "identical": identical,
             "capacity": parallel_capacity(cores) if cores > 1 else 1.0,
-            "cpu_efficiency": cpu[1] / cpu[cores]}
+            "cpu_efficiency": None if None in cpu.values() else cpu[1] / cpu[cores]}
 
 
-def _median_wall_cpu(fn: Callable[[], Any], repeats: int) -> tuple[float, float]:
-    """Median wall time and median CPU time (s) of fn, the CPU of this process and of its children
-    (the worker processes, joined when fn returns), after a warm-up."""
+def _median_wall_cpu(fn: Callable[[], Any], repeats: int) -> tuple[float, float | None]:
+    """Median wall time and median CPU time (s) of fn, the CPU of this process and of the kept
+    `solve_many` workers (None where /proc does not tell it), after a warm-up."""
     import resource
 
-    def cpu() -> float:
-        me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-        return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+    from armik import batch
+
+    def cpu() -> float | None:
+        me = resource.getrusage(resource.RUSAGE_SELF)
+        workers = [_process_cpu_s(p.pid) for p, _ in batch._WORKERS]
+        return None if None in workers else me.ru_utime + me.ru_stime + sum(workers)
 
     fn()
     walls, cpus = [], []
@@ -275,8 +285,18 @@ def _median_wall_cpu(fn: Callable[[], Any], repeats: int) -> tuple[float, float]
         c0, t0 = cpu(), time.perf_counter()
         fn()
         walls.append(time.perf_counter() - t0)
-        cpus.append(cpu() - c0)
-    return statistics.median(walls), statistics.median(cpus)
+        c1 = cpu()
+        cpus.append(None if c0 is None or c1 is None else c1 - c0)
+    return statistics.median(walls), None if None in cpus else statistics.median(cpus)
+
+
+def _process_cpu_s(pid: int) -> float | None:
+    """User + system CPU seconds of a live process, from /proc (Linux); None elsewhere."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime in clock ticks
 
 
 # --- the run -----------------------------------------------------------------------------
@@ -443,13 +463,15 @@ def format_table(f: dict[str, Any]) -> str:
     if f["solve_many"]:
         lines += ["", "solve_many (human arm): 1 worker (in-process) against every core",
                   f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
-                  f"{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
+                  f"{'cold':>6}{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
         lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
-                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{str(r['identical']):>10}"
-                  f"{r.get('capacity', 1.0):>9.2f}{_f(r.get('cpu_efficiency'), '.2f'):>9}" for r in f["solve_many"]]
-        lines.append("(capacity: the cores a CPU-bound loop got in parallel processes just after: the speedup's "
-                     "ceiling here; cpu eff.: CPU time of the serial run over that of the parallel run, all "
-                     "processes: an idle machine's speedup is about cores x cpu eff.)")
+                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{_f(r.get('speedup_cold'), '.2f'):>6}"
+                  f"{str(r['identical']):>10}{r.get('capacity', 1.0):>9.2f}{_f(r.get('cpu_efficiency'), '.2f'):>9}"
+                  for r in f["solve_many"]]
+        lines.append("(speedup: with the worker processes running, as they are kept between batches; cold: the "
+                     "first batch, which starts them; capacity: the cores a CPU-bound loop got in parallel "
+                     "processes just after: the speedup's ceiling here; cpu eff.: CPU time of the serial run over "
+                     "that of the parallel run, all processes: an idle machine's speedup is about cores x cpu eff.)")
     if f["interrupted"]:
         lines += ["", "INTERRUPTED: finished sections: " + (", ".join(f["finished"]) or "none")]
     return "\n".join(lines)

@@ -1,13 +1,37 @@
-"""solve_many: the serial results of solve, in input order, the same with worker processes; bad input;
-interruption keeps what finished."""
+"""solve_many: the serial results of solve, in input order, the same with worker processes (kept
+from batch to batch); bad input; interruption, a failing or a killed worker keep what finished."""
+
+import os
+import signal
+import time
+import warnings
 
 import numpy as np
 import pytest
 
 import armik
-from armik import ArmikError
+from armik import ArmikError, batch
 from armik.batch import SolveManyInterrupted, solve_many
 from conftest import random_reachable
+
+
+def parallel(arm, targets, **kw):
+    """solve_many with 2 workers, the caller slowed (1 ms per result it stores) so that the worker
+    process surely solves a share: a parallel test means nothing if the caller did everything."""
+    user = kw.pop("on_result", None)
+
+    def slow(i, r):
+        time.sleep(1e-3)
+        if user is not None:
+            user(i, r)
+
+    results = solve_many(arm, targets, workers=2, on_result=slow, **kw)
+    assert batch.LAST_BATCH["workers"] > 0 and batch.LAST_BATCH["processes"] == 1
+    return results
+
+
+def worker_pids():
+    return [p.pid for p, _ in batch._WORKERS if p.is_alive()]
 
 
 def same(a, b):
@@ -30,11 +54,12 @@ def test_workers_give_the_serial_results(planar, method):
     _, targets = random_reachable(planar, 120, seed=2)
     targets = np.vstack([targets, [[2.0, 0.0, targets[0, 2]]]])  # one out of reach
     serial = solve_many(planar, targets, method=method)
-    parallel = solve_many(planar, targets, method=method, workers=2, chunksize=7)
-    assert all(same(a, b) for a, b in zip(serial, parallel))
-    assert parallel[-1].status in (armik.Status.UNREACHABLE, armik.Status.SINGULAR)  # pinv may dither there
-    assert [r.arm for r in parallel] == [planar.name] * len(targets)
-    assert parallel[0].joint_names == planar.joint_names
+    par = parallel(planar, targets, method=method, chunksize=7)
+    assert all(same(a, b) for a, b in zip(serial, par))
+    assert batch.LAST_BATCH["caller"] + batch.LAST_BATCH["workers"] == len(targets)
+    assert par[-1].status in (armik.Status.UNREACHABLE, armik.Status.SINGULAR)  # pinv may dither there
+    assert [r.arm for r in par] == [planar.name] * len(targets)
+    assert par[0].joint_names == planar.joint_names
 
 
 def test_workers_rebuild_arms_of_any_origin(tmp_path):
@@ -51,9 +76,9 @@ def test_workers_rebuild_arms_of_any_origin(tmp_path):
         Q, targets = random_reachable(arm, 40, seed=4)
         q0 = np.clip(Q[::-1] * 0.5, arm.lower, arm.upper)
         serial = solve_many(arm, targets, q0=q0)
-        parallel = solve_many(arm, targets, q0=q0, workers=2)
-        assert all(same(a, b) for a, b in zip(serial, parallel))
-        np.testing.assert_array_equal(parallel[3].q0, q0[3])
+        par = parallel(arm, targets, q0=q0, chunksize=3)
+        assert all(same(a, b) for a, b in zip(serial, par))
+        np.testing.assert_array_equal(par[3].q0, q0[3])
 
 
 def test_planar_xy_targets_and_one_q0(planar):
@@ -87,6 +112,7 @@ def test_interruption_keeps_the_finished_results(planar, workers):
     stop_after_5.seen = []
     with pytest.raises(SolveManyInterrupted) as info:
         solve_many(planar, targets, workers=workers, chunksize=5, on_result=stop_after_5)
+    assert workers is None or worker_pids() == []  # an interrupted batch ends the workers
     exc = info.value
     assert isinstance(exc, KeyboardInterrupt)
     assert 5 <= exc.completed < 40 and len(exc.results) == 40
@@ -121,6 +147,81 @@ def test_workers_see_the_callers_ranges():
     arm.upper[1] = np.radians(60.0)  # a narrower elbow range, set after loading
     _, targets = random_reachable(armik.Arm.load("planar"), 30, seed=9)
     serial = solve_many(arm, targets)
-    parallel = solve_many(arm, targets, workers=2, chunksize=4)
-    assert all(same(a, b) for a, b in zip(serial, parallel))
-    assert max(r.q[1] for r in parallel) <= np.radians(60.0)
+    par = parallel(arm, targets, chunksize=4)
+    assert all(same(a, b) for a, b in zip(serial, par))
+    assert max(r.q[1] for r in par) <= np.radians(60.0)
+
+
+def test_workers_are_kept_and_follow_changes_to_the_arm():
+    arm = armik.Arm.load("planar")
+    _, targets = random_reachable(arm, 30, seed=10)
+    first = parallel(arm, targets, chunksize=2)
+    pids = worker_pids()
+    assert pids and all(same(a, b) for a, b in zip(first, solve_many(arm, targets)))
+    arm.upper = arm.upper.copy()
+    arm.upper[1] = np.radians(50.0)  # changed between two batches: the kept worker must see it
+    second = parallel(arm, targets, chunksize=2)
+    assert worker_pids() == pids  # the same process, not a new one
+    assert all(same(a, b) for a, b in zip(second, solve_many(arm, targets)))
+    assert max(r.q[1] for r in second) <= np.radians(50.0) < max(r.q[1] for r in first)
+    batch.shutdown()
+    assert worker_pids() == [] and not any(p.is_alive() for p in _children(pids))
+
+
+def _children(pids):
+    import multiprocessing
+
+    return [p for p in multiprocessing.active_children() if p.pid in pids]
+
+
+def test_a_worker_killed_between_batches_is_replaced(planar):
+    _, targets = random_reachable(planar, 30, seed=11)
+    serial = solve_many(planar, targets)
+    parallel(planar, targets, chunksize=2)
+    (pid,) = worker_pids()
+    os.kill(pid, signal.SIGKILL)
+    time.sleep(0.2)
+    assert all(same(a, b) for a, b in zip(serial, parallel(planar, targets, chunksize=2)))
+    assert worker_pids() and worker_pids() != [pid]
+
+
+def test_a_worker_killed_mid_batch_loses_no_result(planar):
+    _, targets = random_reachable(planar, 60, seed=12)
+    serial = solve_many(planar, targets)
+    parallel(planar, targets[:4], chunksize=1)  # the worker is running
+    (pid,) = worker_pids()
+
+    def kill_at_its_first_result(i, r):
+        if batch.LAST_BATCH["workers"] and not kill_at_its_first_result.done:
+            kill_at_its_first_result.done = True
+            os.kill(pid, signal.SIGKILL)
+            time.sleep(0.1)
+
+    kill_at_its_first_result.done = False
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        results = parallel(planar, targets, chunksize=2, on_result=kill_at_its_first_result)
+    assert kill_at_its_first_result.done
+    assert all(same(a, b) for a, b in zip(serial, results))  # every target solved, in order
+    recovered = batch.LAST_BATCH["recovered"]
+    assert (recovered > 0) == any("ended early" in str(w.message) for w in caught)
+    assert batch.LAST_BATCH["caller"] + batch.LAST_BATCH["workers"] + recovered == len(targets)
+
+
+def test_a_failing_worker_raises_and_is_ended(planar, monkeypatch):
+    _, targets = random_reachable(planar, 40, seed=13)
+    batch.shutdown()
+    caller, real = os.getpid(), batch.solve
+
+    def fails_in_a_worker(*args, **kwargs):
+        if os.getpid() != caller:
+            raise RuntimeError("boom in the worker")
+        time.sleep(1e-3)  # so that the worker surely takes a chunk
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(batch, "solve", fails_in_a_worker)  # before the worker is forked: it inherits it
+    with pytest.raises(ArmikError, match="boom in the worker"):
+        solve_many(planar, targets, workers=2, chunksize=2)
+    assert worker_pids() == []
+    monkeypatch.undo()
+    assert all(same(a, b) for a, b in zip(solve_many(planar, targets), parallel(planar, targets, chunksize=2)))
