@@ -72,13 +72,17 @@ def solve_many(arm: Arm, targets, q0=None, method: str = "dls", workers: int | N
     progress  a tqdm bar on stderr: True, False, or None = for batches of >= PROGRESS_MIN targets
               when stderr is a terminal.
     on_result called as on_result(index, result) as each result arrives (in chunk order when parallel).
-    chunksize targets per task sent to a worker (default: about 16 tasks per worker, at most 500).
+    chunksize targets a process takes at a time when parallel (default: guided, from at most 500 down
+              to 8 as the batch runs out, so that all processes finish together).
     Raises ArmikError for bad input before any solve; `SolveManyInterrupted` on Ctrl-C.
     """
     T, Q0 = _check_batch(arm, targets, q0)
     if method != "mink":
         method_options(method, {k: v for k, v in options.items() if k not in _SOLVE_KEYWORDS})
     k = _workers(workers)
+    if chunksize is not None and (isinstance(chunksize, bool) or not isinstance(chunksize, (int, np.integer))
+                                  or chunksize < 1):
+        raise ArmikError(f"chunksize must be None or a whole number >= 1, got {chunksize!r}")
     n = len(T)
     results: list[IKResult | None] = [None] * n
     bar = _bar(n, progress)
@@ -230,20 +234,18 @@ def _pool(count: int) -> list[tuple[Any, Any]]:
 def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str, Any], k: int,
               chunksize: int | None, results: list, on_result, bar) -> None:
     n = len(T)
-    size = chunksize or max(1, min(500, math.ceil(n / (32 * k))))
-    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
-        raise ArmikError(f"chunksize must be a whole number >= 1, got {chunksize!r}")
-    size, chunks = int(size), math.ceil(n / int(size))
+    size = 0 if chunksize is None else int(chunksize)  # 0: guided
     from armik import jit
 
     spec = pickle.dumps((arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(),
                          (arm.lower.copy(), arm.upper.copy(), arm.q_home.copy()), jit.ENABLED))
     ok = False
     try:
-        workers = _pool(min(k, chunks) - 1)
+        workers = _pool(min(k, math.ceil(n / (size or GUIDED[0]))) - 1)
         counter = _POOL["counter"]
         _POOL["job"] += 1
-        job = pickle.dumps((_POOL["job"], spec, T, Q0, method, options, size, chunks), pickle.HIGHEST_PROTOCOL)
+        procs = len(workers) + 1
+        job = pickle.dumps((_POOL["job"], spec, T, Q0, method, options, size, procs), pickle.HIGHEST_PROTOCOL)
         for _, conn in workers:
             conn.send_bytes(job)
 
@@ -266,21 +268,23 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
             from multiprocessing.connection import wait as ready
 
             for conn in ready(busy, timeout):
-                try:
-                    message = pickle.loads(conn.recv_bytes())
-                except EOFError:  # the worker is gone
-                    busy.remove(conn)
-                    continue
-                if message is None:  # the worker has finished this batch
-                    busy.remove(conn)
-                elif isinstance(message, str):  # the worker failed: its traceback
-                    raise ArmikError(f"a solve_many worker failed:\n{message}")
-                else:
+                while True:  # every message waiting on this pipe, not only the first
+                    try:
+                        message = pickle.loads(conn.recv_bytes())
+                    except EOFError:  # the worker is gone
+                        busy.remove(conn)
+                        break
+                    if message is None:  # the worker has finished this batch
+                        busy.remove(conn)
+                        break
+                    if isinstance(message, str):  # the worker failed: its traceback
+                        raise ArmikError(f"a solve_many worker failed:\n{message}")
                     store(message[0], _unpack(message[1], arm, method), "workers")
+                    if not conn.poll(0):
+                        break
 
-        while (c := _take(counter, chunks)) is not None:
-            s = c * size
-            store(s, [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in range(s, min(s + size, n))])
+        while (chunk := _take(counter, n, size, procs)) is not None:
+            store(chunk.start, [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in chunk])
             if busy:
                 receive(0)
         while busy:
@@ -302,14 +306,24 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
             shutdown()
 
 
-def _take(counter, chunks: int) -> int | None:
-    """The next chunk's index from the shared counter, or None when all are taken."""
+_WORKER_SWITCH_S = 1e-4  # the GIL switch interval in a worker (see _serve)
+
+GUIDED = (8, 500)
+"""Smallest and largest chunk (targets) of the default schedule."""
+
+
+def _take(counter, n: int, size: int, procs: int) -> range | None:
+    """The next chunk of targets from the shared counter (the next target to take), or None when all
+    are taken. size 0 is guided scheduling: a quarter of each process's share of what is left,
+    within GUIDED, so that chunks are large while much is left and small at the end, where a
+    process waiting for another's last chunk would idle."""
     with counter.get_lock():
-        c = counter.value
-        if c >= chunks:
+        start = counter.value
+        if start >= n:
             return None
-        counter.value = c + 1
-    return c
+        step = size or min(GUIDED[1], max(GUIDED[0], math.ceil((n - start) / (4 * procs))))
+        counter.value = stop = min(n, start + step)
+    return range(start, stop)
 
 
 def _serve(conn, counter) -> None:
@@ -330,6 +344,10 @@ def _serve(conn, counter) -> None:
         while (message := outbox.get()) is not None:
             conn.send_bytes(message)
 
+    # The sender needs the GIL only for a moment between two messages; without a short switch
+    # interval it would wait up to 5 ms for the solving thread to yield it, and finished chunks
+    # would pile up here while the caller sits idle at the end of the batch.
+    sys.setswitchinterval(_WORKER_SWITCH_S)
     sender = threading.Thread(target=send, daemon=True)
     sender.start()
     seen, arm = None, None
@@ -340,13 +358,12 @@ def _serve(conn, counter) -> None:
             except EOFError:
                 break
             try:
-                _, spec, T, Q0, method, options, size, chunks = pickle.loads(job)
+                _, spec, T, Q0, method, options, size, procs = pickle.loads(job)
                 if spec != seen:
                     arm, seen = _worker_arm(*pickle.loads(spec)), spec
-                while (c := _take(counter, chunks)) is not None:
-                    s = c * size
-                    rs = [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in range(s, min(s + size, len(T)))]
-                    outbox.put(pickle.dumps((s, _pack(rs)), pickle.HIGHEST_PROTOCOL))
+                while (chunk := _take(counter, len(T), size, procs)) is not None:
+                    rs = [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in chunk]
+                    outbox.put(pickle.dumps((chunk.start, _pack(rs)), pickle.HIGHEST_PROTOCOL))
                 outbox.put(pickle.dumps(None))
             except Exception:
                 import traceback

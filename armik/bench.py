@@ -233,8 +233,12 @@ def parallel_capacity(cores: int, seconds: float = 0.3) -> float:
 def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> dict[str, Any]:
     """Targets per second of `solve_many` with 1 worker (in-process) and every core; identical results?
 
-    The parallel figure is with the worker processes already running (they are kept from one batch
-    to the next); `speedup_cold` times one batch that starts them (after `batch.shutdown()`)."""
+    The two are timed in pairs, side by side (serial then parallel, the order swapped every other
+    pair so that a load that drifts favours neither), and the speedup is the median of the pairs'
+    ratios: on a shared machine that is steadier than a ratio of two separate medians. The parallel
+    runs are with the worker processes already running (they are kept from one batch to the next);
+    `speedup_cold` is one batch that starts them (after `batch.shutdown()`), against the serial median.
+    """
     from armik import batch
 
     cores = os.cpu_count() or 1
@@ -242,52 +246,50 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
     targets = np.array([arm.forward(q) for q in arm.random_q(rng, n)])
     saved = jit.ENABLED
     jit.ENABLED = path == "compiled"
+    results: dict[int, list] = {}
+
+    def run(workers: int) -> tuple[float, float | None]:
+        results.pop(workers, None)  # freeing the last run's 10,000 results is not this run's time
+        c0, t0 = _cpu_s(), time.perf_counter()
+        results[workers] = batch.solve_many(arm, targets, workers=None if workers == 1 else workers)
+        wall, c1 = time.perf_counter() - t0, _cpu_s()
+        return wall, None if c0 is None or c1 is None else c1 - c0
+
     try:
         batch.solve_many(arm, targets[:20])  # warm-up (loads the kernel)
-        results: dict[int, list] = {}
-
-        def run(workers: int) -> None:
-            results[workers] = batch.solve_many(arm, targets, workers=None if workers == 1 else workers)
-
         batch.shutdown()
-        t0 = time.perf_counter()
-        run(cores)
-        cold = time.perf_counter() - t0
-        timed = {w: _median_wall_cpu(lambda w=w: run(w), repeats) for w in sorted({1, cores})}
-        walls = {w: t[0] for w, t in timed.items()}
-        cpu = {w: t[1] for w, t in timed.items()}
+        cold = run(cores)[0]
+        run(1)
+        pairs = []
+        for rep in range(max(repeats, 5)):
+            order = (1, cores) if rep % 2 == 0 else (cores, 1)
+            timed = {w: run(w) for w in order}
+            pairs.append((timed[1], timed[cores]))
     finally:
         jit.ENABLED = saved
     identical = all(a.q.tobytes() == b.q.tobytes() and a.status == b.status and a.iterations == b.iterations
                     for a, b in zip(results[1], results[cores]))
-    return {"arm": arm.name, "path": path, "n": n, "cores": cores,
-            "targets_per_s_1": n / walls[1], "targets_per_s_all": n / walls[cores],
-            "speedup": walls[1] / walls[cores], "speedup_cold": walls[1] / cold, "identical": identical,
+    serial = statistics.median(s[0] for s, _ in pairs)
+    cpu = [(s[1], p[1]) for s, p in pairs]
+    return {"arm": arm.name, "path": path, "n": n, "cores": cores, "pairs": len(pairs),
+            "targets_per_s_1": n / serial, "targets_per_s_all": n / statistics.median(p[0] for _, p in pairs),
+            "speedup": statistics.median(s[0] / p[0] for s, p in pairs),
+            "speedup_range": [min(s[0] / p[0] for s, p in pairs), max(s[0] / p[0] for s, p in pairs)],
+            "speedup_cold": serial / cold, "identical": identical,
             "capacity": parallel_capacity(cores) if cores > 1 else 1.0,
-            "cpu_efficiency": None if None in cpu.values() else cpu[1] / cpu[cores]}
+            "cpu_efficiency": (None if any(None in c for c in cpu) else statistics.median(s / p for s, p in cpu))}
 
 
-def _median_wall_cpu(fn: Callable[[], Any], repeats: int) -> tuple[float, float | None]:
-    """Median wall time and median CPU time (s) of fn, the CPU of this process and of the kept
-    `solve_many` workers (None where /proc does not tell it), after a warm-up."""
+def _cpu_s() -> float | None:
+    """CPU seconds so far of this process and of the kept `solve_many` workers (None where /proc
+    does not tell a worker's)."""
     import resource
 
     from armik import batch
 
-    def cpu() -> float | None:
-        me = resource.getrusage(resource.RUSAGE_SELF)
-        workers = [_process_cpu_s(p.pid) for p, _ in batch._WORKERS]
-        return None if None in workers else me.ru_utime + me.ru_stime + sum(workers)
-
-    fn()
-    walls, cpus = [], []
-    for _ in range(repeats):
-        c0, t0 = cpu(), time.perf_counter()
-        fn()
-        walls.append(time.perf_counter() - t0)
-        c1 = cpu()
-        cpus.append(None if c0 is None or c1 is None else c1 - c0)
-    return statistics.median(walls), None if None in cpus else statistics.median(cpus)
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    workers = [_process_cpu_s(p.pid) for p, _ in batch._WORKERS]
+    return None if None in workers else me.ru_utime + me.ru_stime + sum(workers)
 
 
 def _process_cpu_s(pid: int) -> float | None:
@@ -463,12 +465,14 @@ def format_table(f: dict[str, Any]) -> str:
     if f["solve_many"]:
         lines += ["", "solve_many (human arm): 1 worker (in-process) against every core",
                   f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
-                  f"{'cold':>6}{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
+                  f"{'cold':>6}{'min/max':>12}{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
         lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
                   f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{_f(r.get('speedup_cold'), '.2f'):>6}"
+                  f"{'/'.join(format(x, '.2f') for x in r['speedup_range']):>12}"
                   f"{str(r['identical']):>10}{r.get('capacity', 1.0):>9.2f}{_f(r.get('cpu_efficiency'), '.2f'):>9}"
                   for r in f["solve_many"]]
-        lines.append("(speedup: with the worker processes running, as they are kept between batches; cold: the "
+        lines.append("(speedup: the median over pairs of serial and parallel runs timed side by side, min/max "
+                     "over the pairs; with the worker processes running, as they are kept between batches; cold: the "
                      "first batch, which starts them; capacity: the cores a CPU-bound loop got in parallel "
                      "processes just after: the speedup's ceiling here; cpu eff.: CPU time of the serial run over "
                      "that of the parallel run, all processes: an idle machine's speedup is about cores x cpu eff.)")

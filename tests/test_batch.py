@@ -130,11 +130,41 @@ def test_interruption_keeps_the_finished_results(planar, workers):
     ({"workers": 1.5}, "workers"),
     ({"method": "newton"}, "unknown method"),
     ({"damping": -1.0}, "damping"),
+    ({"chunksize": 0}, "chunksize"),
+    ({"chunksize": 2.5, "workers": 2}, "chunksize"),
 ])
 def test_bad_input(planar, kwargs, match):
     args = {"targets": [(0.5, 0.5)], **kwargs}
     with pytest.raises(ArmikError, match=match):
         solve_many(planar, **args)
+
+
+class _Counter:
+    """A stand-in for the shared multiprocessing.Value that _take reads and advances."""
+
+    def __init__(self):
+        import threading
+
+        self.value, self._lock = 0, threading.Lock()
+
+    def get_lock(self):
+        return self._lock
+
+
+@pytest.mark.parametrize("n,size,procs", [(10000, 0, 2), (10000, 0, 4), (37, 0, 2), (1, 0, 2), (100, 7, 2)])
+def test_chunks_cover_the_batch_once_and_shrink_toward_the_end(n, size, procs):
+    counter, chunks = _Counter(), []
+    while (chunk := batch._take(counter, n, size, procs)) is not None:
+        chunks.append(chunk)
+    assert [i for c in chunks for i in c] == list(range(n))  # every target once, in order
+    lengths = [len(c) for c in chunks]
+    if size:
+        assert set(lengths[:-1]) <= {size}
+    else:
+        assert lengths == sorted(lengths, reverse=True)  # non-increasing
+        assert max(lengths) <= batch.GUIDED[1] and min(lengths[:-1] or [batch.GUIDED[0]]) >= batch.GUIDED[0]
+        if n >= 10 * batch.GUIDED[1]:  # a large batch: big chunks while much is left, small at the end
+            assert lengths[0] == batch.GUIDED[1] and lengths[-2] == batch.GUIDED[0]
 
 
 def test_empty_batch(planar):
