@@ -24,6 +24,7 @@ finished (`.results`, None where not solved); `on_result` sees each result as it
 from __future__ import annotations
 
 import atexit
+import gc
 import math
 import multiprocessing
 import os
@@ -86,6 +87,7 @@ def solve_many(arm: Arm, targets, q0=None, method: str = "dls", workers: int | N
     n = len(T)
     results: list[IKResult | None] = [None] * n
     bar = _bar(n, progress)
+    frozen = _freeze_heap()
     try:
         if k == 1 or n <= 1:
             for i in range(n):
@@ -99,9 +101,24 @@ def solve_many(arm: Arm, targets, q0=None, method: str = "dls", workers: int | N
     except KeyboardInterrupt as exc:
         raise SolveManyInterrupted(results) from exc
     finally:
+        if frozen:
+            gc.unfreeze()
         if bar is not None:
             bar.close()
     return results  # type: ignore[return-value]
+
+
+def _freeze_heap() -> bool:
+    """gc.freeze() for the batch: the objects that exist before it are left out of the collector's
+    full passes during it. A batch allocates results fast, and each full pass would otherwise walk
+    the whole heap (about 30 ms with mink and Rerun loaded: a tenth of a 10,000-target batch). A
+    worker forked meanwhile keeps them frozen, which also spares it copy-on-write page faults (the
+    use gc.freeze is documented for). False, and nothing done, if the caller has frozen objects
+    itself: gc.unfreeze would undo that."""
+    if gc.get_freeze_count():
+        return False
+    gc.freeze()
+    return True
 
 
 # solve's own keywords (everything else in **options is a method option)
@@ -222,6 +239,7 @@ def _pool(count: int) -> list[tuple[Any, Any]]:
             p.join()
     while len(alive) < count:
         mine, theirs = ctx.Pipe(duplex=True)
+        _large_buffers(mine, theirs)
         p = ctx.Process(target=_serve, args=(theirs, _POOL["counter"]), name="armik-solve_many", daemon=True)
         p.start()
         theirs.close()  # the worker holds the only other end: its exit is EOF here
@@ -229,6 +247,22 @@ def _pool(count: int) -> list[tuple[Any, Any]]:
     _WORKERS[:] = alive
     _POOL["counter"].value = 0  # every kept worker is idle (it said so at the end of its last batch)
     return alive[:count]
+
+
+def _large_buffers(*conns: Any, size: int = 4 << 20) -> None:
+    """Ask for socket buffers that hold a whole chunk's results (the kernel caps the size at its
+    own limit): the caller then reads a message in one go instead of waiting on the worker to
+    refill a small buffer several times (it halves the caller's reading time on Linux). Nothing
+    where the pipe is not a socket (Windows)."""
+    import socket
+
+    for conn in conns:
+        try:
+            with socket.socket(fileno=os.dup(conn.fileno())) as s:
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, size)
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, size)
+        except OSError:
+            pass
 
 
 def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str, Any], k: int,
