@@ -45,6 +45,7 @@ PROGRESS_MIN = 1000
 """With progress=None a bar is shown for batches of at least this many targets (on a terminal)."""
 
 _STATUSES: tuple[Status, ...] = tuple(Status)
+_CODE = {s.value: i for i, s in enumerate(_STATUSES)}  # an Outcome's status string -> its code here
 
 
 class SolveManyInterrupted(KeyboardInterrupt):
@@ -304,7 +305,7 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
             for conn in ready(busy, timeout):
                 while True:  # every message waiting on this pipe, not only the first
                     try:
-                        message = pickle.loads(conn.recv_bytes())
+                        message = _receive(conn)
                     except EOFError:  # the worker is gone
                         busy.remove(conn)
                         break
@@ -372,11 +373,14 @@ def _serve(conn, counter) -> None:
     _WORKERS.clear()
     # A thread sends, so that solving goes on while a message waits for the caller to read it
     # (the caller reads between its own chunks; a full pipe would otherwise stall this process).
-    outbox: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+    outbox: queue.SimpleQueue[tuple[bytes, list[memoryview]] | None] = queue.SimpleQueue()
 
     def send() -> None:
         while (message := outbox.get()) is not None:
-            conn.send_bytes(message)
+            head, buffers = message
+            conn.send_bytes(head)
+            for b in buffers:
+                conn.send_bytes(b)
 
     # The sender needs the GIL only for a moment between two messages; without a short switch
     # interval it would wait up to 5 ms for the solving thread to yield it, and finished chunks
@@ -396,17 +400,36 @@ def _serve(conn, counter) -> None:
                 if spec != seen:
                     arm, seen = _worker_arm(*pickle.loads(spec)), spec
                 while (chunk := _take(counter, len(T), size, procs)) is not None:
-                    rs = [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in chunk]
-                    outbox.put(pickle.dumps((chunk.start, _pack(rs)), pickle.HIGHEST_PROTOCOL))
-                outbox.put(pickle.dumps(None))
+                    rs = [solve(arm, T[i], q0=Q0[i], method=method, _outcome=True, **options) for i in chunk]
+                    outbox.put(_encode((chunk.start, _pack(rs))))
+                outbox.put(_encode(None))
             except Exception:
                 import traceback
 
-                outbox.put(pickle.dumps(traceback.format_exc()))
+                outbox.put(_encode(traceback.format_exc()))
     finally:
         outbox.put(None)
         sender.join()
         conn.close()
+
+
+def _encode(obj: Any) -> tuple[bytes, list[memoryview]]:
+    """A message: its pickle with the arrays' memory left out (pickle protocol 5), and that memory.
+    The arrays go to the socket as they are and arrive in buffers of their own, without the two
+    copies an ordinary pickle makes of a chunk's megabyte or so of history rows."""
+    buffers: list[pickle.PickleBuffer] = []
+    body = pickle.dumps(obj, protocol=5, buffer_callback=buffers.append)
+    raw = [b.raw() for b in buffers]
+    return pickle.dumps((body, [r.nbytes for r in raw])), raw
+
+
+def _receive(conn: Any) -> Any:
+    """The object an `_encode` message sent on conn carries (EOFError if the worker is gone)."""
+    body, sizes = pickle.loads(conn.recv_bytes())
+    buffers = [bytearray(size) for size in sizes]  # writable, as the arrays of a serial result are
+    for b in buffers:
+        conn.recv_bytes_into(b)
+    return pickle.loads(body, buffers=buffers)
 
 
 def _worker_arm(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray,
@@ -421,8 +444,26 @@ def _worker_arm(model: mujoco.MjModel, site: str, joints: Sequence[str], name: s
     return arm
 
 
-def _pack(results: list[IKResult]) -> dict[str, Any]:
-    """A chunk's results as a few arrays (cheap to send between processes)."""
+def _pack(results: list) -> dict[str, Any]:
+    """A chunk's results as a few arrays (cheap to send between processes). The results are
+    IKResults, or `solve(..., _outcome=True)`'s (Outcome, target, q0, tol) where the fast path ran:
+    the same fields, without the objects the caller would only take apart here."""
+    if all(isinstance(r, tuple) for r in results):
+        outs = [r[0] for r in results]
+        return {
+            "status": np.array([_CODE[o.status] for o in outs], dtype=np.int8),
+            "q": np.array([o.q for o in outs]), "q0": np.array([r[2] for r in results]),
+            "target": np.array([r[1] for r in results]), "error": np.array([o.error for o in outs]),
+            "iterations": np.array([o.iterations for o in outs]), "restarts": np.array([o.restarts for o in outs]),
+            "tol": np.array([r[3] for r in results]), "orientation_error": [None] * len(outs),
+            "rows": np.array([len(o.distance_rows) for o in outs]),
+            "h_q": np.concatenate([o.q_rows for o in outs]), "h_endpoint": np.concatenate([o.endpoint_rows for o in outs]),
+            "h_distance": np.concatenate([o.distance_rows for o in outs]),
+            "h_attempt": np.concatenate([o.attempt_rows for o in outs]), "h_orientation": None,
+            "h_jacobians": np.concatenate([o.jacobians for o in outs]),
+        }
+    if any(isinstance(r, tuple) for r in results):  # not seen: one batch takes one path
+        raise ArmikError("solve_many: a chunk mixed fast-path outcomes and results")
     hs = [r.history for r in results]
     lazy = all(h.jacobians is not None and h.__dict__.get("_sigma_min") is None for h in hs)
     out: dict[str, Any] = {

@@ -351,7 +351,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
           orientation_weight: float = 0.2, orientation_tol: float = 1e-3, secondary: str | None = None,
           secondary_weight: float = 0.1, secondary_iters: int = 50, posture=None, singular_tol: float | None = None,
           stall_window: int = 5, stall_rtol: float = 1e-6, stall_qtol: float = 1e-4, fast: bool = True,
-          **options) -> IKResult:
+          _outcome: bool = False, **options) -> IKResult:
     """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
 
     Parameters (angles in radians, lengths in metres):
@@ -387,6 +387,9 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
                   else the same loop on Python floats (`armik.fast`); both equal the reference
                   loop to rounding. False runs the reference loop below, numpy throughout.
     Returns an `IKResult`. Raises `ArmikError` for bad input, before any work is done.
+    (`_outcome=True`, for `solve_many`'s worker processes: where the fast path runs, its
+    `armik.fast.Outcome` with the checked target, q0 and tol instead, which the worker sends
+    without building the IKResult that the caller builds anyway.)
     """
     if max_iter is None:
         max_iter = DEFAULT_MAX_ITER * (1 if orientation is None else 4)
@@ -445,6 +448,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
         out = _jit.solve_position(arm, target, q0, info.inverse.__name__, *args) if _jit.ENABLED else None
         if out is None:  # no compiled kernel here, or a step that needs the reference inverse
             out = _fast.solve_position(arm, target, q0, twin, *args)
+        if _outcome:
+            return out, target, q0, tol  # type: ignore[return-value]
         # The dataclasses' __init__ only stores the fields; filling __dict__ does the same, cheaper.
         history = object.__new__(History)
         history.__dict__.update(q=out.q_rows, endpoint=out.endpoint_rows, distance=out.distance_rows,

@@ -62,6 +62,19 @@ def test_workers_give_the_serial_results(planar, method):
     assert par[0].joint_names == planar.joint_names
 
 
+@pytest.mark.parametrize("options", [{"fast": False}, {"secondary": "posture"}, {"method": "mink"}])
+def test_workers_give_the_serial_results_off_the_fast_path(options):
+    """Results that the fast path does not make (the reference loop, a secondary objective, mink)
+    travel from the workers as whole results; the fast path's travel as its outcomes."""
+    arm = armik.Arm.load("human")
+    _, targets = random_reachable(arm, 12, seed=14)
+    serial = solve_many(arm, targets, **options)
+    par = parallel(arm, targets, chunksize=2, **options)
+    assert all(same(a, b) for a, b in zip(serial, par))
+    assert all(a.method == b.method for a, b in zip(serial, par))
+    assert par[0].history.q.flags.writeable  # as a serial result's arrays are
+
+
 def test_workers_rebuild_arms_of_any_origin(tmp_path):
     """A bundled arm built with options and an arm from a user MJCF file, with q0 per target."""
     two = armik.Arm.load("planar", lengths=[1.0, 1.0])
