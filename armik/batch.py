@@ -272,7 +272,10 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
     size = 0 if chunksize is None else int(chunksize)  # 0: guided
     from armik import jit
 
-    spec = pickle.dumps((arm.model, arm.site, arm.joint_names, arm.name, arm.data.qpos.copy(),
+    qpos = arm.data.qpos.copy()
+    qpos[arm.qpos_adr] = 0.0  # the IK's own joints, which every solve sets: the spec stays the same from one
+    # batch to the next, and a kept worker keeps its arm (rebuilding it costs about 10 ms, a twentieth of a batch)
+    spec = pickle.dumps((arm.model, arm.site, arm.joint_names, arm.name, qpos,
                          (arm.lower.copy(), arm.upper.copy(), arm.q_home.copy()), jit.ENABLED))
     ok = False
     try:
