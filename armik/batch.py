@@ -9,13 +9,14 @@ Every target is solved by `armik.solve` with the same options, independently of 
 chunking or the number of workers: a parallel run gives exactly the results of the serial one.
 
 Workers: `workers=k` means k processes at work, this one and k - 1 worker processes; all take
-chunks of the batch from one shared counter. Each worker rebuilds the arm from its compiled
-model (`arm.model`, which pickles exactly), its site, joints and name, the current
-`arm.data.qpos` (joints the IK does not move keep those values), and its `lower`, `upper` and
-`q_home`. This process stores its own results directly; a worker returns a chunk's results
-packed into a few arrays (a pickled `IKResult` costs about as much as a solve), unpacked here
-between this process's own chunks. On Linux the workers are forked (fast to start); elsewhere
-spawned.
+chunks of the batch (guided: large while much is left, small at the end) from one shared
+counter. Each worker rebuilds the arm from its compiled model (`arm.model`, which pickles
+exactly), its site, joints and name, the values of the joints the IK does not move, and its
+`lower`, `upper` and `q_home`. This process stores its own results directly; a worker returns a
+chunk's results packed into a few arrays (a pickled `IKResult` costs about as much as a solve),
+unpacked here between this process's own chunks. The workers are kept for the next batch
+(`shutdown()` ends them; so does the end of this process, an interrupted batch or a failed
+one); `LAST_BATCH` says who solved what. On Linux the workers are forked; elsewhere spawned.
 
 Interruption (Ctrl-C): `SolveManyInterrupted`, a KeyboardInterrupt, carries the results that
 finished (`.results`, None where not solved); `on_result` sees each result as it arrives.
