@@ -28,6 +28,7 @@ import atexit
 import gc
 import math
 import multiprocessing
+import multiprocessing.util  # registers its exit handler now, so that shutdown (registered later) runs first
 import os
 import pickle
 import signal
@@ -200,23 +201,18 @@ but never returned, solved here}."""
 def shutdown() -> None:
     """End the worker processes kept for the next `solve_many` (they end with this process anyway)."""
     workers, _WORKERS[:] = list(_WORKERS), []
-    if _POOL["owner"] != os.getpid():  # inherited through a fork: not ours to end
-        for _, conn in workers:
-            conn.close()
-        _POOL.update(owner=None, counter=None, ctx=None)
-        return
+    ours = _POOL["owner"] == os.getpid()  # else inherited through a fork: only our copies of the pipes to close
+    _POOL.update(owner=None, counter=None, ctx=None)  # the next batch starts afresh
     for _, conn in workers:
         conn.close()  # the worker reads EOF and exits
-    for p, _ in workers:
+    for p, _ in workers if ours else ():
         p.join(timeout=2.0)
         if p.is_alive():
             p.terminate()
             p.join()
 
 
-import multiprocessing.util  # noqa: E402  (registers its exit handler first, so that ours runs before it)
-
-atexit.register(shutdown)
+atexit.register(shutdown)  # after multiprocessing's own exit handler (imported above), so it runs first
 
 
 def _pool(count: int) -> list[tuple[Any, Any]]:
@@ -285,8 +281,13 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
         _POOL["job"] += 1
         procs = len(workers) + 1
         job = pickle.dumps((_POOL["job"], spec, T, Q0, method, options, size, procs), pickle.HIGHEST_PROTOCOL)
+        busy = []  # the workers at this batch, until each has said it is done
         for _, conn in workers:
-            conn.send_bytes(job)
+            try:
+                conn.send_bytes(job)
+                busy.append(conn)
+            except OSError:  # the worker is gone (its share falls to the others)
+                pass
 
         LAST_BATCH.clear()
         LAST_BATCH.update(caller=0, workers=0, processes=len(workers), recovered=0)
@@ -300,7 +301,6 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
             if bar is not None:
                 bar.update(len(rs))
 
-        busy = [conn for _, conn in workers]
 
         def receive(timeout: float | None) -> None:
             """Store every chunk the workers have sent (waiting up to `timeout` s for the first)."""
@@ -310,7 +310,7 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
                 while True:  # every message waiting on this pipe, not only the first
                     try:
                         message = _receive(conn)
-                    except EOFError:  # the worker is gone
+                    except (EOFError, OSError):  # the worker is gone (closed, or reset mid-message)
                         busy.remove(conn)
                         break
                     if message is None:  # the worker has finished this batch

@@ -75,6 +75,25 @@ def test_workers_give_the_serial_results_off_the_fast_path(options):
     assert par[0].history.q.flags.writeable  # as a serial result's arrays are
 
 
+def test_spawned_workers_give_the_serial_results(planar, monkeypatch):
+    """Where fork is not offered (macOS, Windows) the worker is spawned: a fresh interpreter that
+    gets the arm, the counter and its pipe by pickling."""
+    import multiprocessing
+
+    _, targets = random_reachable(planar, 40, seed=15)
+    serial = solve_many(planar, targets)
+    batch.shutdown()
+    monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+    try:
+        # The first batch starts the worker (about a second) and returns once it has said it is done.
+        solve_many(planar, targets[:4], workers=2, chunksize=1)
+        assert batch._POOL["ctx"].get_start_method() == "spawn"
+        par = parallel(planar, targets, chunksize=2)
+        assert all(same(a, b) for a, b in zip(serial, par))
+    finally:
+        batch.shutdown()
+
+
 def test_workers_rebuild_arms_of_any_origin(tmp_path):
     """A bundled arm built with options and an arm from a user MJCF file, with q0 per target."""
     two = armik.Arm.load("planar", lengths=[1.0, 1.0])
@@ -215,6 +234,28 @@ def _children(pids):
     import multiprocessing
 
     return [p for p in multiprocessing.active_children() if p.pid in pids]
+
+
+def test_a_forked_process_starts_its_own_workers(planar):
+    """A process forked after a batch (by the user's own multiprocessing, say) inherits the pool's
+    bookkeeping but not its workers: its batches start their own, and the parent's stay usable."""
+    _, targets = random_reachable(planar, 30, seed=16)
+    serial = solve_many(planar, targets)
+    parallel(planar, targets, chunksize=2)
+    pids = worker_pids()
+    child = os.fork()
+    if child == 0:  # the forked process: exit code 0 only if all holds
+        ok = False
+        try:
+            par = parallel(planar, targets, chunksize=2)
+            ok = all(same(a, b) for a, b in zip(serial, par)) and not set(worker_pids()) & set(pids)
+            batch.shutdown()
+        finally:
+            os._exit(0 if ok else 1)
+    _, status = os.waitpid(child, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    assert worker_pids() == pids
+    assert all(same(a, b) for a, b in zip(serial, parallel(planar, targets, chunksize=2)))
 
 
 def test_a_worker_killed_between_batches_is_replaced(planar):
