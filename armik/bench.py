@@ -23,7 +23,10 @@ Sections, per arm (planar and human), each written to the JSON as soon as it is 
 - record:     steps per second written to an .rrd (`armik.record` of a simulated reach).
 - solve_many: targets per second on `batch` targets of the human arm with 1 worker (in-process)
               and with every core, the speedup, and whether the results are identical; on the
-              compiled path and on the Python path (ARMIK_JIT off). `capacity`: how many cores a
+              compiled path and on the Python path (ARMIK_JIT off). Serial and parallel runs are
+              timed in interleaved pairs (at least 7); `speedup` is the median of the pairs' ratios
+              (`speedup_range` their extremes), with the worker processes running as they are kept
+              between batches; `speedup_cold` is a first batch, which starts them. `capacity`: how many cores a
               CPU-bound loop got in parallel processes right after (the cores of an idle machine;
               fewer when other work shares it): the speedup cannot exceed it. `cpu_efficiency`:
               CPU seconds of the serial run over those of the parallel run (parent and workers):
@@ -261,7 +264,7 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
         cold = run(cores)[0]
         run(1)
         pairs = []
-        for rep in range(max(repeats, 5)):
+        for rep in range(max(repeats, 7)):
             order = (1, cores) if rep % 2 == 0 else (cores, 1)
             timed = {w: run(w) for w in order}
             pairs.append((timed[1], timed[cores]))
