@@ -45,8 +45,11 @@ def objective_direction(name: str, q: np.ndarray, lower: np.ndarray, upper: np.n
     if name == "posture":
         return q_ref - q
     if name == "limits":
-        span = np.where(np.isfinite(upper - lower), upper - lower, np.inf)
-        mid = np.where(np.isfinite(span), 0.5 * (lower + upper), q)
+        # Liégeois' gradient -2(q - mid)/span; a joint without a finite range contributes nothing
+        # (its mid is taken as q, so no inf - inf is ever formed).
+        finite = np.isfinite(lower) & np.isfinite(upper)
+        span = np.where(finite, upper - lower, np.inf)
+        mid = np.where(finite, 0.5 * (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0)), q)
         return -2.0 * (q - mid) / span
     if name == "manipulability":
         # ∇ log w = ∇w / w: the relative gain per radian, so the weight does not depend on the arm's size.
