@@ -430,7 +430,7 @@ def _encode(obj: Any) -> tuple[bytes, list[memoryview]]:
 def _receive(conn: Any) -> Any:
     """The object an `_encode` message sent on conn carries (EOFError if the worker is gone)."""
     body, sizes = pickle.loads(conn.recv_bytes())
-    buffers = [bytearray(size) for size in sizes]  # writable, as the arrays of a serial result are
+    buffers = [np.empty(size, dtype=np.uint8) for size in sizes]  # writable, as a serial result's arrays are (and not zero-filled)
     for b in buffers:
         conn.recv_bytes_into(b)
     return pickle.loads(body, buffers=buffers)
