@@ -181,7 +181,9 @@ def _bar(n: int, progress: bool | None):
 # of the batch from one shared counter until none is left. The caller stores its own results
 # directly (nothing to pack or send); a worker sends each chunk's results back packed into a few
 # arrays (`_pack`), which the caller unpacks between its own chunks. A chunk that a worker took
-# but never returned (the worker died) is solved here at the end, with a warning.
+# but never returned (the worker died) is solved here at the end, with a warning; a worker that
+# died inside the counter's lock (which then stays taken) ends the batch's use of the workers,
+# and this process solves the rest.
 #
 # The workers are kept for the next batch. Forking anew for every batch costs more than starting
 # the process: afterwards both processes take a page fault on the first write to every page they
@@ -195,7 +197,8 @@ _POOL: dict[str, Any] = {"owner": None, "counter": None, "ctx": None, "job": 0}
 LAST_BATCH: dict[str, int] = {}
 """Who solved the last parallel batch: {"caller": targets solved in this process, "workers": by
 the worker processes, "processes": the worker processes used, "recovered": targets a worker took
-but never returned, solved here}."""
+but never returned, solved here, "abandoned": 1 if a worker died holding the chunk counter's lock
+and the rest of the batch was solved here}."""
 
 
 def shutdown() -> None:
@@ -290,7 +293,7 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
                 pass
 
         LAST_BATCH.clear()
-        LAST_BATCH.update(caller=0, workers=0, processes=len(workers), recovered=0)
+        LAST_BATCH.update(caller=0, workers=0, processes=len(workers), recovered=0, abandoned=0)
 
         def store(start: int, rs: list[IKResult], by: str = "caller") -> None:
             LAST_BATCH[by] += len(rs)
@@ -301,12 +304,13 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
             if bar is not None:
                 bar.update(len(rs))
 
-
-        def receive(timeout: float | None) -> None:
-            """Store every chunk the workers have sent (waiting up to `timeout` s for the first)."""
+        def receive(timeout: float | None) -> bool:
+            """Store every chunk the workers have sent (waiting up to `timeout` s for the first);
+            False if none came."""
             from multiprocessing.connection import wait as ready
 
-            for conn in ready(busy, timeout):
+            arrived = ready(busy, timeout)
+            for conn in arrived:
                 while True:  # every message waiting on this pipe, not only the first
                     try:
                         message = _receive(conn)
@@ -321,13 +325,35 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
                     store(message[0], _unpack(message[1], arm, method), "workers")
                     if not conn.poll(0):
                         break
+            return bool(arrived)
 
-        while (chunk := _take(counter, n, size, procs)) is not None:
+        def lock_lost() -> bool:
+            """After the counter's lock could not be had for _STUCK_S: if a worker has died, it may
+            have died holding it (killed mid-take), and no process can take a chunk again. Then the
+            workers are ended, and what they did not return is solved here below."""
+            if all(p.is_alive() for p, _ in workers):
+                return False  # only slow: keep waiting
+            for p, _ in workers:
+                p.terminate()
+            busy.clear()
+            LAST_BATCH["abandoned"] = 1
+            return True
+
+        while True:
+            try:
+                chunk = _take(counter, n, size, procs, timeout=_STUCK_S)
+            except TimeoutError:
+                if lock_lost():
+                    break
+                continue
+            if chunk is None:
+                break
             store(chunk.start, [solve(arm, T[i], q0=Q0[i], method=method, **options) for i in chunk])
             if busy:
                 receive(0)
         while busy:
-            receive(None)
+            if not receive(_STUCK_S) and not _lock_free(counter):
+                lock_lost()
         missing = [i for i, r in enumerate(results) if r is None]
         if missing:  # a worker died with a chunk in hand: solve it here
             import warnings
@@ -336,7 +362,7 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
                           "this process", RuntimeWarning, stacklevel=3)
             for i in missing:
                 store(i, [solve(arm, T[i], q0=Q0[i], method=method, **options)], "recovered")
-        ok = True
+        ok = not LAST_BATCH.get("abandoned")  # an abandoned pool's lock is lost: the next batch starts afresh
     finally:
         if not ok:  # interrupted or failed: workers may still be at this batch; end them
             for p, _ in _WORKERS:
@@ -351,18 +377,38 @@ GUIDED = (8, 500)
 """Smallest and largest chunk (targets) of the default schedule."""
 
 
-def _take(counter, n: int, size: int, procs: int) -> range | None:
+_STUCK_S = 1.0
+"""Seconds without the counter's lock (or, at the end, without a message) after which the caller
+looks for a worker that died holding the lock."""
+
+
+def _take(counter, n: int, size: int, procs: int, timeout: float | None = None) -> range | None:
     """The next chunk of targets from the shared counter (the next target to take), or None when all
     are taken. size 0 is guided scheduling: a quarter of each process's share of what is left,
     within GUIDED, so that chunks are large while much is left and small at the end, where a
-    process waiting for another's last chunk would idle."""
-    with counter.get_lock():
+    process waiting for another's last chunk would idle. TimeoutError if the counter's lock is not
+    had within `timeout` s (None: wait)."""
+    lock = counter.get_lock()
+    if not (lock.acquire() if timeout is None else lock.acquire(True, timeout)):
+        raise TimeoutError("the chunk counter's lock")
+    try:
         start = counter.value
         if start >= n:
             return None
         step = size or min(GUIDED[1], max(GUIDED[0], math.ceil((n - start) / (4 * procs))))
         counter.value = stop = min(n, start + step)
+    finally:
+        lock.release()
     return range(start, stop)
+
+
+def _lock_free(counter) -> bool:
+    """Whether the counter's lock can be had within _STUCK_S (then it is released again)."""
+    lock = counter.get_lock()
+    if not lock.acquire(True, _STUCK_S):
+        return False
+    lock.release()
+    return True
 
 
 def _serve(conn, counter) -> None:

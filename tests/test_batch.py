@@ -19,6 +19,12 @@ def parallel(arm, targets, **kw):
     """solve_many with 2 workers, the caller slowed (1 ms per result it stores) so that the worker
     process surely solves a share: a parallel test means nothing if the caller did everything."""
     user = kw.pop("on_result", None)
+    # A batch of two first: it returns once the worker is up and has this arm (a new worker takes
+    # longer to start than the caller takes over a short batch).
+    warm = {k: v for k, v in kw.items() if k != "chunksize"}
+    if np.ndim(warm.get("q0")) == 2:
+        warm["q0"] = warm["q0"][:2]
+    solve_many(arm, targets[:2], workers=2, chunksize=1, **warm)
 
     def slow(i, r):
         time.sleep(1e-3)
@@ -290,6 +296,44 @@ def test_a_worker_killed_mid_batch_loses_no_result(planar):
     recovered = batch.LAST_BATCH["recovered"]
     assert (recovered > 0) == any("ended early" in str(w.message) for w in caught)
     assert batch.LAST_BATCH["caller"] + batch.LAST_BATCH["workers"] + recovered == len(targets)
+
+
+def test_a_worker_killed_holding_the_chunk_lock_loses_no_result(planar, monkeypatch):
+    """The worst moment to die: inside the shared counter's lock, which is then never released.
+    The caller notices (no lock for a second, a worker dead), ends the workers and solves the rest."""
+    _, targets = random_reachable(planar, 60, seed=17)
+    serial = solve_many(planar, targets)
+    batch.shutdown()
+    caller, real = os.getpid(), batch._take
+    calls = []
+
+    def dies_in_the_lock(counter, *args, **kwargs):
+        if os.getpid() != caller:
+            calls.append(1)
+            if len(calls) == 3:  # its third chunk: take the lock and die with it
+                counter.get_lock().acquire()
+                os.kill(os.getpid(), signal.SIGKILL)
+        return real(counter, *args, **kwargs)
+
+    monkeypatch.setattr(batch, "_take", dies_in_the_lock)  # before the worker is forked: it inherits it
+
+    def alarm(signum, frame):
+        raise TimeoutError("solve_many hung on a lost lock")
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(60)
+    try:
+        with pytest.warns(RuntimeWarning, match="ended early"):
+            results = solve_many(planar, targets, workers=2, chunksize=2,
+                                 on_result=lambda i, r: time.sleep(2e-3))
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert batch.LAST_BATCH["abandoned"] == 1 and batch.LAST_BATCH["recovered"] > 0
+    assert all(same(a, b) for a, b in zip(serial, results))
+    assert worker_pids() == []  # ended with the batch
+    monkeypatch.undo()
+    assert all(same(a, b) for a, b in zip(serial, parallel(planar, targets, chunksize=2)))  # and afresh after
 
 
 def test_a_failing_worker_raises_and_is_ended(planar, monkeypatch):
