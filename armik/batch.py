@@ -426,11 +426,14 @@ def _serve(conn, counter) -> None:
     outbox: queue.SimpleQueue[tuple[bytes, list[memoryview]] | None] = queue.SimpleQueue()
 
     def send() -> None:
-        while (message := outbox.get()) is not None:
-            head, buffers = message
-            conn.send_bytes(head)
-            for b in buffers:
-                conn.send_bytes(b)
+        try:
+            while (message := outbox.get()) is not None:
+                head, buffers = message
+                conn.send_bytes(head)
+                for b in buffers:
+                    conn.send_bytes(b)
+        except OSError:  # the caller is gone: nobody to send to
+            pass
 
     # The sender needs the GIL only for a moment between two messages; without a short switch
     # interval it would wait up to 5 ms for the solving thread to yield it, and finished chunks
@@ -443,7 +446,7 @@ def _serve(conn, counter) -> None:
         while True:
             try:
                 job = conn.recv_bytes()
-            except EOFError:
+            except (EOFError, OSError):  # the caller closed the pipe (shutdown) or is gone
                 break
             try:
                 _, spec, T, Q0, method, options, size, procs = pickle.loads(job)
