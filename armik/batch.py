@@ -34,6 +34,7 @@ import pickle
 import signal
 import sys
 from collections.abc import Callable, Sequence
+from multiprocessing.connection import wait as _ready
 from typing import Any
 
 import mujoco
@@ -307,9 +308,7 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
         def receive(timeout: float | None) -> bool:
             """Store every chunk the workers have sent (waiting up to `timeout` s for the first);
             False if none came."""
-            from multiprocessing.connection import wait as ready
-
-            arrived = ready(busy, timeout)
+            arrived = _ready(busy, timeout)
             for conn in arrived:
                 while True:  # every message waiting on this pipe, not only the first
                     try:
@@ -362,7 +361,7 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
                           "this process", RuntimeWarning, stacklevel=3)
             for i in missing:
                 store(i, [solve(arm, T[i], q0=Q0[i], method=method, **options)], "recovered")
-        ok = not LAST_BATCH.get("abandoned")  # an abandoned pool's lock is lost: the next batch starts afresh
+        ok = not LAST_BATCH["abandoned"]  # an abandoned pool's lock is lost: the next batch starts afresh
     finally:
         if not ok:  # interrupted or failed: workers may still be at this batch; end them
             for p, _ in _WORKERS:
@@ -501,43 +500,35 @@ def _pack(results: list) -> dict[str, Any]:
     """A chunk's results as a few arrays (cheap to send between processes). The results are
     IKResults, or `solve(..., _outcome=True)`'s (Outcome, target, q0, tol) where the fast path ran:
     the same fields, without the objects the caller would only take apart here."""
-    if all(isinstance(r, tuple) for r in results):
-        outs = [r[0] for r in results]
-        return {
-            "status": np.array([_CODE[o.status] for o in outs], dtype=np.int8),
-            "q": np.array([o.q for o in outs]), "q0": np.array([r[2] for r in results]),
-            "target": np.array([r[1] for r in results]), "error": np.array([o.error for o in outs]),
-            "iterations": np.array([o.iterations for o in outs]), "restarts": np.array([o.restarts for o in outs]),
-            "tol": np.array([r[3] for r in results]), "orientation_error": [None] * len(outs),
-            "rows": np.array([len(o.distance_rows) for o in outs]),
-            "h_q": np.concatenate([o.q_rows for o in outs]), "h_endpoint": np.concatenate([o.endpoint_rows for o in outs]),
-            "h_distance": np.concatenate([o.distance_rows for o in outs]),
-            "h_attempt": np.concatenate([o.attempt_rows for o in outs]), "h_orientation": None,
-            "h_jacobians": np.concatenate([o.jacobians for o in outs]),
-        }
-    if any(isinstance(r, tuple) for r in results):  # not seen: one batch takes one path
-        raise ArmikError("solve_many: a chunk mixed fast-path outcomes and results")
-    hs = [r.history for r in results]
-    lazy = all(h.jacobians is not None and h.__dict__.get("_sigma_min") is None for h in hs)
+    (status, q, q0, target, error, iterations, restarts, tol, orientation, h_q, h_endpoint, h_distance, h_attempt,
+     h_orientation, h_jacobians) = zip(*map(_fields, results))
     out: dict[str, Any] = {
-        "status": np.array([_STATUSES.index(r.status) for r in results], dtype=np.int8),
-        "q": np.array([r.q for r in results]), "q0": np.array([r.q0 for r in results]),
-        "target": np.array([r.target for r in results]),
-        "error": np.array([r.error for r in results]), "iterations": np.array([r.iterations for r in results]),
-        "restarts": np.array([r.restarts for r in results]), "tol": np.array([r.tol for r in results]),
-        "orientation_error": [r.orientation_error for r in results],
-        "rows": np.array([len(h) for h in hs]),
-        "h_q": np.concatenate([h.q for h in hs]), "h_endpoint": np.concatenate([h.endpoint for h in hs]),
-        "h_distance": np.concatenate([h.distance for h in hs]), "h_attempt": np.concatenate([h.attempt for h in hs]),
-        "h_orientation": (None if any(h.orientation_error is None for h in hs)
-                          else np.concatenate([h.orientation_error for h in hs])),
+        "status": np.array(status, dtype=np.int8), "q": np.array(q), "q0": np.array(q0), "target": np.array(target),
+        "error": np.array(error), "iterations": np.array(iterations), "restarts": np.array(restarts),
+        "tol": np.array(tol), "orientation_error": list(orientation), "rows": np.array([len(d) for d in h_distance]),
+        "h_q": np.concatenate(h_q), "h_endpoint": np.concatenate(h_endpoint), "h_distance": np.concatenate(h_distance),
+        "h_attempt": np.concatenate(h_attempt),
+        "h_orientation": None if any(o is None for o in h_orientation) else np.concatenate(h_orientation),
     }
-    if lazy:
-        out["h_jacobians"] = np.concatenate([h.jacobians for h in hs])
-    else:
-        out["h_sigma"] = np.concatenate([h.sigma_min for h in hs])
-        out["h_manip"] = np.concatenate([h.manipulability for h in hs])
+    if all(j is not None for j in h_jacobians):  # σ_min and manipulability are computed from them when asked
+        out["h_jacobians"] = np.concatenate(h_jacobians)
+    else:  # the reference loop's histories carry σ_min and manipulability themselves (only IKResults)
+        out["h_sigma"] = np.concatenate([r.history.sigma_min for r in results])
+        out["h_manip"] = np.concatenate([r.history.manipulability for r in results])
     return out
+
+
+def _fields(r) -> tuple:
+    """One result's fields in `_pack`'s order, from an IKResult or a fast-path (Outcome, target, q0, tol)."""
+    if isinstance(r, tuple):
+        o, target, q0, tol = r
+        return (_CODE[o.status], o.q, q0, target, o.error, o.iterations, o.restarts, tol, None, o.q_rows,
+                o.endpoint_rows, o.distance_rows, o.attempt_rows, None, o.jacobians)
+    h = r.history
+    lazy = h.jacobians is not None and h.__dict__.get("_sigma_min") is None
+    return (_STATUSES.index(r.status), r.q, r.q0, r.target, r.error, r.iterations, r.restarts, r.tol,
+            r.orientation_error, h.q, h.endpoint, h.distance, h.attempt, h.orientation_error,
+            h.jacobians if lazy else None)
 
 
 def _unpack(p: dict[str, Any], arm: Arm, method: str) -> list[IKResult]:
