@@ -422,15 +422,18 @@ def _serve(conn, counter) -> None:
     _WORKERS.clear()
     # A thread sends, so that solving goes on while a message waits for the caller to read it
     # (the caller reads between its own chunks; a full pipe would otherwise stall this process).
-    outbox: queue.SimpleQueue[tuple[bytes, list[memoryview]] | None] = queue.SimpleQueue()
+    outbox: queue.SimpleQueue[tuple[tuple[bytes, list[memoryview]], Any] | None] = queue.SimpleQueue()
+    spare: queue.SimpleQueue[Any] = queue.SimpleQueue()  # jit.Rows already sent, to be written again
 
     def send() -> None:
         try:
             while (message := outbox.get()) is not None:
-                head, buffers = message
+                (head, buffers), rows = message
                 conn.send_bytes(head)
                 for b in buffers:
                     conn.send_bytes(b)
+                if rows is not None:
+                    spare.put(rows)
         except OSError:  # the caller is gone: nobody to send to
             pass
 
@@ -438,6 +441,8 @@ def _serve(conn, counter) -> None:
     # interval it would wait up to 5 ms for the solving thread to yield it, and finished chunks
     # would pile up here while the caller sits idle at the end of the batch.
     sys.setswitchinterval(_WORKER_SWITCH_S)
+    from armik import jit
+
     sender = threading.Thread(target=send, daemon=True)
     sender.start()
     seen, arm = None, None
@@ -451,14 +456,20 @@ def _serve(conn, counter) -> None:
                 _, spec, T, Q0, method, options, size, procs = pickle.loads(job)
                 if spec != seen:
                     arm, seen = _worker_arm(*pickle.loads(spec)), spec
+                    while not spare.empty():  # rows of the previous arm's shape
+                        spare.get()
                 while (chunk := _take(counter, len(T), size, procs)) is not None:
-                    rs = [solve(arm, T[i], q0=Q0[i], method=method, _outcome=True, **options) for i in chunk]
-                    outbox.put(_encode((chunk.start, _pack(rs))))
-                outbox.put(_encode(None))
+                    # The compiled path writes the chunk's history rows into one jit.Rows, sent as it is
+                    rows = jit.Rows(arm) if spare.empty() else spare.get()
+                    rows.clear()
+                    rs = [solve(arm, T[i], q0=Q0[i], method=method, _outcome=True, _rows=rows, **options)
+                          for i in chunk]
+                    outbox.put((_encode((chunk.start, _pack(rs, rows))), rows))
+                outbox.put((_encode(None), None))
             except Exception:
                 import traceback
 
-                outbox.put(_encode(traceback.format_exc()))
+                outbox.put((_encode(traceback.format_exc()), None))
     finally:
         outbox.put(None)
         sender.join()
@@ -496,22 +507,29 @@ def _worker_arm(model: mujoco.MjModel, site: str, joints: Sequence[str], name: s
     return arm
 
 
-def _pack(results: list) -> dict[str, Any]:
+def _pack(results: list, rows: Any = None) -> dict[str, Any]:
     """A chunk's results as a few arrays (cheap to send between processes). The results are
     IKResults, or `solve(..., _outcome=True)`'s (Outcome, target, q0, tol) where the fast path ran:
-    the same fields, without the objects the caller would only take apart here."""
+    the same fields, without the objects the caller would only take apart here. `rows`, a
+    `jit.Rows`, holds the histories of all of them, in order, if the compiled path ran each one:
+    its arrays are sent as they are."""
     (status, q, q0, target, error, iterations, restarts, tol, orientation, h_q, h_endpoint, h_distance, h_attempt,
      h_orientation, h_jacobians) = zip(*map(_fields, results))
+    counts = np.array([len(d) for d in h_distance])
+    if rows is not None and rows.solves == len(results):
+        h_q, h_endpoint, h_distance, h_attempt, h_jacobians = rows.used_rows()
+    else:  # one array per result (as views into rows, where some are; or the reference loop's)
+        h_q, h_endpoint, h_distance, h_attempt = map(np.concatenate, (h_q, h_endpoint, h_distance, h_attempt))
+        h_jacobians = None if any(j is None for j in h_jacobians) else np.concatenate(h_jacobians)
     out: dict[str, Any] = {
         "status": np.array(status, dtype=np.int8), "q": np.array(q), "q0": np.array(q0), "target": np.array(target),
         "error": np.array(error), "iterations": np.array(iterations), "restarts": np.array(restarts),
-        "tol": np.array(tol), "orientation_error": list(orientation), "rows": np.array([len(d) for d in h_distance]),
-        "h_q": np.concatenate(h_q), "h_endpoint": np.concatenate(h_endpoint), "h_distance": np.concatenate(h_distance),
-        "h_attempt": np.concatenate(h_attempt),
+        "tol": np.array(tol), "orientation_error": list(orientation), "rows": counts,
+        "h_q": h_q, "h_endpoint": h_endpoint, "h_distance": h_distance, "h_attempt": h_attempt,
         "h_orientation": None if any(o is None for o in h_orientation) else np.concatenate(h_orientation),
     }
-    if all(j is not None for j in h_jacobians):  # σ_min and manipulability are computed from them when asked
-        out["h_jacobians"] = np.concatenate(h_jacobians)
+    if h_jacobians is not None:  # σ_min and manipulability are computed from them when asked
+        out["h_jacobians"] = h_jacobians
     else:  # the reference loop's histories carry σ_min and manipulability themselves (only IKResults)
         out["h_sigma"] = np.concatenate([r.history.sigma_min for r in results])
         out["h_manip"] = np.concatenate([r.history.manipulability for r in results])

@@ -168,23 +168,60 @@ def method_params(method: str, params: dict[str, Any]) -> tuple[float, float, fl
     return (opt("gamma_max"), 0.0, _KAPPA_MAX) if opt("effectors") == 1 else None  # sdls
 
 
+class Rows:
+    """The history rows of consecutive solves, one after another in one set of arrays.
+
+    `solve_many`'s worker processes pass one to `solve_position` (through `armik.solve`'s private
+    `_rows`) for a chunk of targets: the kernel writes each solve's rows straight into it, the
+    Outcome's history arrays are views of them, and the worker sends `used_rows()` as they are, with no
+    per-solve copies nor a concatenation. `solves` counts the solves whose rows it holds."""
+
+    def __init__(self, arm: Arm, capacity: int = 4096):
+        self.n, self.task_dims = arm.n, arm.task_dims
+        self.used = self.solves = self.capacity = 0
+        self._grow(capacity)
+
+    def _grow(self, capacity: int) -> None:
+        """Arrays of `capacity` rows, holding the rows so far (earlier views keep the old arrays)."""
+        old, used = (self.q, self.x, self.d, self.a, self.J) if self.capacity else (), self.used
+        self.q, self.x = np.empty((capacity, self.n)), np.empty((capacity, 3))
+        self.d, self.a = np.empty(capacity), np.empty(capacity, dtype=np.int64)
+        self.J = np.empty((capacity, self.task_dims, self.n))
+        for new, was in zip((self.q, self.x, self.d, self.a, self.J), old):
+            new[:used] = was[:used]
+        self.capacity = capacity
+
+    def clear(self) -> None:
+        self.used = self.solves = 0
+
+    def reserve(self, rows: int) -> tuple[np.ndarray, ...]:
+        """(q, endpoint, distance, attempt, jacobian) views from the first free row, `rows` long."""
+        if self.used + rows > self.capacity:
+            self._grow(max(2 * self.capacity, self.used + rows))
+        a, b = self.used, self.used + rows
+        return self.q[a:b], self.x[a:b], self.d[a:b], self.a[a:b], self.J[a:b]
+
+    def take(self, rows: int) -> None:
+        """A solve has kept its first `rows` reserved rows."""
+        self.used += rows
+        self.solves += 1
+
+    def used_rows(self) -> tuple[np.ndarray, ...]:
+        """(q, endpoint, distance, attempt, jacobian) of every solve so far, in order."""
+        u = self.used
+        return self.q[:u], self.x[:u], self.d[:u], self.a[:u], self.J[:u]
+
+
 class _Workspace:
-    """Per-arm buffers of the kernel, reused from solve to solve (grown when a budget needs more rows)."""
+    """Per-arm buffers of the kernel, reused from solve to solve; `rows` holds one solve's history
+    at a time (grown when a budget needs more rows)."""
 
     def __init__(self, arm: Arm):
         self.qadr = arm.qpos_adr.astype(np.int64)
         self.dofs = arm.dof_adr.astype(np.int64)
         self.jac = np.empty((3, arm.model.nv))
         self.base = arm.base[: arm.task_dims].tolist()
-        self.rows = 0
-        self.grow(64, arm)
-
-    def grow(self, rows: int, arm: Arm) -> None:
-        if rows > self.rows:
-            self.rows = rows
-            self.H_q, self.H_x = np.empty((rows, arm.n)), np.empty((rows, 3))
-            self.H_d, self.H_a = np.empty(rows), np.empty(rows, dtype=np.int64)
-            self.H_J = np.empty((rows, arm.task_dims, arm.n))
+        self.rows = Rows(arm, 64)
 
 
 _WORKSPACES: weakref.WeakKeyDictionary[Arm, _Workspace] = weakref.WeakKeyDictionary()
@@ -194,10 +231,11 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
                    damping_option: str | None, tol: float, max_iter: int, lower: np.ndarray, upper: np.ndarray,
                    restarts: int, seed: int, cap: float, clamp: float, line_search: bool, singular_tol: float,
                    stall_window: int, stall_rtol: float, stall_qtol: float, within_reach: bool, floor: float,
-                   closest_tol: float):
+                   closest_tol: float, into: Rows | None = None):
     """`armik.fast.solve_position` with each attempt compiled; an `armik.fast.Outcome`, or None when a
-    step needs the reference inverse (then the caller runs `armik.fast`). Not thread-safe for one Arm
-    (nor is its MjData)."""
+    step needs the reference inverse (then the caller runs `armik.fast`). With `into`, the history
+    is written into it and the Outcome's history arrays are views of it (else they are copies of
+    the arm's workspace). Not thread-safe for one Arm (nor is its MjData)."""
     if _state != "ready" and not available():
         return None
     p = method_params(method, params)
@@ -206,8 +244,8 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     ws = _WORKSPACES.get(arm)
     if ws is None:
         ws = _WORKSPACES[arm] = _Workspace(arm)
-    ws.grow(max_iter + min(restarts, max_iter) + 2, arm)  # a restart costs a unit of the budget
-    H_q, H_x, H_d, H_a, H_J = ws.H_q, ws.H_x, ws.H_d, ws.H_a, ws.H_J
+    need = max_iter + min(restarts, max_iter) + 2  # a restart costs a unit of the budget
+    H = H_q, H_x, H_d, H_a, H_J = (ws.rows if into is None else into).reserve(need)  # ws.rows: from row 0 always
     m, d = arm.model, arm.data
     rows = arm.task_dims
     P = np.array([p[0], p[1], p[2], tol, cap, clamp, 1e-3 * arm.max_reach, stall_rtol, stall_qtol,
@@ -265,16 +303,19 @@ def solve_position(arm: Arm, target: np.ndarray, q0: np.ndarray, method: str, pa
     k, iterations, best_row = int(ints[9]), int(ints[8]), int(ints[10])
     if status is None or (status != "converged" and best[0] < H_d[k - 1]):
         if best[0] < H_d[k - 1]:  # return the best posture; the history's last row repeats it
-            _record_best(arm, ws, k, best_row)
+            _record_best(arm, ws, H, k, best_row)
             k += 1
-    Js = H_J[:k].copy()
+    if into is None:
+        H_q, H_x, H_d, H_a, Js = H_q[:k].copy(), H_x[:k].copy(), H_d[:k].copy(), H_a[:k].astype(int), H_J[:k].copy()
+    else:  # the rows stay where they are
+        H_q, H_x, H_d, H_a, Js = H_q[:k], H_x[:k], H_d[:k], H_a[:k], H_J[:k]
+        into.take(k)
     if status is None:
         status = _classify(arm, Js[-1], H_q[k - 1], H_x[k - 1], target, lower, upper, within_reach, singular_tol,
                            floor, tol)
     STATS["compiled"] += 1
     # the error is the last row's distance: the same FK and formula as armik.fast's final error
-    return Outcome(status, H_q[k - 1].copy(), float(H_d[k - 1]), iterations, int(ints[7]), H_q[:k].copy(),
-                   H_x[:k].copy(), H_d[:k].copy(), H_a[:k].astype(int), Js)
+    return Outcome(status, H_q[k - 1].copy(), float(H_d[k - 1]), iterations, int(ints[7]), H_q, H_x, H_d, H_a, Js)
 
 
 def _classify(arm: Arm, J: np.ndarray, q: np.ndarray, x: np.ndarray, target: np.ndarray, lower: np.ndarray,
@@ -292,16 +333,18 @@ def _f64(a: np.ndarray) -> np.ndarray:
     return a if a.dtype == np.float64 and a.flags.c_contiguous else np.ascontiguousarray(a, dtype=np.float64)
 
 
-def _record_best(arm: Arm, ws: _Workspace, k: int, best_row: int) -> None:
-    """Append the row that repeats the best posture (as `armik.fast` does); leaves arm.data there."""
+def _record_best(arm: Arm, ws: _Workspace, H: tuple[np.ndarray, ...], k: int, best_row: int) -> None:
+    """Append the row that repeats the best posture to the history arrays H (as `armik.fast` does);
+    leaves arm.data there."""
     import mujoco
 
-    q = ws.H_q[best_row].copy()
+    H_q, H_x, H_d, H_a, H_J = H
+    q = H_q[best_row].copy()
     arm.set_q(q)
     mujoco.mj_comPos(arm.model, arm.data)
     mujoco.mj_jacSite(arm.model, arm.data, ws.jac, None, arm.site_id)
-    ws.H_q[k] = q
-    ws.H_x[k] = arm.endpoint()
-    ws.H_d[k] = ws.H_d[best_row]
-    ws.H_a[k] = ws.H_a[best_row]
-    ws.H_J[k] = ws.jac[: arm.task_dims][:, ws.dofs]
+    H_q[k] = q
+    H_x[k] = arm.endpoint()
+    H_d[k] = H_d[best_row]
+    H_a[k] = H_a[best_row]
+    H_J[k] = ws.jac[: arm.task_dims][:, ws.dofs]

@@ -351,7 +351,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
           orientation_weight: float = 0.2, orientation_tol: float = 1e-3, secondary: str | None = None,
           secondary_weight: float = 0.1, secondary_iters: int = 50, posture=None, singular_tol: float | None = None,
           stall_window: int = 5, stall_rtol: float = 1e-6, stall_qtol: float = 1e-4, fast: bool = True,
-          _outcome: bool = False, **options) -> IKResult:
+          _outcome: bool = False, _rows: _jit.Rows | None = None, **options) -> IKResult:
     """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
 
     Parameters (angles in radians, lengths in metres):
@@ -389,7 +389,8 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
     Returns an `IKResult`. Raises `ArmikError` for bad input, before any work is done.
     (`_outcome=True`, for `solve_many`'s worker processes: where the fast path runs, its
     `armik.fast.Outcome` with the checked target, q0 and tol instead, which the worker sends
-    without building the IKResult that the caller builds anyway.)
+    without building the IKResult that the caller builds anyway; with `_rows`, an `armik.jit.Rows`,
+    the compiled path writes the history into it.)
     """
     if max_iter is None:
         max_iter = DEFAULT_MAX_ITER * (1 if orientation is None else 4)
@@ -445,7 +446,7 @@ def solve(arm: Arm, target, q0=None, method: str = "dls", tol: float = 1e-4, max
         args = (params, info.damping_option, tol, max_iter, lower, upper, restarts, seed, cap, clamp, line_search,
                 singular_tol, stall_window, stall_rtol, stall_qtol, *reach_floor(arm, target),
                 closest_tolerance(tol, arm))
-        out = _jit.solve_position(arm, target, q0, info.inverse.__name__, *args) if _jit.ENABLED else None
+        out = _jit.solve_position(arm, target, q0, info.inverse.__name__, *args, _rows) if _jit.ENABLED else None
         if out is None:  # no compiled kernel here, or a step that needs the reference inverse
             out = _fast.solve_position(arm, target, q0, twin, *args)
         if _outcome:

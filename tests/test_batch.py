@@ -41,10 +41,18 @@ def worker_pids():
 
 
 def same(a, b):
+    """Equal results, byte for byte, history included."""
+    ha, hb = a.history, b.history
     return (a.status == b.status and a.iterations == b.iterations and a.restarts == b.restarts
-            and a.q.tobytes() == b.q.tobytes() and a.error == b.error and a.history.q.tobytes() == b.history.q.tobytes()
-            and a.history.sigma_min.tobytes() == b.history.sigma_min.tobytes()
-            and np.array_equal(a.target, b.target) and np.array_equal(a.q0, b.q0))
+            and a.q.tobytes() == b.q.tobytes() and a.error == b.error and a.tol == b.tol
+            and np.array_equal(a.target, b.target) and np.array_equal(a.q0, b.q0)
+            and all(_bytes(getattr(ha, f)) == _bytes(getattr(hb, f)) for f in
+                    ("q", "endpoint", "distance", "attempt", "sigma_min", "manipulability", "orientation_error",
+                     "jacobians")))
+
+
+def _bytes(a):
+    return None if a is None else (a.dtype, a.shape, a.tobytes())
 
 
 def test_serial_equals_solve(planar):

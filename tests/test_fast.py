@@ -207,6 +207,36 @@ def test_compiled_singular_steps(method, planar):
     assert a.status == b.status and np.all(np.isfinite(b.history.q))
 
 
+@pytest.mark.parametrize("arm_name", ["planar", "human"])
+def test_compiled_rows_hold_each_solves_history(arm_name, planar, human):
+    """Solves written one after another into a jit.Rows (solve_many's workers) give exactly the
+    outcomes of solves on their own, and the rows of all of them in order, also when the rows
+    must grow mid-batch and when a history ends with the best posture repeated (out of reach)."""
+    if not jit.available():
+        pytest.skip(f"no compiled path: {jit.unavailable_reason}")
+    arm = {"planar": planar, "human": human}[arm_name]
+    _, targets = random_reachable(arm, 25, seed=11)
+    box = arm.base + np.random.default_rng(12).uniform(-1, 1, (12, 3)) * arm.max_reach  # many out of reach: they
+    if arm.task_dims == 2:
+        box[:, 2] = targets[0, 2]  # in the arm's plane
+    targets = np.vstack([targets, box, targets[:3]])  # stall, restart, end on their best
+    rows = jit.Rows(arm, capacity=8)
+    kw = dict(restarts=3)
+    alone = [armik.solve(arm, t, _outcome=True, **kw)[0] for t in targets]
+    into = [armik.solve(arm, t, _outcome=True, _rows=rows, **kw)[0] for t in targets]
+    assert rows.solves == len(targets) and rows.capacity > 8  # it grew
+    assert any(o.restarts for o in alone)
+    assert any(o.q_rows[-1].tobytes() in {q.tobytes() for q in o.q_rows[:-1]}
+               for o in alone if o.restarts)  # a history that ends by repeating its best posture
+    for a, b in zip(alone, into):
+        assert (a.status, a.error, a.iterations, a.restarts, a.q.tobytes()) == (b.status, b.error, b.iterations,
+                                                                                b.restarts, b.q.tobytes())
+        for x, y in zip(a[5:], b[5:]):
+            assert x.dtype == y.dtype and x.tobytes() == y.tobytes()
+    for column, field in zip(rows.used_rows(), range(5, 10)):
+        assert column.tobytes() == np.concatenate([o[field] for o in alone]).tobytes()
+
+
 def test_fast_path_results_are_complete(planar):
     """Results of the fast path behave like any other: history fields, replace, pickle, determinism."""
     r = armik.solve(planar, (0.5, 0.5))
