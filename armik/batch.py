@@ -431,7 +431,7 @@ def _serve(conn, counter) -> None:
                 (head, buffers), rows = message
                 conn.send_bytes(head)
                 for b in buffers:
-                    conn.send_bytes(b)
+                    _send_raw(conn, b)
                 if rows is not None:
                     spare.put(rows)
         except OSError:  # the caller is gone: nobody to send to
@@ -491,8 +491,38 @@ def _receive(conn: Any) -> Any:
     body, sizes = pickle.loads(conn.recv_bytes())
     buffers = [np.empty(size, dtype=np.uint8) for size in sizes]  # writable, as a serial result's arrays are (and not zero-filled)
     for b in buffers:
-        conn.recv_bytes_into(b)
+        _receive_raw(conn, b)
     return pickle.loads(body, buffers=buffers)
+
+
+# A message's arrays go over the pipe as raw bytes where it is a socket (POSIX): the receiver
+# reads them straight into their arrays, where Connection.recv_bytes_into would read each into a
+# bytes object, copy that into a BytesIO and copy it again into the array (three copies of a
+# chunk's megabyte or so of history rows, where one will do).
+_RAW = hasattr(os, "readv")
+
+
+def _send_raw(conn: Any, buffer: memoryview) -> None:
+    """Send the bytes of buffer for `_receive_raw` (which knows their number)."""
+    if not _RAW:
+        conn.send_bytes(buffer)
+        return
+    view, fd = memoryview(buffer).cast("B"), conn.fileno()
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _receive_raw(conn: Any, out: np.ndarray) -> None:
+    """Fill `out` (a uint8 array) with the bytes `_send_raw` sent; EOFError if the sender is gone."""
+    if not _RAW:
+        conn.recv_bytes_into(out)
+        return
+    view, fd = memoryview(out), conn.fileno()
+    while view:
+        n = os.readv(fd, [view])
+        if n == 0:
+            raise EOFError("the worker closed its pipe mid-message")
+        view = view[n:]
 
 
 def _worker_arm(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray,
