@@ -108,6 +108,20 @@ def test_spawned_workers_give_the_serial_results(planar, monkeypatch):
         batch.shutdown()
 
 
+def test_without_raw_reads_the_pipes_framing_gives_the_serial_results(monkeypatch):
+    """Where os.readv is missing (Windows) a message's arrays go with the pipe's own framing."""
+    arm = armik.Arm.load("human")
+    _, targets = random_reachable(arm, 60, seed=16)
+    serial = solve_many(arm, targets)
+    batch.shutdown()
+    monkeypatch.setattr(batch, "_RAW", False)  # the worker forked below inherits it
+    try:
+        par = parallel(arm, targets, chunksize=5)
+        assert all(same(a, b) for a, b in zip(serial, par))
+    finally:
+        batch.shutdown()
+
+
 def test_workers_rebuild_arms_of_any_origin(tmp_path):
     """A bundled arm built with options and an arm from a user MJCF file, with q0 per target."""
     two = armik.Arm.load("planar", lengths=[1.0, 1.0])
