@@ -24,7 +24,7 @@ Sections, per arm (planar and human), each written to the JSON as soon as it is 
 - solve_many: targets per second on `batch` targets of the human arm with 1 worker (in-process)
               and with every core, the speedup, and whether the results are identical; on the
               compiled path and on the Python path (ARMIK_JIT off). Serial and parallel runs are
-              timed in interleaved pairs (at least 7); `speedup` is the median of the pairs' ratios
+              timed in interleaved pairs (7 to 25, see PAIRS); `speedup` is the median of the pairs' ratios
               (`speedup_range` their extremes), with the worker processes running as they are kept
               between batches; `speedup_cold` is a first batch, which starts them. `capacity`: how many cores a
               CPU-bound loop got in parallel processes right after (the cores of an idle machine;
@@ -233,7 +233,16 @@ def parallel_capacity(cores: int, seconds: float = 0.3) -> float:
     return cores * alone / together
 
 
-def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> dict[str, Any]:
+PAIRS = (7, 25)
+"""The fewest and the most serial/parallel pairs `solve_many_speed` times; beyond the fewest, pairs
+are added while its time budget (PAIRS_BUDGET_S s; none with --quick) lasts, as the compiled
+path's pairs are quick: a shared machine's load moves single pairs by ±20 %, and the median of
+more of them moves less."""
+PAIRS_BUDGET_S = 15.0
+
+
+def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str,
+                     budget_s: float = PAIRS_BUDGET_S) -> dict[str, Any]:
     """Targets per second of `solve_many` with 1 worker (in-process) and every core; identical results?
 
     The two are timed in pairs, side by side (serial then parallel, the order swapped every other
@@ -263,9 +272,11 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str) -> di
         batch.shutdown()
         cold = run(cores)[0]
         run(1)
-        pairs = []
-        for rep in range(max(repeats, 7)):
-            order = (1, cores) if rep % 2 == 0 else (cores, 1)
+        pairs: list[tuple[tuple[float, float | None], tuple[float, float | None]]] = []
+        start = time.perf_counter()
+        while len(pairs) < max(repeats, PAIRS[0]) or (len(pairs) < PAIRS[1]
+                                                     and time.perf_counter() - start < budget_s):
+            order = (1, cores) if len(pairs) % 2 == 0 else (cores, 1)
             timed = {w: run(w) for w in order}
             pairs.append((timed[1], timed[cores]))
     finally:
@@ -395,7 +406,8 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
             for path in (["compiled"] if jit.available() else []) + ["python"]:
                 with bar(total=1, desc=f"human solve_many ({path})") as b:
                     figures["solve_many"].append(solve_many_speed(loaded["human"], settings["batch"], seed,
-                                                                  1 if quick else 3, path))
+                                                                  1 if quick else 3, path,
+                                                                  0.0 if quick else PAIRS_BUDGET_S))
                     b.update(1)
                 _done(figures, f"solve_many:{path}", out_path)
         figures["complete"] = True
@@ -468,14 +480,14 @@ def format_table(f: dict[str, Any]) -> str:
     if f["solve_many"]:
         lines += ["", "solve_many (human arm): 1 worker (in-process) against every core",
                   f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
-                  f"{'cold':>6}{'min/max':>12}{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
+                  f"{'pairs':>6}{'cold':>6}{'min/max':>12}{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
         lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
-                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{_f(r.get('speedup_cold'), '.2f'):>6}"
+                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{r.get('pairs', 0):>6}{_f(r.get('speedup_cold'), '.2f'):>6}"
                   f"{'/'.join(format(x, '.2f') for x in r['speedup_range']):>12}"
                   f"{str(r['identical']):>10}{r.get('capacity', 1.0):>9.2f}{_f(r.get('cpu_efficiency'), '.2f'):>9}"
                   for r in f["solve_many"]]
         lines.append("(speedup: the median over pairs of serial and parallel runs timed side by side, min/max "
-                     "over the pairs; with the worker processes running, as they are kept between batches; cold: the "
+                     "over the pairs (their number: pairs); with the worker processes running, as they are kept between batches; cold: the "
                      "first batch, which starts them; capacity: the cores a CPU-bound loop got in parallel "
                      "processes just after: the speedup's ceiling here; cpu eff.: CPU time of the serial run over "
                      "that of the parallel run, all processes: an idle machine's speedup is about cores x cpu eff.)")
