@@ -14,7 +14,9 @@ counter. Each worker rebuilds the arm from its compiled model (`arm.model`, whic
 exactly), its site, joints and name, the values of the joints the IK does not move, and its
 `lower`, `upper` and `q_home`. This process stores its own results directly; a worker returns a
 chunk's results packed into a few arrays (a pickled `IKResult` costs about as much as a solve),
-unpacked here between this process's own chunks. The workers are kept for the next batch
+unpacked here between this process's own chunks. On the compiled path the kernel writes a
+chunk's history rows straight into those arrays (`armik.jit.Rows`), and they cross the socket as
+raw bytes into the arrays the results here keep: one copy of each row. The workers are kept for the next batch
 (`shutdown()` ends them; so does the end of this process, an interrupted batch or a failed
 one); `LAST_BATCH` says who solved what. On Linux the workers are forked; elsewhere spawned.
 
