@@ -195,11 +195,13 @@ class Rows:
         self.used = self.solves = 0
 
     def reserve(self, rows: int) -> tuple[np.ndarray, ...]:
-        """(q, endpoint, distance, attempt, jacobian) views from the first free row, `rows` long."""
+        """(q, endpoint, distance, attempt, jacobian) from the first free row, at least `rows` long."""
         if self.used + rows > self.capacity:
             self._grow(max(2 * self.capacity, self.used + rows))
-        a, b = self.used, self.used + rows
-        return self.q[a:b], self.x[a:b], self.d[a:b], self.a[a:b], self.J[a:b]
+        a = self.used
+        if a == 0:  # the whole arrays (a solve's own workspace is always here): no views to make
+            return self.q, self.x, self.d, self.a, self.J
+        return self.q[a:], self.x[a:], self.d[a:], self.a[a:], self.J[a:]
 
     def take(self, rows: int) -> None:
         """A solve has kept its first `rows` reserved rows."""
