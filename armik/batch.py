@@ -16,9 +16,10 @@ exactly), its site, joints and name, the values of the joints the IK does not mo
 chunk's results packed into a few arrays (a pickled `IKResult` costs about as much as a solve),
 unpacked here between this process's own chunks. On the compiled path the kernel writes a
 chunk's history rows straight into those arrays (`armik.jit.Rows`), and they cross the socket as
-raw bytes into the arrays the results here keep: one copy of each row. The workers are kept for the next batch
-(`shutdown()` ends them; so does the end of this process, an interrupted batch or a failed
-one); `LAST_BATCH` says who solved what. On Linux the workers are forked; elsewhere spawned.
+raw bytes into the arrays the results here keep: one copy of each row. The workers are kept for
+the next batch (`shutdown()` ends them; so does the end of this process, an interrupted batch or
+a failed one); `LAST_BATCH` says who solved what. On Linux the workers are forked; elsewhere
+spawned.
 
 Interruption (Ctrl-C): `SolveManyInterrupted`, a KeyboardInterrupt, carries the results that
 finished (`.results`, None where not solved); `on_result` sees each result as it arrives.
@@ -373,6 +374,8 @@ def _parallel(arm: Arm, T: np.ndarray, Q0: list, method: str, options: dict[str,
 
 
 _WORKER_SWITCH_S = 1e-4  # the GIL switch interval in a worker (see _serve)
+_SPARE_ROWS = 1 << 16  # a worker keeps a sent jit.Rows for the next chunk if it holds no more rows than this
+# (17 MB on the 7-joint arm; a chunk of long solves makes a larger one, freed once sent)
 
 GUIDED = (8, 500)
 """Smallest and largest chunk (targets) of the default schedule."""
@@ -432,9 +435,8 @@ def _serve(conn, counter) -> None:
             while (message := outbox.get()) is not None:
                 (head, buffers), rows = message
                 conn.send_bytes(head)
-                for b in buffers:
-                    _send_raw(conn, b)
-                if rows is not None:
+                _send_raw(conn, buffers)
+                if rows is not None and rows.capacity <= _SPARE_ROWS:
                     spare.put(rows)
         except OSError:  # the caller is gone: nobody to send to
             pass
@@ -492,8 +494,7 @@ def _receive(conn: Any) -> Any:
     """The object an `_encode` message sent on conn carries (EOFError if the worker is gone)."""
     body, sizes = pickle.loads(conn.recv_bytes())
     buffers = [np.empty(size, dtype=np.uint8) for size in sizes]  # writable, as a serial result's arrays are (and not zero-filled)
-    for b in buffers:
-        _receive_raw(conn, b)
+    _receive_raw(conn, buffers)
     return pickle.loads(body, buffers=buffers)
 
 
@@ -504,27 +505,37 @@ def _receive(conn: Any) -> Any:
 _RAW = hasattr(os, "readv")
 
 
-def _send_raw(conn: Any, buffer: memoryview) -> None:
-    """Send the bytes of buffer for `_receive_raw` (which knows their number)."""
+def _send_raw(conn: Any, buffers: list[memoryview]) -> None:
+    """Send the bytes of the buffers, one after another, for `_receive_raw` (which knows their sizes)."""
     if not _RAW:
-        conn.send_bytes(buffer)
+        for b in buffers:
+            conn.send_bytes(b)
         return
-    view, fd = memoryview(buffer).cast("B"), conn.fileno()
-    while view:
-        view = view[os.write(fd, view):]
+    views, fd = [memoryview(b).cast("B") for b in buffers if b.nbytes], conn.fileno()
+    while views:
+        _advance(views, os.writev(fd, views))
 
 
-def _receive_raw(conn: Any, out: np.ndarray) -> None:
-    """Fill `out` (a uint8 array) with the bytes `_send_raw` sent; EOFError if the sender is gone."""
+def _receive_raw(conn: Any, buffers: list[np.ndarray]) -> None:
+    """Fill the buffers (uint8 arrays) with the bytes `_send_raw` sent; EOFError if the sender is gone."""
     if not _RAW:
-        conn.recv_bytes_into(out)
+        for b in buffers:
+            conn.recv_bytes_into(b)
         return
-    view, fd = memoryview(out), conn.fileno()
-    while view:
-        n = os.readv(fd, [view])
+    views, fd = [memoryview(b) for b in buffers if b.nbytes], conn.fileno()
+    while views:
+        n = os.readv(fd, views)
         if n == 0:
             raise EOFError("the worker closed its pipe mid-message")
-        view = view[n:]
+        _advance(views, n)
+
+
+def _advance(views: list[memoryview], n: int) -> None:
+    """Drop the first n bytes of the views (a partial writev/readv): the views still to do."""
+    while views and n >= len(views[0]):
+        n -= len(views.pop(0))
+    if views:
+        views[0] = views[0][n:]
 
 
 def _worker_arm(model: mujoco.MjModel, site: str, joints: Sequence[str], name: str, qpos: np.ndarray,

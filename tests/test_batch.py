@@ -375,3 +375,35 @@ def test_a_failing_worker_raises_and_is_ended(planar, monkeypatch):
     assert worker_pids() == []
     monkeypatch.undo()
     assert all(same(a, b) for a, b in zip(solve_many(planar, targets), parallel(planar, targets, chunksize=2)))
+
+
+@pytest.mark.parametrize("raw", [True, False])
+def test_raw_arrays_arrive_whole_through_partial_reads_and_writes(raw, monkeypatch):
+    """Arrays larger than the socket's buffers (so that writev and readv stop part-way, also
+    inside an array), and an empty one, arrive byte for byte."""
+    import multiprocessing
+    import threading
+
+    monkeypatch.setattr(batch, "_RAW", raw)
+    rng = np.random.default_rng(3)
+    sent = [rng.integers(0, 256, size, dtype=np.uint8) for size in (3, 9 << 20, 0, 1, 5 << 20, 17)]
+    a, b = multiprocessing.Pipe(duplex=True)
+    writer = threading.Thread(target=batch._send_raw, args=(a, [memoryview(x) for x in sent]))
+    writer.start()
+    got = [np.empty(x.size, dtype=np.uint8) for x in sent]
+    batch._receive_raw(b, got)
+    writer.join()
+    assert all(x.tobytes() == y.tobytes() for x, y in zip(sent, got))
+    a.close()
+    with pytest.raises(EOFError):
+        batch._receive_raw(b, [np.empty(4, dtype=np.uint8)])
+
+
+def test_advance_drops_whole_and_partial_views():
+    views = [memoryview(b"abc"), memoryview(b"de"), memoryview(b"fgh")]
+    batch._advance(views, 4)
+    assert [v.tobytes() for v in views] == [b"e", b"fgh"]
+    batch._advance(views, 1)
+    assert [v.tobytes() for v in views] == [b"fgh"]
+    batch._advance(views, 3)
+    assert views == []
