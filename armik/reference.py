@@ -124,6 +124,41 @@ def mink_options(options: dict[str, Any], orientation: bool) -> dict[str, float]
     return params
 
 
+# daqp turns a Ctrl-C that lands inside its solve into a ValueError ("Buffer dtype mismatch,
+# expected 'int' but got Python object"; about 1 in 150 SIGINTs during mink solves, measured
+# with a timer signal), and the interrupt is lost. A count of the SIGINTs this process received
+# tells that error from a real one: Python's own handler, wrapped so that it counts, raising
+# KeyboardInterrupt just as before.
+_SIGINTS = [0]
+
+
+def _counting_sigints() -> None:
+    """Wrap Python's default SIGINT handler so that it counts (in the main thread, where a handler
+    can be set, and only if nobody has set another one)."""
+    import signal
+    import threading
+
+    if (signal.getsignal(signal.SIGINT) is signal.default_int_handler
+            and threading.current_thread() is threading.main_thread()):
+        def count_then_interrupt(signum: int, frame: Any) -> None:
+            _SIGINTS[0] += 1
+            signal.default_int_handler(signum, frame)
+
+        signal.signal(signal.SIGINT, count_then_interrupt)
+
+
+def _qp_step(cfg: Any, tasks: list, dt: float, solve_kw: dict[str, Any]) -> np.ndarray:
+    """mink.solve_ik with daqp: the velocity (rad/s per dof); a Ctrl-C that daqp turned into a
+    ValueError is raised as the KeyboardInterrupt it was."""
+    before = _SIGINTS[0]
+    try:
+        return mink.solve_ik(cfg, tasks, dt, SOLVER, **solve_kw)
+    except ValueError as exc:
+        if _SIGINTS[0] != before:
+            raise KeyboardInterrupt("interrupted inside mink's QP solve") from exc
+        raise
+
+
 def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500, orientation=None,
                orientation_tol: float = 1e-3, singular_tol: float | None = None, **options) -> IKResult:
     """Solve the IK with mink (see the module docstring); same arguments and result as `armik.solve`.
@@ -137,6 +172,7 @@ def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500
     tol = _check_nonneg("tol", tol, positive=True)
     if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
         raise ArmikError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
+    _counting_sigints()
     singular_tol = SINGULAR_TOL if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
     orientation_tol = _check_nonneg("orientation_tol", orientation_tol, positive=True)
     quat = None if orientation is None else _as_quat(orientation)
@@ -197,7 +233,7 @@ def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500
         if quat is None:  # the target orientation follows the site: the error is the position error
             frame.set_target(mink.SE3.from_rotation_and_translation(
                 mink.SO3.from_matrix(site_xmat.reshape(3, 3)), target))
-        v = mink.solve_ik(cfg, [frame, posture], dt, SOLVER, **solve_kw)
+        v = _qp_step(cfg, [frame, posture], dt, solve_kw)
         cfg.integrate_inplace(v, dt)
         # daqp meets the limits to its primal tolerance: clip the rounding (≤ 1e-12 rad) into the ranges
         q_new = np.clip(cfg.data.qpos[arm.qpos_adr], arm.lower, arm.upper)

@@ -172,3 +172,39 @@ def test_bad_input(planar):
     with pytest.raises(ArmikError):
         armik.solve(planar, (np.nan, 0.4), method="mink")
     assert set(MINK_OPTIONS) == {"damping", "lm_damping", "dt", "posture_cost", "position_cost", "orientation_cost"}
+
+
+def test_a_ctrl_c_that_daqp_turns_into_a_value_error_is_an_interrupt(planar, monkeypatch):
+    """daqp turns a SIGINT that lands inside its solve into a ValueError (about 1 in 150 Ctrl-C):
+    armik raises it as the KeyboardInterrupt it was; a ValueError with no SIGINT stays one."""
+    import os
+    import signal
+
+    from armik import reference
+
+    real = reference.mink.solve_ik
+
+    def interrupted_inside_daqp(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # the handler runs at the next bytecode: here
+            for _ in range(1000):
+                pass
+        except KeyboardInterrupt:
+            raise ValueError("Buffer dtype mismatch, expected 'int' but got Python object") from None
+        return real(*args, **kwargs)
+
+    def genuinely_failing(*args, **kwargs):
+        raise ValueError("a real problem")
+
+    saved = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        monkeypatch.setattr(reference.mink, "solve_ik", interrupted_inside_daqp)
+        with pytest.raises(KeyboardInterrupt) as info:
+            armik.solve(planar, (0.4, 0.3), method="mink")
+        assert isinstance(info.value.__cause__, ValueError)
+        monkeypatch.setattr(reference.mink, "solve_ik", genuinely_failing)
+        with pytest.raises(ValueError, match="a real problem"):
+            armik.solve(planar, (0.4, 0.3), method="mink")
+    finally:
+        signal.signal(signal.SIGINT, saved)
