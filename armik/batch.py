@@ -462,10 +462,12 @@ def _serve(conn, counter) -> None:
                     arm, seen = _worker_arm(*pickle.loads(spec)), spec
                     while not spare.empty():  # rows of the previous arm's shape
                         spare.get()
+                compiled = jit.available()  # as the caller chose (_worker_arm)
                 while (chunk := _take(counter, len(T), size, procs)) is not None:
                     # The compiled path writes the chunk's history rows into one jit.Rows, sent as it is
-                    rows = jit.Rows(arm) if spare.empty() else spare.get()
-                    rows.clear()
+                    rows = None if not compiled else jit.Rows(arm) if spare.empty() else spare.get()
+                    if rows is not None:
+                        rows.clear()
                     rs = [solve(arm, T[i], q0=Q0[i], method=method, _outcome=True, _rows=rows, **options)
                           for i in chunk]
                     outbox.put((_encode((chunk.start, _pack(rs, rows))), rows))

@@ -24,8 +24,8 @@ Sections, per arm (planar and human), each written to the JSON as soon as it is 
 - solve_many: targets per second on `batch` targets of the human arm with 1 worker (in-process)
               and with every core, the speedup, and whether the results are identical; on the
               compiled path and on the Python path (ARMIK_JIT off). Serial and parallel runs are
-              timed in interleaved pairs (7 to 25, see PAIRS); `speedup` is the median of the pairs' ratios
-              (`speedup_range` their extremes), with the worker processes running as they are kept
+              timed in interleaved pairs (7 to 25, see PAIRS); `speedup` is the median of the pairs'
+              ratios (`speedup_range` their extremes), with the worker processes running as they are kept
               between batches; `speedup_cold` is a first batch, which starts them. `capacity`: how many cores a
               CPU-bound loop got in parallel processes right after (the cores of an idle machine;
               fewer when other work shares it): the speedup cannot exceed it. `cpu_efficiency`:
@@ -482,13 +482,14 @@ def format_table(f: dict[str, Any]) -> str:
                   f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
                   f"{'pairs':>6}{'cold':>6}{'min/max':>12}{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
         lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
-                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{r.get('pairs', 0):>6}{_f(r.get('speedup_cold'), '.2f'):>6}"
+                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{r.get('pairs', 0):>6}"
+                  f"{_f(r.get('speedup_cold'), '.2f'):>6}"
                   f"{'/'.join(format(x, '.2f') for x in r['speedup_range']):>12}"
                   f"{str(r['identical']):>10}{r.get('capacity', 1.0):>9.2f}{_f(r.get('cpu_efficiency'), '.2f'):>9}"
                   for r in f["solve_many"]]
         lines.append("(speedup: the median over pairs of serial and parallel runs timed side by side, min/max "
-                     "over the pairs (their number: pairs); with the worker processes running, as they are kept between batches; cold: the "
-                     "first batch, which starts them; capacity: the cores a CPU-bound loop got in parallel "
+                     "over the pairs (their number: pairs); with the worker processes running, as they are kept "
+                     "between batches; cold: the first batch, which starts them; capacity: the cores a CPU-bound loop got in parallel "
                      "processes just after: the speedup's ceiling here; cpu eff.: CPU time of the serial run over "
                      "that of the parallel run, all processes: an idle machine's speedup is about cores x cpu eff.)")
     if f["interrupted"]:

@@ -173,8 +173,8 @@ class Rows:
 
     `solve_many`'s worker processes pass one to `solve_position` (through `armik.solve`'s private
     `_rows`) for a chunk of targets: the kernel writes each solve's rows straight into it, the
-    Outcome's history arrays are views of them, and the worker sends `used_rows()` as they are, with no
-    per-solve copies nor a concatenation. `solves` counts the solves whose rows it holds."""
+    Outcome's history arrays are views of them, and the worker sends `used_rows()` as they are,
+    with no per-solve copies nor a concatenation. `solves` counts the solves whose rows it holds."""
 
     def __init__(self, arm: Arm, capacity: int = 4096):
         self.n, self.task_dims = arm.n, arm.task_dims
