@@ -16,8 +16,10 @@ from typing import Any
 
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.inverses import METHOD_INFO
-from armik.solve import DEFAULT_MAX_ITER, METHODS, History, IKResult, Status, solve, velocity_ik
+from armik.ik.methods import METHOD_INFO, register
+from armik.ik.options import DEFAULT_MAX_ITER
+from armik.ik.result import History, IKResult, Status
+from armik.ik.solve import METHODS, solve, velocity_ik
 
 # Loaded on first use: they pull in Rerun, the physics loop, mink or a process pool.
 _LAZY = {
@@ -37,7 +39,7 @@ _LAZY = {
 
 __all__ = [
     "Arm", "ArmikError", "METHOD_INFO", "METHODS", "DEFAULT_MAX_ITER", "History", "IKResult", "Status",
-    "solve", "velocity_ik", *_LAZY,
+    "solve", "velocity_ik", "register", *_LAZY,
 ]
 __version__ = "0.1.0"
 

@@ -57,9 +57,9 @@ import numpy as np
 from armik import jit
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.inverses import METHOD_INFO
+from armik.ik.methods import METHOD_INFO
 from armik.compare import machine, versions  # one definition for both reports
-from armik.solve import solve
+from armik.ik.solve import solve
 
 ARMS: tuple[str, ...] = ("planar", "human")
 SECTIONS: tuple[str, ...] = ("floor", "methods", "simulate", "record", "solve_many")

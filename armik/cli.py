@@ -25,7 +25,8 @@ import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.solve import METHODS, IKResult, solve
+from armik.ik.result import IKResult
+from armik.ik.solve import METHODS, solve
 
 # The lecture's 2D example (Laczkó & Tibold): start shoulder 10°, elbow 20°, wrist 30°; reach (0.5, 0.5) m.
 LECTURE_Q0_DEG = (10.0, 20.0, 30.0)

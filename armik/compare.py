@@ -42,7 +42,9 @@ import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.solve import DEFAULT_MAX_ITER, METHODS, IKResult, Status, method_options, solve
+from armik.ik.options import DEFAULT_MAX_ITER, method_options
+from armik.ik.result import IKResult, Status
+from armik.ik.solve import METHODS, solve
 
 SUITES: tuple[str, ...] = ("reachable", "unreachable", "stretched", "lecture")
 ARMS: tuple[str, ...] = ("planar", "human")
@@ -354,7 +356,7 @@ def parse_method(spec: str) -> tuple[str, dict[str, float]]:
         if not eq:
             raise ArmikError(f"method spec {spec!r}: write options as option=number, got {item!r}")
     if name == "mink":
-        from armik.reference import mink_options
+        from armik.ik.mink import mink_options
 
         mink_options(options, orientation=False)
     else:
@@ -442,7 +444,7 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
 
 
 def _mink_defaults() -> dict[str, float]:
-    from armik.reference import MINK_OPTIONS
+    from armik.ik.mink import MINK_OPTIONS
 
     return dict(MINK_OPTIONS)
 

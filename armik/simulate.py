@@ -36,11 +36,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from armik import control, inverses
+from armik import control
+from armik.ik.methods import METHOD_INFO
 from armik.arm import Arm
 from armik.errors import ArmikError, positive
 from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
-from armik.solve import IKResult, Status, method_options, solve, velocity_ik
+from armik.ik.options import method_options
+from armik.ik.result import IKResult, Status
+from armik.ik.solve import solve, velocity_ik
 
 HOLD_S = 0.3
 """Default settling hold after the movement (s)."""
@@ -217,7 +220,7 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
     `orientation` task, whose test includes the rotation.
     """
     solve_opts = {**STEP_IK_DEFAULTS, **ik_options}
-    vel_opts = ({k: v for k, v in ik_options.items() if k in inverses.METHOD_INFO[method].options}
+    vel_opts = ({k: v for k, v in ik_options.items() if k in METHOD_INFO[method].options}
                 if velocity_method == method else {})
     dt = path.dt
     n_move, n = len(path), len(path) + hold_steps
@@ -340,9 +343,9 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
     """
     # --- check everything first ---
     for name, m in (("method", method), ("velocity_method", velocity_method)):
-        if m not in inverses.METHOD_INFO:
+        if m not in METHOD_INFO:
             raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
-                             f"{', '.join(inverses.METHOD_INFO)}")
+                             f"{', '.join(METHOD_INFO)}")
     ctrl = control.make_controller(controller)
     dt = float(arm.model.opt.timestep) if dt is None else dt
     grid = time_grid(duration, dt)
@@ -353,7 +356,7 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
     hold_steps = _hold_steps(hold, dt)
     settle_tol = positive("settle_tol", settle_tol, "m")
     q0 = arm.check_q(q0, "q0", within_limits=ik_options.get("limits", True))
-    method_opts = {k: v for k, v in ik_options.items() if k in inverses.METHOD_INFO[method].options}
+    method_opts = {k: v for k, v in ik_options.items() if k in METHOD_INFO[method].options}
     method_options(method, method_opts)  # validates them
     motors = control.Motors(arm, arm.model)
     x_start = arm.forward(q0)

@@ -53,8 +53,11 @@ import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.solve import (SINGULAR_TOL, History, IKResult, Status, _as_quat, _check_nonneg, _stalled, _Task,
-                         final_status, solve)
+from armik.ik import rules
+from armik.ik.options import (DEFAULT_MAX_ITER, ORIENTATION_WEIGHT, STALL_QTOL, STALL_RTOL, STALL_WINDOW, as_quat,
+                              nonneg, whole)
+from armik.ik.reference import Task
+from armik.ik.result import STATUSES, History, IKResult, Status, make_result, row_width
 
 SOLVER = "daqp"
 # daqp's default primal tolerance (1e-6) let a step overshoot a joint limit by up to 2e-7 rad
@@ -72,12 +75,9 @@ MINK_OPTIONS: dict[str, float] = {
 }
 """mink's options that `solve(..., method="mink", **options)` passes through, with their defaults."""
 
-# armik's stall test and orientation weight, read from `solve`'s signature so there is one source.
-_SOLVE_DEFAULTS = {k: p.default for k, p in inspect.signature(solve).parameters.items()}
-_STALL_WINDOW: int = _SOLVE_DEFAULTS["stall_window"]
-_STALL_RTOL: float = _SOLVE_DEFAULTS["stall_rtol"]
-_STALL_QTOL: float = _SOLVE_DEFAULTS["stall_qtol"]
-_ORIENTATION_WEIGHT: float = _SOLVE_DEFAULTS["orientation_weight"]
+
+_STALL_WINDOW, _STALL_RTOL, _STALL_QTOL = STALL_WINDOW, STALL_RTOL, STALL_QTOL
+_ORIENTATION_WEIGHT = ORIENTATION_WEIGHT
 
 
 @dataclass
@@ -117,7 +117,7 @@ def mink_options(options: dict[str, Any], orientation: bool) -> dict[str, float]
                          f"{', '.join(MINK_OPTIONS)}")
     if "orientation_cost" in options and not orientation:
         raise ArmikError("orientation_cost applies only with an orientation target (orientation=...)")
-    params = {k: _check_nonneg(k, v) for k, v in {**MINK_OPTIONS, **options}.items()}
+    params = {k: nonneg(k, v) for k, v in {**MINK_OPTIONS, **options}.items()}
     for k in ("dt", "position_cost"):
         if params[k] == 0:
             raise ArmikError(f"{k} must be positive, got {params[k]!r}")
@@ -159,113 +159,126 @@ def _qp_step(cfg: Any, tasks: list, dt: float, solve_kw: dict[str, Any]) -> np.n
         raise
 
 
-def solve_mink(arm: Arm, target, q0=None, tol: float = 1e-4, max_iter: int = 500, orientation=None,
-               orientation_tol: float = 1e-3, singular_tol: float | None = None, **options) -> IKResult:
+def solve_mink(arm: Arm, target: Any, q0: Any = None, tol: float = 1e-4, max_iter: int | None = None,
+               orientation: Any = None, orientation_tol: float = 1e-3, singular_tol: float | None = None,
+               _ignored: list[str] | None = None, **options: Any) -> IKResult:
     """Solve the IK with mink (see the module docstring); same arguments and result as `armik.solve`.
 
-    target (3,) or (x, y) m; q0 (n,) rad within the ranges (default q_home); tol m; max_iter steps;
-    orientation a 3×3 rotation or quaternion (w, x, y, z) with orientation_tol rad; singular_tol
-    m/rad (default 1e-3·max_reach); options: `MINK_OPTIONS`.
+    Args:
+        target: (3,) or (x, y) m; q0: (n,) rad within the ranges (default q_home); tol: m; max_iter: steps
+        (default 500, 2000 with an orientation); orientation: a 3×3 rotation or quaternion (w, x, y, z),
+        with orientation_tol rad; singular_tol: σ_min/σ_max (default 0.02); options: `MINK_OPTIONS`.
+    Returns:
+        An IKResult with method "mink" (no restarts).
     """
+    if _ignored:
+        raise ArmikError(f"option(s) {', '.join(_ignored)} apply to armik's methods, not to 'mink' (its options: "
+                         f"{', '.join(MINK_OPTIONS)})")
     target = arm.check_target(target)
     q0 = arm.check_q(q0, "q0", within_limits=True)
-    tol = _check_nonneg("tol", tol, positive=True)
-    if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
-        raise ArmikError(f"max_iter must be a whole number >= 1, got {max_iter!r}")
-    _counting_sigints()
-    singular_tol = SINGULAR_TOL if singular_tol is None else _check_nonneg("singular_tol", singular_tol)
-    orientation_tol = _check_nonneg("orientation_tol", orientation_tol, positive=True)
-    quat = None if orientation is None else _as_quat(orientation)
+    tol = nonneg("tol", tol, positive=True)
+    quat = None if orientation is None else as_quat(orientation)
+    max_iter = whole("max_iter", DEFAULT_MAX_ITER * (1 if quat is None else 4) if max_iter is None else max_iter, 1)
+    singular_tol = rules.SINGULAR_TOL if singular_tol is None else nonneg("singular_tol", singular_tol)
+    orientation_tol = nonneg("orientation_tol", orientation_tol, positive=True)
     params = mink_options(options, quat is not None)
+    _counting_sigints()
+    run = _MinkRun(arm, target, quat, params)
+    status, iterations, q = run.loop(q0, tol, orientation_tol, max_iter, singular_tol)
+    rows = np.array(run.rows).reshape(-1, row_width(arm.n, arm.task_dims))
+    n = arm.n
+    return make_result(status, q.copy(), float(rows[-1, n + 3]), iterations, "mink",
+                       History.from_rows(rows, n, arm.task_dims, quat is not None), target, q0, tol, 0,
+                       float(rows[-1, n + 4]) if quat is not None else None, arm.joint_names, arm.name)
 
-    setup = mink_setup(arm)
-    m = arm.model
-    qpos = arm.data.qpos.copy()  # joints the IK does not move keep their values
-    rng = m.jnt_range[setup.frozen_limited]
-    held = qpos[m.jnt_qposadr[setup.frozen_limited]]
-    if np.any((held < rng[:, 0]) | (held > rng[:, 1])):
-        raise ArmikError("a joint the IK holds fixed is outside its range in arm.data.qpos; mink's "
-                         "ConfigurationLimit cannot hold it there")
-    qpos[arm.qpos_adr] = arm.q_home
-    posture = mink.PostureTask(m, cost=params["posture_cost"])
-    posture.set_target(qpos)
-    frame = mink.FrameTask(arm.site, "site", position_cost=params["position_cost"],
-                           orientation_cost=params["orientation_cost"] if quat is not None else 0.0,
-                           lm_damping=params["lm_damping"])
-    if quat is not None:
-        frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(wxyz=quat), target))
-    qpos[arm.qpos_adr] = q0
-    cfg = setup.configuration
-    cfg.update(qpos)
-    site_xmat = cfg.data.site_xmat[arm.site_id]
-    dt, solve_kw = params["dt"], dict(damping=params["damping"], limits=[setup.limit],
-                                      constraints=setup.freeze or None, **DAQP_SETTINGS)
 
-    task = _Task(arm, target, quat, _ORIENTATION_WEIGHT)
-    rows: dict[str, list] = {k: [] for k in ("q", "endpoint", "distance", "rot", "sigma", "manip")}
+class _MinkRun:
+    """One mink solve: its tasks, the QP steps and armik's history rows and stall rules."""
 
-    def record(q: np.ndarray) -> tuple[float, float, float]:
+    def __init__(self, arm: Arm, target: np.ndarray, quat: np.ndarray | None, params: dict[str, float]):
+        self.arm, self.target, self.quat = arm, target, quat
+        setup = mink_setup(arm)
+        m = arm.model
+        qpos = arm.data.qpos.copy()  # joints the IK does not move keep their values
+        rng = m.jnt_range[setup.frozen_limited]
+        held = qpos[m.jnt_qposadr[setup.frozen_limited]]
+        if np.any((held < rng[:, 0]) | (held > rng[:, 1])):
+            raise ArmikError("a joint the IK holds fixed is outside its range in arm.data.qpos; mink's "
+                             "ConfigurationLimit cannot hold it there")
+        qpos[arm.qpos_adr] = arm.q_home
+        self.posture = mink.PostureTask(m, cost=params["posture_cost"])
+        self.posture.set_target(qpos)
+        self.frame = mink.FrameTask(arm.site, "site", position_cost=params["position_cost"],
+                                    orientation_cost=params["orientation_cost"] if quat is not None else 0.0,
+                                    lm_damping=params["lm_damping"])
+        if quat is not None:
+            self.frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(wxyz=quat), target))
+        self.qpos, self.cfg = qpos, setup.configuration
+        self.dt = params["dt"]
+        self.solve_kw = dict(damping=params["damping"], limits=[setup.limit], constraints=setup.freeze or None,
+                             **DAQP_SETTINGS)
+        self.task = Task(arm, target, quat, _ORIENTATION_WEIGHT)
+        self.rows: list[np.ndarray] = []
+
+    def record(self, q: np.ndarray) -> tuple[float, float, float]:
         """Append a history row for q; returns (merit, position error m, rotation error rad)."""
-        arm.set_q(q)
-        e, pos_err, rot_err = task.error()
-        rows["q"].append(q.copy())
-        rows["endpoint"].append(arm.endpoint().copy())
-        rows["distance"].append(pos_err)
-        rows["rot"].append(rot_err)
-        s = np.linalg.svd(task.jacobian()[1], compute_uv=False)
-        full_rank = arm.task_dims <= arm.n
-        rows["sigma"].append(float(s[-1]) if full_rank else 0.0)
-        rows["manip"].append(float(np.prod(s)) if full_rank else 0.0)
-        return float(np.linalg.norm(e)), pos_err, rot_err
+        self.arm.set_q(q)
+        _, merit, pos, rot = self.task.error()
+        Jp = self.task.jacobian()[: self.arm.task_dims]
+        self.rows.append(np.concatenate([q, self.arm.endpoint(), [pos, rot, 0.0], Jp.reshape(-1)]))
+        return merit, pos, rot
 
-    within_reach = np.linalg.norm((target - arm.base)[: arm.task_dims]) <= arm.max_reach
-    q = q0.copy()
-    merit, pos_err, rot_err = record(q)
-    window = [(merit, 0.0, False)]  # (merit, largest joint step rad, step turned back) per row
-    iterations, prev_dq = 0, None
-    while True:
-        if pos_err <= tol and (quat is None or rot_err <= orientation_tol):
-            status = Status.CONVERGED
-            break
-        if iterations >= max_iter:
-            status = Status.MAX_ITER
-            break
-        if quat is None:  # the target orientation follows the site: the error is the position error
-            frame.set_target(mink.SE3.from_rotation_and_translation(
-                mink.SO3.from_matrix(site_xmat.reshape(3, 3)), target))
-        v = _qp_step(cfg, [frame, posture], dt, solve_kw)
-        cfg.integrate_inplace(v, dt)
-        # daqp meets the limits to its primal tolerance: clip the rounding (≤ 1e-12 rad) into the ranges
-        q_new = np.clip(cfg.data.qpos[arm.qpos_adr], arm.lower, arm.upper)
-        dq = q_new - q
-        stalled = not np.any(dq)  # e.g. Jᵀe = 0 at a stretched arm with nothing else pulling
-        if not stalled:
-            reversed_ = prev_dq is not None and dq @ prev_dq < -0.5 * np.linalg.norm(dq) * np.linalg.norm(prev_dq)
-            q, prev_dq = q_new, dq
-            iterations += 1
-            merit, pos_err, rot_err = record(q)
-            window.append((merit, float(np.max(np.abs(dq))), reversed_))
-            stalled = (_stalled(window, _STALL_WINDOW, _STALL_RTOL, _STALL_QTOL)
-                       and not (pos_err <= tol and (quat is None or rot_err <= orientation_tol)))
-        if stalled:  # armik's rules (armik.solve.classify), on the last iterate
-            floor = max(0.0, float(np.linalg.norm((target - arm.base)[: arm.task_dims])) - arm.max_reach)
-            Jp = arm.jacobian(q)
-            if not within_reach and pos_err - floor <= tol:
-                status = Status.UNREACHABLE
-            else:
-                e_pos = (target - arm.endpoint())[: arm.task_dims]
-                status = final_status(Jp, e_pos, q, arm.lower, arm.upper, within_reach, pos_err - floor, tol,
-                                      singular_tol)
-            break
+    def step(self, q: np.ndarray) -> np.ndarray:
+        """mink's next posture from q (clipped into the ranges: daqp meets them to its tolerance)."""
+        if self.quat is None:  # the target orientation follows the site: the error is the position error
+            site_xmat = self.cfg.data.site_xmat[self.arm.site_id]
+            self.frame.set_target(mink.SE3.from_rotation_and_translation(
+                mink.SO3.from_matrix(site_xmat.reshape(3, 3)), self.target))
+        v = _qp_step(self.cfg, [self.frame, self.posture], self.dt, self.solve_kw)
+        self.cfg.integrate_inplace(v, self.dt)
+        return np.clip(self.cfg.data.qpos[self.arm.qpos_adr], self.arm.lower, self.arm.upper)
 
-    history = History(q=np.array(rows["q"]), endpoint=np.array(rows["endpoint"]),
-                      distance=np.array(rows["distance"]), sigma_min=np.array(rows["sigma"]),
-                      manipulability=np.array(rows["manip"]), attempt=np.zeros(len(rows["q"]), dtype=int),
-                      orientation_error=np.array(rows["rot"]) if quat is not None else None)
-    return IKResult(status=status, q=q.copy(), error=pos_err, iterations=iterations, method="mink",
-                    history=history, target=target, q0=q0, tol=tol, restarts=0,
-                    orientation_error=rot_err if quat is not None else None, joint_names=arm.joint_names,
-                    arm=arm.name)
+    def loop(self, q0: np.ndarray, tol: float, orientation_tol: float, max_iter: int, singular_tol: float
+             ) -> tuple[Status, int, np.ndarray]:
+        """Steps until converged, out of budget or stalled (armik's rules); (status, iterations, q)."""
+        arm = self.arm
+        self.qpos[arm.qpos_adr] = q0
+        self.cfg.update(self.qpos)
+        d = float(np.linalg.norm((self.target - arm.base)[: arm.task_dims]))
+        beyond, floor = d > arm.max_reach, max(0.0, d - arm.max_reach)
+        size = rules.ring_size(_STALL_WINDOW)
+        merits, steps, revs = np.empty(size), np.zeros(size), np.zeros(size, dtype=np.int64)
+        q = q0.copy()
+        merit, pos, rot = self.record(q)
+        merits[0], k, iterations, prev = merit, 1, 0, None
+
+        def done() -> bool:
+            return pos <= tol and (self.quat is None or rot <= orientation_tol)
+
+        while not done():
+            if iterations >= max_iter:
+                return Status.MAX_ITER, iterations, q
+            q_new = self.step(q)
+            dq = q_new - q
+            stalled = not np.any(dq)  # e.g. Jᵀe = 0 at a stretched arm with nothing else pulling
+            if not stalled:
+                reversed_ = prev is not None and rules.is_reversal(float(dq @ prev), float(np.linalg.norm(dq)),
+                                                                   float(np.linalg.norm(prev)), True)
+                q, prev = q_new, dq
+                iterations += 1
+                merit, pos, rot = self.record(q)
+                merits[k % size], steps[k % size], revs[k % size] = merit, float(np.max(np.abs(dq))), int(reversed_)
+                k += 1
+                stalled = rules.stalled(merits, steps, revs, k, _STALL_WINDOW, _STALL_RTOL, _STALL_QTOL, 0.0) \
+                    and not done()
+            if stalled:  # armik's rules, on the last iterate
+                if beyond and pos - floor <= tol:
+                    return Status.UNREACHABLE, iterations, q
+                Jp = arm.jacobian(q)
+                e = (self.target - arm.endpoint())[: arm.task_dims]
+                code = rules.final_status(Jp, e, q, arm.lower, arm.upper, beyond, pos - floor, tol, singular_tol)
+                return STATUSES[code], iterations, q
+        return Status.CONVERGED, iterations, q
 
 
 __all__ = ["MINK_OPTIONS", "SOLVER", "mink_options", "mink_setup", "solve_mink"]

@@ -1,0 +1,587 @@
+"""The compiled loop: every armik method, every task (position, pose, either with a secondary
+objective), restarts and statuses, in one numba call per chunk of targets (GIL released).
+
+It is the reference loop (`armik.ik.reference`) step for step, calling the same rules
+(`armik.ik.rules`) and the methods' compiled steps (`armik.ik.methods.dispatch`). MuJoCo's functions
+(`mj_kinematics`, `mj_comPos`, `mj_jacSite`, `mju_*` quaternion helpers) are linked by symbol name
+from the libmujoco that the `mujoco` package loaded, and called on the model and data addresses
+(`MjModel._address`, `MjData._address`). The kernel reads its parameters from two arrays by named
+slot (`armik.ik.options.F`, `I`): numba's dispatcher costs about 0.4 µs per argument, so there are
+four. The history grows as the solve runs (no budget-sized allocation up front).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import math
+import os
+import sys
+import weakref
+
+import llvmlite.binding
+import mujoco
+import numba
+import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from armik.arm import Arm
+from armik.ik import rules
+from armik.ik.methods import METHOD_INFO
+from armik.ik.methods import dispatch
+from armik.ik.options import F, I, Options
+from armik.ik.redundancy import FD_STEP, limits_direction, null_step_compiled
+from armik.ik.rules import njit
+
+
+def _libmujoco_path() -> str:
+    """The libmujoco shared library next to the mujoco package (loaded by it already)."""
+    folder = os.path.dirname(mujoco.__file__)
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        found = sorted(glob.glob(os.path.join(folder, pattern)))
+        if found:
+            return found[0]
+    raise ImportError(f"libmujoco not found next to the mujoco package in {folder}")
+
+
+LIBMUJOCO = _libmujoco_path()
+ctypes.CDLL(LIBMUJOCO)
+llvmlite.binding.load_library_permanently(LIBMUJOCO)  # its symbols, for the compiled code to link to
+_ptr = types.intp  # pointers as integers: the same registers on x86-64 and arm64
+_kin = types.ExternalFunction("mj_kinematics", types.void(_ptr, _ptr))
+_com = types.ExternalFunction("mj_comPos", types.void(_ptr, _ptr))
+_jac = types.ExternalFunction("mj_jacSite", types.void(_ptr, _ptr, _ptr, _ptr, types.int32))
+_mat2quat = types.ExternalFunction("mju_mat2Quat", types.void(_ptr, _ptr))
+_negquat = types.ExternalFunction("mju_negQuat", types.void(_ptr, _ptr))
+_mulquat = types.ExternalFunction("mju_mulQuat", types.void(_ptr, _ptr, _ptr))
+_quat2vel = types.ExternalFunction("mju_quat2Vel", types.void(_ptr, _ptr, types.float64))
+
+
+@intrinsic
+def _voidptr(typingctx, addr):  # type: ignore[no-untyped-def]
+    """An integer address as a void pointer (for numba.carray)."""
+    if not isinstance(addr, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return types.voidptr(addr), codegen
+
+
+@njit
+def _context(W, Iv):
+    """The arrays every kernel function reads, from the parameter blocks (see `Workspace`):
+    (W, Iv, qpos, site_xpos, site_xmat, qadr, dofs, jacp, jacr, lo, hi, range_lo, range_hi, posture,
+    table, scratch)."""
+    n, nv, a = Iv[I.N], Iv[I.NV], F.ARRAYS
+    nsite = Iv[I.SITE] + 1
+    qpos = numba.carray(_voidptr(Iv[I.QPOS]), (Iv[I.NQ],), np.float64)
+    xpos = numba.carray(_voidptr(Iv[I.XPOS]), (3 * nsite,), np.float64)
+    xmat = numba.carray(_voidptr(Iv[I.XMAT]), (9 * nsite,), np.float64)
+    jacs = np.zeros(6 * nv)
+    b = I.ARRAYS
+    return (W, Iv, qpos, xpos, xmat, Iv[b:b + n], Iv[b + n:b + 2 * n], jacs[:3 * nv], jacs[3 * nv:],
+            W[a:a + n], W[a + n:a + 2 * n], W[a + 2 * n:a + 3 * n], W[a + 3 * n:a + 4 * n],
+            W[a + 4 * n:a + 5 * n], W[a + 5 * n:], np.zeros(16))
+
+
+@njit
+def _rotation_error(c, rot):
+    """rot = the site's orientation error as a world-frame rotation vector (rad): q_target · q_site⁻¹."""
+    W, Iv, xmat, s = c[0], c[1], c[4], c[15]
+    site = Iv[I.SITE]
+    p = s.ctypes.data
+    _mat2quat(p, xmat[9 * site:].ctypes.data)  # s[0:4] current
+    _negquat(p + 32, p)  # s[4:8] its inverse
+    _mulquat(p + 64, W[F.QUAT:].ctypes.data, p + 32)  # s[8:12] the difference
+    _quat2vel(p + 96, p + 64, 1.0)  # s[12:15] the rotation vector
+    for k in range(3):
+        rot[k] = s[12 + k]
+
+
+@njit
+def _evaluate(c, tgt, q, x, e):
+    """Forward kinematics at q: x = the site (m), e = the task error (weighted rotation rows after the
+    position rows); returns (merit = ‖e‖, position error m, rotation error rad)."""
+    W, Iv, qpos, xpos, qadr = c[0], c[1], c[2], c[3], c[5]
+    for i in range(q.size):
+        qpos[qadr[i]] = q[i]
+    _kin(Iv[I.MP], Iv[I.DP])
+    td, site = Iv[I.TASK_DIMS], Iv[I.SITE]
+    for k in range(3):
+        x[k] = xpos[3 * site + k]
+    s = 0.0
+    for k in range(td):
+        e[k] = tgt[k] - x[k]
+        s += e[k] * e[k]
+    pos = math.sqrt(s)
+    if Iv[I.HAS_QUAT] == 0:
+        return pos, pos, 0.0
+    rot = np.empty(3)
+    _rotation_error(c, rot)
+    w, r2 = W[F.OWEIGHT], 0.0
+    for k in range(3):
+        e[td + k] = w * rot[k]
+        r2 += rot[k] * rot[k]
+    return math.sqrt(s + w * w * r2), pos, math.sqrt(r2)
+
+
+@njit
+def _jacobian(c, J):
+    """J = the task Jacobian at the posture last evaluated (position rows, then weighted rotation rows)."""
+    W, Iv, dofs, jacp, jacr = c[0], c[1], c[6], c[7], c[8]
+    _com(Iv[I.MP], Iv[I.DP])
+    pose = Iv[I.HAS_QUAT] != 0
+    _jac(Iv[I.MP], Iv[I.DP], jacp.ctypes.data, jacr.ctypes.data if pose else 0, Iv[I.SITE])
+    td, nv, w = Iv[I.TASK_DIMS], Iv[I.NV], W[F.OWEIGHT]
+    for j in range(dofs.size):
+        for r in range(td):
+            J[r, j] = jacp[r * nv + dofs[j]]
+        if pose:
+            for r in range(3):
+                J[td + r, j] = w * jacr[r * nv + dofs[j]]
+
+
+@njit
+def _record(rows, k, q, x, pos, rot, attempt, J, td):
+    """Write history row k (see `armik.ik.result.ROW_LAYOUT`), growing the block when full."""
+    if k >= rows.shape[0]:
+        grown = np.empty((2 * rows.shape[0], rows.shape[1]))
+        grown[:k] = rows[:k]
+        rows = grown
+    n = q.size
+    row = rows[k]
+    row[:n] = q
+    row[n:n + 3] = x
+    row[n + 3], row[n + 4], row[n + 5] = pos, rot, attempt
+    for r in range(td):
+        for j in range(n):
+            row[n + 6 + r * n + j] = J[r, j]
+    return rows
+
+
+@njit
+def _log_manipulability_at(c, q, J):
+    """log w of the position Jacobian at q (leaves the kinematics there)."""
+    x, e = np.empty(3), np.empty(J.shape[0])
+    _evaluate(c, np.zeros(3), q, x, e)
+    _jacobian(c, J)
+    td = c[1][I.TASK_DIMS]
+    Jp = np.ascontiguousarray(J[:td])
+    w = math.sqrt(max(np.linalg.det(Jp @ Jp.T), 0.0))
+    return math.log(max(w, 1e-300))
+
+
+@njit
+def _objective(c, q, d):
+    """d = the direction (rad) that improves the secondary objective at q (`armik.ik.redundancy`)."""
+    Iv, lo, hi = c[1], c[9], c[10]
+    code = Iv[I.SECONDARY]
+    if code == 1:
+        d[:] = c[13] - q
+    elif code == 2:
+        d[:] = limits_direction(q, c[11], c[12])
+    else:
+        Jt = np.empty((Iv[I.TASK_DIMS] + 3 * Iv[I.HAS_QUAT], q.size))
+        qq = q.copy()
+        for i in range(q.size):
+            qq[i] = min(max(q[i] + FD_STEP, lo[i]), hi[i])
+            plus = _log_manipulability_at(c, qq, Jt)
+            qq[i] = min(max(q[i] - FD_STEP, lo[i]), hi[i])
+            d[i] = (plus - _log_manipulability_at(c, qq, Jt)) / (2 * FD_STEP)
+            qq[i] = q[i]
+        x, e = np.empty(3), np.empty(Jt.shape[0])
+        _evaluate(c, np.zeros(3), q, x, e)  # back at q (kinematics only, as the reference)
+
+
+@njit
+def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch):
+    """The step before the line search: the method's step on the clamped error with pinned joints
+    dropped, plus the null-space step of the secondary objective, capped at `trust` rad.
+    Returns (dq, its largest |component| rad, settled: the null-space step has become negligible)."""
+    W, Iv, lo, hi = c[0], c[1], c[9], c[10]
+    e_step, A, y, dq = scratch
+    m, n = J.shape
+    rules.clamp_error(e, m, merit, W[F.CLAMP], e_step)
+    p0 = W[F.P0] if boost == 1.0 else max(W[F.P0], W[F.BOOST_FLOOR]) * boost
+    code = Iv[I.METHOD]
+    free[:] = True
+    dispatch.step(code, J, m, free, e_step, p0, W[F.P1], W[F.KAPPA], A, y, dq)
+    pinned = False
+    for j in range(n):
+        pinned = pinned or q[j] <= lo[j] or q[j] >= hi[j]
+    for it in range(n if pinned else 0):  # clamping: drop the joint pushed hardest, one at a time
+        if it > 0:
+            dispatch.step(code, J, m, free, e_step, p0, W[F.P1], W[F.KAPPA], A, y, dq)
+        worst = rules.pushed_hardest(free, q, lo, hi, dq)
+        if worst < 0:
+            break
+        free[worst] = False
+    for j in range(n):
+        if not free[j]:
+            dq[j] = 0.0
+    settled = False
+    if Iv[I.SECONDARY] > 0:
+        d, dn = np.empty(n), np.empty(n)
+        _objective(c, q, d)
+        null_step_compiled(J, m, free, d, A, y, dn)
+        peak_null = 0.0
+        for j in range(n):
+            dn[j] *= W[F.SWEIGHT]
+            peak_null = max(peak_null, abs(dn[j]))
+            dq[j] += dn[j]
+        settled = polished > 0 and peak_null < rules.SETTLED
+    peak = 0.0
+    for j in range(n):
+        peak = max(peak, abs(dq[j]))
+    if peak > trust:
+        for j in range(n):
+            dq[j] *= trust / peak
+        peak = trust
+    return dq, peak, settled
+
+
+@njit
+def _done(pos, rot, W, Iv):
+    return pos <= W[F.TOL] and (Iv[I.HAS_QUAT] == 0 or rot <= W[F.OTOL])
+
+
+@njit
+def _line_search(c, tgt, q, dq, peak, merit, e, J, polished, trial):
+    """Halve dq until the step is accepted (`rules.accepts`; while polishing: the task stays converged).
+    Returns (accepted, merit, position and rotation errors, peak) of the step; trial = (q, x, e) there."""
+    W, Iv, lo, hi = c[0], c[1], c[9], c[10]
+    q_try, x_try, e_try = trial
+    m, n = J.shape
+    slope = 0.0
+    for r in range(m):
+        s = 0.0
+        for j in range(n):
+            s += J[r, j] * dq[j]
+        slope += e[r] * s
+    armijo = rules.ARMIJO * max(slope, 0.0)
+    for _ in range(rules.HALVINGS + 1):
+        for j in range(n):
+            q_try[j] = min(max(q[j] + dq[j], lo[j]), hi[j])
+        merit_try, pos_try, rot_try = _evaluate(c, tgt, q_try, x_try, e_try)
+        if polished > 0:
+            ok = _done(pos_try, rot_try, W, Iv)
+        else:
+            ok = rules.accepts(merit, merit_try, armijo, Iv[I.LINE_SEARCH] != 0)
+        if ok:
+            return True, merit_try, pos_try, rot_try, peak
+        for j in range(n):
+            dq[j] *= 0.5
+        peak *= 0.5
+        armijo *= 0.5
+    return False, merit, 0.0, 0.0, peak
+
+
+@njit
+def _attempt(c, tgt, q0, rows, st):
+    """One attempt from q0 until it converges, runs out of budget, reaches the closest point or stalls.
+
+    st (float64): [0] iterations, [1] attempt, [2] next history row, [3] best merit, [4] best row,
+    [5] floor (m, the least error any posture can have), [6] beyond reach (1/0), [7] last merit.
+    Returns (outcome code of `rules`, the history block, possibly grown)."""
+    W, Iv = c[0], c[1]
+    n, td = q0.size, Iv[I.TASK_DIMS]
+    m = td + 3 * Iv[I.HAS_QUAT]
+    q, x, e, J = q0.copy(), np.empty(3), np.empty(m), np.empty((m, n))
+    trial = (np.empty(n), np.empty(3), np.empty(m))
+    scratch = (np.empty(m), np.empty((m, m)), np.empty(m), np.empty(n))
+    free, prev = np.ones(n, dtype=np.bool_), np.zeros(n)
+    w = Iv[I.STALL_WINDOW]
+    size = rules.ring_size(w)
+    merits, steps, revs = np.empty(size), np.zeros(size), np.zeros(size, dtype=np.int64)
+    floor, beyond = st[5], st[6] != 0.0
+    max_iter, cap = Iv[I.MAX_ITER], W[F.CAP]
+    merit, pos, rot = _evaluate(c, tgt, q, x, e)
+    _jacobian(c, J)
+    rows = _keep(rows, st, q, x, pos, rot, merit, J, td)
+    merits[0], k = merit, 1
+    trust, boost, have_prev, prev_norm = cap, 1.0, False, 0.0
+    polished, settled = 0, False
+    while True:
+        done = _done(pos, rot, W, Iv)
+        if beyond and pos - floor <= W[F.CLOSEST_TOL] and not done:
+            return rules.CLOSEST, rows
+        if done:
+            if Iv[I.SECONDARY] == 0 or polished >= Iv[I.SECONDARY_ITERS] or settled or st[0] >= max_iter:
+                return rules.CONVERGED, rows
+            polished += 1
+        if st[0] >= max_iter:
+            return rules.MAX_ITER, rows
+        dq, peak, settled = _direction(c, q, e, merit, J, boost, trust, polished, free, scratch)
+        accepted, merit_try, pos_try, rot_try = peak > 0.0, 0.0, 0.0, 0.0
+        if accepted:
+            accepted, merit_try, pos_try, rot_try, peak = _line_search(c, tgt, q, dq, peak, merit, e, J, polished,
+                                                                       trial)
+            if not accepted:
+                _evaluate(c, tgt, q, x, e)  # back at q
+        stalled = not accepted
+        if accepted:
+            norm, dot = 0.0, 0.0
+            for j in range(n):
+                norm += dq[j] * dq[j]
+                dot += dq[j] * prev[j]
+            norm = math.sqrt(norm)
+            reversed_ = rules.is_reversal(dot, norm, prev_norm, have_prev)
+            boost, trust = rules.guard(reversed_, Iv[I.BOOSTABLE] != 0, boost, trust, peak, cap)
+            prev[:] = dq
+            have_prev, prev_norm = True, norm
+            q[:] = trial[0]
+            x[:] = trial[1]
+            e[:] = trial[2]
+            merit, pos, rot = merit_try, pos_try, rot_try
+            st[0] += 1
+            _jacobian(c, J)
+            rows = _keep(rows, st, q, x, pos, rot, merit, J, td)
+            merits[k % size], steps[k % size], revs[k % size] = merit, peak, 1 if reversed_ else 0
+            k += 1
+            stalled = rules.stalled(merits, steps, revs, k, w, W[F.RTOL], W[F.QTOL], floor)
+        if stalled and polished > 0:
+            return rules.CONVERGED, rows
+        if stalled and not _done(pos, rot, W, Iv):
+            return rules.STALLED, rows
+
+
+@njit
+def _keep(rows, st, q, x, pos, rot, merit, J, td):
+    """Record the current posture as the next history row; track the best one."""
+    k = int(st[2])
+    rows = _record(rows, k, q, x, pos, rot, st[1], J, td)
+    if merit < st[3]:
+        st[3], st[4] = merit, k
+    st[2], st[7] = k + 1, merit
+    return rows
+
+
+@njit
+def _solve_one(c, tgt, q0, rows, st):
+    """Every attempt of one solve (restarts from the table), then its status. Returns (status code,
+    error m, rotation error rad, rows); st as in `_attempt` (st[2] moves past this solve's rows)."""
+    W, Iv = c[0], c[1]
+    n, td, lo, hi, table = q0.size, Iv[I.TASK_DIMS], c[9], c[10], c[14]
+    d = 0.0
+    for k in range(td):
+        d += (tgt[k] - W[F.BASE + k]) ** 2
+    d = math.sqrt(d)
+    st[0], st[1], st[3], st[5] = 0.0, 0.0, math.inf, max(0.0, d - W[F.MAX_REACH])
+    st[6] = 1.0 if d > W[F.MAX_REACH] else 0.0
+    tol, status, q = W[F.TOL], -1, q0
+    while True:
+        code, rows = _attempt(c, tgt, q, rows, st)
+        if code != rules.STALLED:
+            status = rules.S_CONVERGED if code == rules.CONVERGED else (
+                rules.S_MAX_ITER if code == rules.MAX_ITER else rules.S_UNREACHABLE)
+            break
+        r = int(st[2]) - 1
+        Jp, e = rows[r, n + 6:].reshape(td, n), tgt[:td] - rows[r, n:n + td]
+        at_stationary = st[6] != 0.0 and rules.stationary(Jp, e, rows[r, :n], lo, hi)
+        decision = rules.after_stall(st[6] != 0.0, rows[r, n + 3] - st[5], tol, at_stationary, int(st[1]),
+                                     Iv[I.RESTARTS], int(st[0]), Iv[I.MAX_ITER])
+        if decision == rules.UNREACHABLE:
+            status = rules.S_UNREACHABLE
+            break
+        if decision == rules.GIVE_UP:
+            break
+        st[1] += 1
+        q = np.minimum(np.maximum(table[(int(st[1]) - 1) * n:int(st[1]) * n], lo), hi)
+    if status < 0 or (status != rules.S_CONVERGED and st[3] < st[7]):
+        if st[3] < st[7]:  # return the best posture: the history's last row repeats it
+            k = int(st[2])
+            rows = _record(rows, k, rows[int(st[4]), :n], rows[int(st[4]), n:n + 3], rows[int(st[4]), n + 3],
+                           rows[int(st[4]), n + 4], rows[int(st[4]), n + 5], np.zeros((0, n)), 0)
+            rows[k, n + 6:] = rows[int(st[4]), n + 6:]
+            st[2] = k + 1
+        r = int(st[2]) - 1
+        if status < 0:
+            Jp, e = rows[r, n + 6:].reshape(td, n), tgt[:td] - rows[r, n:n + td]
+            status = rules.final_status(Jp, e, rows[r, :n], lo, hi, st[6] != 0.0, rows[r, n + 3] - st[5], tol,
+                                        W[F.SINGULAR_TOL])
+    r = int(st[2]) - 1
+    x, e = np.empty(3), np.empty(td + 3 * Iv[I.HAS_QUAT])
+    _evaluate(c, tgt, rows[r, :n].copy(), x, e)  # leave the data at the returned posture
+    return status, rows[r, n + 3], rows[r, n + 4], rows
+
+
+@njit
+def solve_chunk(W, Iv, T, Q0):
+    """Solve the targets T (N, 3) m from the starts Q0 (N or 1, n) rad with the parameters W, Iv.
+
+    Returns (meta (N, 6): status code, iterations, restarts, first history row, rows, error m, ...;
+    the history block (rows, width) of all N solves, one after another)."""
+    c = _context(W, Iv)
+    N, n, td = T.shape[0], Iv[I.N], Iv[I.TASK_DIMS]
+    rows = np.empty((max(16, 8 * N), n + 6 + td * n))
+    meta = np.empty((N, 7))
+    st = np.zeros(8)
+    for i in range(N):
+        start = st[2]
+        status, err, rot, rows = _solve_one(c, T[i], Q0[i if Q0.shape[0] > 1 else 0], rows, st)
+        meta[i, 0], meta[i, 1], meta[i, 2] = status, st[0], st[1]
+        meta[i, 3], meta[i, 4], meta[i, 5], meta[i, 6] = start, st[2] - start, err, rot
+    return meta, rows[:int(st[2])].copy()
+
+
+# --- the host side: parameter blocks per arm and thread -------------------------------------------
+
+class Workspace:
+    """The compiled loop's parameter blocks for one arm and one MjData (one per thread): the int block
+    with the model's and data's addresses, and the float block rebuilt when the options or the arm's
+    ranges change. Not for two threads at once."""
+
+    def __init__(self, arm: Arm, data: mujoco.MjData):
+        self.data = data  # kept alive: the int block holds its addresses
+        n = arm.n
+        self.ints = np.zeros(I.ARRAYS + 2 * n, dtype=np.int64)
+        iv = self.ints
+        iv[I.MP], iv[I.DP] = arm.model._address, data._address
+        iv[I.QPOS], iv[I.XPOS], iv[I.XMAT] = data.qpos.ctypes.data, data.site_xpos.ctypes.data, \
+            data.site_xmat.ctypes.data
+        iv[I.N], iv[I.NV], iv[I.TASK_DIMS], iv[I.SITE], iv[I.NQ] = n, arm.model.nv, arm.task_dims, arm.site_id, \
+            arm.model.nq
+        iv[I.ARRAYS:I.ARRAYS + n], iv[I.ARRAYS + n:] = arm.qpos_adr, arm.dof_adr
+        self.floats = np.zeros(0)
+        self._key: tuple = ()
+        self._opts: Options | None = None
+
+    def blocks(self, arm: Arm, opts: Options) -> tuple[np.ndarray, np.ndarray]:
+        """(float block, int block) for a solve with opts on arm as it is now."""
+        key = (arm.lower.tobytes(), arm.upper.tobytes(),
+               arm.q_home.tobytes() if opts.secondary_code == 1 and opts.posture is None else b"")
+        if opts is not self._opts or key != self._key:
+            self.floats = kernel_floats(arm, opts)
+            kernel_ints(opts, self.ints)
+            self._opts, self._key = opts, key  # holding opts: its id cannot be reused meanwhile
+        return self.floats, self.ints
+
+
+def restart_table(arm: Arm, seed: int, restarts: int) -> np.ndarray:
+    """The postures (restarts, n) rad that the seeded restarts start from, in order: the draws of
+    `arm.random_q(np.random.default_rng(seed))`, one per restart (the same in both loops)."""
+    return arm.random_q(np.random.default_rng(seed), size=restarts) if restarts else np.zeros((0, arm.n))
+
+
+def bounds(arm: Arm, opts: Options) -> tuple[np.ndarray, np.ndarray]:
+    """The clip bounds (rad) of a solve: the joint ranges, or ±inf without limits."""
+    if opts.limits:
+        return arm.lower, arm.upper
+    return np.full(arm.n, -np.inf), np.full(arm.n, np.inf)
+
+
+def posture_of(arm: Arm, opts: Options) -> np.ndarray:
+    """The secondary objective's reference posture (rad): `posture`, or q_home."""
+    if opts.secondary == "posture" and opts.posture is not None:
+        return arm.check_q(opts.posture, "posture")
+    return arm.q_home
+
+
+def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
+    """The float parameter block of a solve (slots `F`, then the arrays)."""
+    info = METHOD_INFO[opts.method]
+    assert info.kernel_params is not None
+    p0, p1, kappa = info.kernel_params(opts.params)
+    n = arm.n
+    lo, hi = bounds(arm, opts)
+    table = restart_table(arm, opts.seed, opts.restarts)
+    W = np.zeros(F.ARRAYS + 5 * n + table.size)
+    W[[F.P0, F.P1, F.KAPPA, F.TOL, F.CAP, F.CLAMP, F.BOOST_FLOOR, F.RTOL, F.QTOL, F.OTOL, F.OWEIGHT, F.SWEIGHT,
+       F.SINGULAR_TOL, F.MAX_REACH, F.CLOSEST_TOL]] = (
+        p0, p1, kappa, opts.tol, opts.cap, clamp_of(arm, opts), 1e-3 * arm.max_reach, opts.stall_rtol,
+        opts.stall_qtol, opts.orientation_tol, opts.orientation_weight, opts.secondary_weight, opts.singular_tol,
+        arm.max_reach, rules.closest_tolerance(opts.tol, arm.max_reach))
+    W[F.QUAT:F.QUAT + 4] = opts.quat if opts.quat is not None else (1.0, 0.0, 0.0, 0.0)
+    W[F.BASE:F.BASE + 3] = arm.base
+    a = F.ARRAYS
+    W[a:a + n], W[a + n:a + 2 * n], W[a + 2 * n:a + 3 * n], W[a + 3 * n:a + 4 * n] = lo, hi, arm.lower, arm.upper
+    W[a + 4 * n:a + 5 * n] = posture_of(arm, opts)
+    W[a + 5 * n:] = table.reshape(-1)
+    return W
+
+
+def clamp_of(arm: Arm, opts: Options) -> float:
+    """Buss's target clamp (m): the option, or max_reach / 4."""
+    return opts.clamp if opts.clamp is not None else arm.max_reach / 4
+
+
+def kernel_ints(opts: Options, iv: np.ndarray) -> None:
+    """Write a solve's int parameters (slots `I`) into the int block iv."""
+    info = METHOD_INFO[opts.method]
+    iv[[I.METHOD, I.MAX_ITER, I.LINE_SEARCH, I.STALL_WINDOW, I.BOOSTABLE, I.RESTARTS, I.HAS_QUAT, I.SECONDARY,
+        I.SECONDARY_ITERS]] = (info.code, opts.max_iter, opts.line_search, opts.stall_window,
+                               info.damping_option is not None, opts.restarts, opts.quat is not None,
+                               opts.secondary_code, opts.secondary_iters)
+
+
+_WORKSPACES: weakref.WeakKeyDictionary[Arm, dict[int, Workspace]] = weakref.WeakKeyDictionary()
+
+
+def workspace(arm: Arm, data: mujoco.MjData | None = None) -> Workspace:
+    """The Workspace of arm with data (default arm.data)."""
+    data = arm.data if data is None else data
+    per_arm = _WORKSPACES.get(arm)
+    if per_arm is None:
+        per_arm = _WORKSPACES[arm] = {}
+    ws = per_arm.get(id(data))
+    if ws is None or ws.data is not data:
+        ws = per_arm[id(data)] = Workspace(arm, data)
+    return ws
+
+
+def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjData | None = None
+        ) -> tuple[np.ndarray, np.ndarray]:
+    """Solve targets T (N, 3) m from Q0 (N or 1, n) rad with the compiled loop.
+
+    Args:
+        arm: the arm; opts: checked options of a compiled method; data: the MjData to work in
+            (default arm.data; one per thread).
+    Returns:
+        (meta (N, 7): status code, iterations, restarts, first row, rows, error m, rotation error rad;
+        the history block of all N solves).
+    """
+    W, Iv = workspace(arm, data).blocks(arm, opts)
+    _say_when_compiling()
+    return solve_chunk(W, Iv, T, Q0)
+
+
+_SAID = False
+
+
+def _say_when_compiling() -> None:
+    """Tell the user, once, on stderr, when the first solve is about to compile the loop."""
+    global _SAID
+    if _SAID:
+        return
+    _SAID = True
+    here = os.path.dirname(os.path.abspath(__file__))
+    cached = glob.glob(os.path.join(here, "__pycache__", "compiled.solve_chunk-*.nbi"))
+    if not cached and not solve_chunk.signatures:
+        print("armik: compiling the solver for this machine (about 30 s, once; it is cached)", file=sys.stderr,
+              flush=True)
+
+
+@njit
+def velocity_kernel(W, Iv, q, v):
+    """q̇ (n,) rad/s = the method's inverse of the position Jacobian at q applied to the endpoint
+    velocity v (task_dims,) m/s; no clamping, no step cap (a velocity is not a step)."""
+    c = _context(W, Iv)
+    n, td = q.size, Iv[I.TASK_DIMS]
+    x, e = np.empty(3), np.empty(td + 3 * Iv[I.HAS_QUAT])
+    _evaluate(c, x, q, x, e)
+    J = np.empty((td + 3 * Iv[I.HAS_QUAT], n))
+    _jacobian(c, J)
+    dq = np.empty(n)
+    dispatch.step(Iv[I.METHOD], np.ascontiguousarray(J[:td]), td, np.ones(n, dtype=np.bool_), v, W[F.P0], W[F.P1],
+                  W[F.KAPPA], np.empty((td, td)), np.empty(td), dq)
+    return dq
+
+
+def velocity(arm: Arm, opts: Options, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """`velocity_kernel` on arm's own data (leaves it at q)."""
+    W, Iv = workspace(arm).blocks(arm, opts)
+    return velocity_kernel(W, Iv, q, v)

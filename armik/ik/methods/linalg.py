@@ -1,0 +1,201 @@
+"""Small dense linear algebra for the compiled steps (numba), written once for every method.
+
+J is the task Jacobian (m rows, n joints); `free` marks the joints a step may move: the columns of
+the others count as zero (the clamping of pinned joints), without copying J. The closed forms solve
+the m×m system (J Jᵀ + shift·I) y = e for m = 2, 3 by the adjugate (cheaper than LAPACK by far at
+this size) and by Cholesky for larger m; each refuses (returns False) when the matrix is not positive
+definite or its condition exceeds `kappa`, and the method then takes its SVD form, as the reference
+does (`armik.ik.methods.<name>.inverse`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from armik.ik.rules import RANK_EPS, njit
+
+
+@njit
+def gram(J, m, free, A):
+    """A[:m, :m] = J_f J_fᵀ with the columns outside `free` left out."""
+    n = free.size
+    for r in range(m):
+        for c in range(r, m):
+            s = 0.0
+            for j in range(n):
+                if free[j]:
+                    s += J[r, j] * J[c, j]
+            A[r, c] = s
+            A[c, r] = s
+
+
+@njit
+def jt(J, m, free, y, dq):
+    """dq = J_fᵀ y (zero for the joints outside `free`)."""
+    for j in range(free.size):
+        s = 0.0
+        if free[j]:
+            for r in range(m):
+                s += y[r] * J[r, j]
+        dq[j] = s
+
+
+@njit
+def masked(J, m, free):
+    """J_f: J with its columns outside `free` zeroed (a new (m, n) array)."""
+    n = free.size
+    Jf = np.zeros((m, n))
+    for r in range(m):
+        for j in range(n):
+            if free[j]:
+                Jf[r, j] = J[r, j]
+    return Jf
+
+
+@njit
+def clamp_max_abs(x, bound):
+    """Scale x in place so that its largest |component| is at most bound (Buss & Kim's ClampMaxAbs)."""
+    peak = 0.0
+    for j in range(x.size):
+        peak = max(peak, abs(x[j]))
+    if peak > bound:
+        s = bound / peak
+        for j in range(x.size):
+            x[j] = x[j] * s
+
+
+@njit
+def _solve2(A, e, shift, kappa, y):
+    a, b, d = A[0, 0] + shift, A[0, 1], A[1, 1] + shift
+    det = a * d - b * b
+    nA = a * a + 2.0 * b * b + d * d
+    if not det > 0.0 or nA > kappa * det:
+        return False
+    y0, y1 = (d * e[0] - b * e[1]) / det, (a * e[1] - b * e[0]) / det
+    if nA > 100.0 * det:  # one step of iterative refinement
+        r0, r1 = e[0] - (a * y0 + b * y1), e[1] - (b * y0 + d * y1)
+        y0, y1 = y0 + (d * r0 - b * r1) / det, y1 + (a * r1 - b * r0) / det
+    y[0], y[1] = y0, y1
+    return True
+
+
+@njit
+def _solve3(A, e, shift, kappa, y):
+    a, b, c = A[0, 0] + shift, A[0, 1], A[0, 2]
+    d, f, g = A[1, 1] + shift, A[1, 2], A[2, 2] + shift
+    c00, c01, c02 = d * g - f * f, c * f - b * g, b * f - c * d  # the adjugate
+    c11, c12, c22 = a * g - c * c, b * c - a * f, a * d - b * b
+    det = a * c00 + b * c01 + c * c02
+    nA = a * a + d * d + g * g + 2.0 * (b * b + c * c + f * f)
+    nC = c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12)
+    if not det > 0.0 or det * det < 1e-18 * (nA * nA * nA) or nA * nC > (kappa * det) * (kappa * det):
+        return False
+    e0, e1, e2 = e[0], e[1], e[2]
+    y0 = (c00 * e0 + c01 * e1 + c02 * e2) / det
+    y1 = (c01 * e0 + c11 * e1 + c12 * e2) / det
+    y2 = (c02 * e0 + c12 * e1 + c22 * e2) / det
+    if nA * nC > 1e4 * det * det:  # one step of iterative refinement
+        r0 = e0 - (a * y0 + b * y1 + c * y2)
+        r1 = e1 - (b * y0 + d * y1 + f * y2)
+        r2 = e2 - (c * y0 + f * y1 + g * y2)
+        y0 += (c00 * r0 + c01 * r1 + c02 * r2) / det
+        y1 += (c01 * r0 + c11 * r1 + c12 * r2) / det
+        y2 += (c02 * r0 + c12 * r1 + c22 * r2) / det
+    y[0], y[1], y[2] = y0, y1, y2
+    return True
+
+
+@njit
+def _cholesky_solve(A, m, e, shift, kappa, y):
+    L = np.zeros((m, m))
+    big, small = 0.0, math.inf
+    for i in range(m):
+        for k in range(i + 1):
+            s = A[i, k] + (shift if i == k else 0.0)
+            for p in range(k):
+                s -= L[i, p] * L[k, p]
+            if i == k:
+                if not s > 0.0:
+                    return False
+                L[i, i] = math.sqrt(s)
+                big, small = max(big, A[i, i] + shift), min(small, s)
+            else:
+                L[i, k] = s / L[k, k]
+    if big > kappa * small * 1e-2:  # a lower bound of the condition number: keep well inside kappa
+        return False
+    for i in range(m):  # L z = e, then Lᵀ y = z
+        s = e[i]
+        for p in range(i):
+            s -= L[i, p] * y[p]
+        y[i] = s / L[i, i]
+    for i in range(m - 1, -1, -1):
+        s = y[i]
+        for p in range(i + 1, m):
+            s -= L[p, i] * y[p]
+        y[i] = s / L[i, i]
+    return True
+
+
+@njit
+def sym_solve(A, m, e, shift, kappa, y):
+    """y = (A + shift·I)⁻¹ e for the symmetric m×m A; False when not positive definite or the
+    condition exceeds kappa (then y is undefined)."""
+    if m == 2:
+        return _solve2(A, e, shift, kappa, y)
+    if m == 3:
+        return _solve3(A, e, shift, kappa, y)
+    return _cholesky_solve(A, m, e, shift, kappa, y)
+
+
+@njit
+def eig_min(A, m):
+    """The smallest eigenvalue of the symmetric A[:m, :m] (closed forms for m = 2, 3; LAPACK above)."""
+    if m == 2:
+        a, b, d = A[0, 0], A[0, 1], A[1, 1]
+        return 0.5 * (a + d) - math.hypot(0.5 * (a - d), b)
+    if m > 3:
+        return np.linalg.eigvalsh(np.ascontiguousarray(A[:m, :m]))[0]
+    a, b, c, d, f, g = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
+    p1 = b * b + c * c + f * f
+    mean = (a + d + g) / 3.0
+    p2 = (a - mean) ** 2 + (d - mean) ** 2 + (g - mean) ** 2 + 2.0 * p1
+    if p2 == 0.0:
+        return mean
+    p = math.sqrt(p2 / 6.0)
+    a_, d_, g_ = (a - mean) / p, (d - mean) / p, (g - mean) / p
+    b_, c_, f_ = b / p, c / p, f / p
+    r = 0.5 * (a_ * (d_ * g_ - f_ * f_) - b_ * (b_ * g_ - f_ * c_) + c_ * (b_ * f_ - d_ * c_))
+    phi = math.acos(min(1.0, max(-1.0, r))) / 3.0
+    return mean + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+
+
+@njit
+def svd_filter_step(J, m, free, e, filt_kind, p0, p1, dq):
+    """dq = V diag(f(σ)) Uᵀ e on J_f: the SVD form that every pseudo-inverse and DLS falls back to.
+
+    filt_kind: 0 σ⁻¹ for σ > p0·σ_max (svd, p0 = rcond); 1 σ⁻¹ for σ ≥ p0·σ_max and σ > RANK_EPS·σ_max
+    (truncated, p0 = threshold); 2 σ/(σ² + p0²) for σ > RANK_EPS·σ_max (dls, p0 = λ); 3 σ/(σ² + λ²)
+    with Chiaverini's λ from σ_min (adaptive_dls, p0 = λ_max, p1 = ε).
+    """
+    Jf = masked(J, m, free)
+    ev = np.ascontiguousarray(e[:m])
+    U, s, Vt = np.linalg.svd(Jf, full_matrices=False)
+    smax = s[0] if s.size else 0.0
+    lam = p0
+    if filt_kind == 3:
+        smin = s[s.size - 1] if m <= free.size else 0.0
+        lam = 0.0 if smin >= p1 else p0 * math.sqrt(1.0 - (smin / p1) ** 2)
+    filt = np.zeros(s.size)
+    for i in range(s.size):
+        si = s[i]
+        if filt_kind == 0 and si > p0 * smax:
+            filt[i] = 1.0 / si
+        elif filt_kind == 1 and si >= p0 * smax and si > RANK_EPS * smax:
+            filt[i] = 1.0 / si
+        elif filt_kind == 2 and si > RANK_EPS * smax:
+            filt[i] = si / (si * si + lam * lam)
+        elif filt_kind == 3 and si * si + lam * lam > 0:
+            filt[i] = si / (si * si + lam * lam)
+    dq[:] = Vt.T @ (filt * (U.T @ ev))

@@ -1,0 +1,89 @@
+"""Selectively damped least squares (Buss & Kim 2005, J. Graphics Tools 10(3):37-49).
+
+For each singular triple (σᵢ, uᵢ, vᵢ) of J: αᵢ = uᵢᵀe; Nᵢ = Σ_k ‖uᵢ^(k)‖ over the end effectors' row
+blocks k; Mᵢ = σᵢ⁻¹ Σₗ |v_{l,i}| ρₗ with ρₗ = Σ_k ‖∂s_k/∂θₗ‖; γᵢ = min(1, Nᵢ/Mᵢ)·γ_max;
+φᵢ = ClampMaxAbs(σᵢ⁻¹ αᵢ vᵢ, γᵢ). Then Δθ = ClampMaxAbs(Σᵢ φᵢ, γ_max), γ_max in rad.
+
+A pose task has two "end effectors": the position rows and the last three (rotation) rows.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from armik.ik.methods.linalg import clamp_max_abs, masked
+from armik.ik.rules import KAPPA_MAX, RANK_EPS, njit
+
+OPTIONS: dict[str, Any] = {"gamma_max": float(np.pi / 4)}
+STEP_CAP_DEG = 45.0
+DAMPING_OPTION = None
+
+
+def inverse(J: np.ndarray, e: np.ndarray, gamma_max: float = np.pi / 4, effectors: int = 1) -> np.ndarray:
+    """Δθ (n,) rad for the task error e (m,) m, J (m, n) m/rad; effectors 1, or 2 (the last 3 rows apart)."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    m = J.shape[0]
+    blocks = [np.arange(m)] if effectors == 1 else [np.arange(m - 3), np.arange(m - 3, m)]
+    rho = sum(np.linalg.norm(J[b], axis=0) for b in blocks)  # ρₗ, per joint
+    step = np.zeros(J.shape[1])
+    for i, sigma in enumerate(s):
+        if sigma <= RANK_EPS * s[0]:
+            continue
+        u, v = U[:, i], Vt[i]
+        N = sum(np.linalg.norm(u[b]) for b in blocks)
+        M = (np.abs(v) @ rho) / sigma
+        gamma = min(1.0, N / M) * gamma_max
+        phi = (u @ e) / sigma * v
+        peak = np.max(np.abs(phi))
+        step += phi * (gamma / peak) if peak > gamma else phi
+    peak = np.max(np.abs(step)) if step.size else 0.0
+    return step * (gamma_max / peak) if peak > gamma_max else step
+
+
+def kernel_params(options: dict[str, Any]) -> tuple[float, float, float]:
+    """(p0 = γ_max, p1 = effectors, kappa)."""
+    return options["gamma_max"], float(options.get("effectors", 1)), KAPPA_MAX
+
+
+@njit
+def _block_norm(x, lo, hi):
+    s = 0.0
+    for r in range(lo, hi):
+        s += x[r] * x[r]
+    return math.sqrt(s)
+
+
+@njit
+def step(J, m, free, e, p0, p1, kappa, A, y, dq):
+    """Compiled Δθ on J_f (the SVD from numba's LAPACK); p0 = γ_max, p1 = effectors."""
+    n = free.size
+    Jf = masked(J, m, free)
+    U, s, Vt = np.linalg.svd(Jf, full_matrices=False)
+    split = m if p1 == 1.0 else m - 3
+    rho = np.empty(n)
+    for j in range(n):
+        rho[j] = _block_norm(Jf[:, j], 0, split) + (_block_norm(Jf[:, j], split, m) if split < m else 0.0)
+    phi = np.empty(n)
+    dq[:] = 0.0
+    for i in range(s.size):
+        sigma = s[i]
+        if sigma <= RANK_EPS * s[0]:
+            continue
+        u = U[:, i]
+        alpha = 0.0
+        for r in range(m):
+            alpha += u[r] * e[r]
+        N = _block_norm(u, 0, split) + (_block_norm(u, split, m) if split < m else 0.0)
+        M = 0.0
+        for j in range(n):
+            M += abs(Vt[i, j]) * rho[j]
+        gamma = min(1.0, N / (M / sigma)) * p0
+        for j in range(n):
+            phi[j] = alpha / sigma * Vt[i, j]
+        clamp_max_abs(phi, gamma)
+        for j in range(n):
+            dq[j] += phi[j]
+    clamp_max_abs(dq, p0)

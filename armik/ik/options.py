@@ -1,0 +1,255 @@
+"""Every keyword of `solve` checked once into one typed record (`Options`), and the compiled loop's
+parameter arrays built from it in one place, with named slots (`F`, `I`).
+
+Checking is cached: a solve with the same keywords as an earlier one reuses its checked record.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from armik.errors import ArmikError
+from armik.ik import redundancy
+from armik.ik.methods import METHOD_INFO
+from armik.ik.rules import SINGULAR_TOL
+
+DEFAULT_MAX_ITER = 500
+"""The step budget of a position solve; four times that with an orientation (6 rows converge slower)."""
+STALL_WINDOW, STALL_RTOL, STALL_QTOL = 5, 1e-6, 1e-4
+"""The stall test's defaults: steps, relative decrease, joint motion (rad); see `rules.stalled`."""
+ORIENTATION_WEIGHT = 0.2
+"""Weight of the rotation rows (m/rad) in a pose task: 1 rad of rotation error counts as 0.2 m."""
+MAX_ITER_CEILING = 10**8
+"""The largest step budget taken (about 10 minutes of the slowest method): beyond it, use `time_limit`."""
+
+
+class F(IntEnum):
+    """Slots of the float parameter block the compiled loop reads (`kernel_floats`)."""
+
+    P0 = 0
+    P1 = 1
+    KAPPA = 2
+    TOL = 3
+    CAP = 4
+    CLAMP = 5
+    BOOST_FLOOR = 6
+    RTOL = 7
+    QTOL = 8
+    OTOL = 9
+    OWEIGHT = 10
+    SWEIGHT = 11
+    SINGULAR_TOL = 12
+    MAX_REACH = 13
+    CLOSEST_TOL = 14
+    QUAT = 15  # 4 slots (w, x, y, z)
+    BASE = 19  # 3 slots
+    ARRAYS = 22  # then the clip bounds lo, hi (n each), the arm's ranges (n each), posture (n), restart table
+
+
+class I(IntEnum):  # noqa: E742 (the kernel's int slots, beside F)
+    """Slots of the int parameter block the compiled loop reads (`kernel_ints`, then the workspace)."""
+
+    MP = 0  # MjModel*, MjData*, and the addresses of data.qpos, site_xpos, site_xmat
+    DP = 1
+    QPOS = 2
+    XPOS = 3
+    XMAT = 4
+    N = 5
+    NV = 6
+    TASK_DIMS = 7
+    SITE = 8
+    METHOD = 9
+    MAX_ITER = 10
+    LINE_SEARCH = 11
+    STALL_WINDOW = 12
+    BOOSTABLE = 13
+    RESTARTS = 14
+    HAS_QUAT = 15
+    SECONDARY = 16
+    SECONDARY_ITERS = 17
+    NQ = 18
+    ARRAYS = 19  # then qpos addresses (n), dof addresses (n)
+
+
+@dataclass(frozen=True)
+class Options:
+    """A solve's keywords, checked (angles rad, lengths m); see `armik.ik.solve.solve` for each."""
+
+    method: str
+    params: dict[str, Any]
+    tol: float
+    max_iter: int
+    limits: bool
+    restarts: int
+    seed: int
+    step_cap: float | None
+    clamp: float | None
+    line_search: bool
+    quat: np.ndarray | None
+    orientation_weight: float
+    orientation_tol: float
+    secondary: str | None
+    secondary_weight: float
+    secondary_iters: int
+    posture: Any
+    singular_tol: float
+    stall_window: int
+    stall_rtol: float
+    stall_qtol: float
+    fast: bool
+
+    @property
+    def cap(self) -> float:
+        """The joint step cap (rad): the option, or the method's default."""
+        if self.step_cap is not None:
+            return self.step_cap
+        return math.radians(METHOD_INFO[self.method].step_cap_deg)
+
+    @property
+    def secondary_code(self) -> int:
+        """0 without a secondary objective (or with weight 0), else its index in OBJECTIVES + 1."""
+        if self.secondary is None or self.secondary_weight == 0:
+            return 0
+        return redundancy.OBJECTIVES.index(self.secondary) + 1
+
+
+def nonneg(name: str, value: Any, positive: bool = False) -> float:
+    """value as a finite float ≥ 0 (> 0 when positive), or ArmikError naming `name`."""
+    if type(value) is float and (value > 0.0 if positive else value >= 0.0) and value != math.inf:
+        return value  # the common case, checked cheaply
+    if isinstance(value, (bool, np.bool_, complex, np.complexfloating, str, bytes)):
+        raise ArmikError(f"{name} must be a real number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ArmikError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise ArmikError(f"{name} must be {'positive' if positive else 'non-negative'} and finite, got {value!r}")
+    return v
+
+
+def whole(name: str, value: Any, least: int, most: int | None = None) -> int:
+    """value as an int ≥ least (and ≤ most), or ArmikError naming `name`."""
+    if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or value < least:
+        raise ArmikError(f"{name} must be a whole number >= {least}, got {value!r}")
+    if most is not None and value > most:
+        raise ArmikError(f"{name} must be at most {most:.0e}, got {value!r}")
+    return int(value)
+
+
+def flag(name: str, value: Any) -> bool:
+    """value as a bool, or ArmikError."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ArmikError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
+    """The method's options with defaults filled in; raises ArmikError for unknown ones or bad values.
+
+    Args:
+        method: a name in METHOD_INFO; options: the options given.
+    Returns:
+        Every option of the method, checked.
+    """
+    if method not in METHOD_INFO:
+        raise ArmikError(f"unknown method {method!r}; choose one of: {', '.join((*METHOD_INFO, 'mink'))}")
+    defaults = METHOD_INFO[method].options
+    unknown = sorted(set(options) - set(defaults) - {"effectors"})
+    if unknown:
+        valid = ", ".join(defaults) or "none"
+        raise ArmikError(f"unknown option(s) {', '.join(unknown)} for method {method!r}; its options: {valid}")
+    params = {**defaults, **options}
+    for k, v in params.items():
+        if not (v is None and k == "halving_tol"):
+            params[k] = nonneg(k, v)
+    if method == "truncated" and params["threshold"] > 1:
+        raise ArmikError(f"threshold is a fraction of the largest singular value, in [0, 1]; got {params['threshold']}")
+    if method == "adaptive_dls" and params["epsilon"] == 0:
+        raise ArmikError("epsilon must be positive")
+    return params
+
+
+def as_quat(orientation: Any) -> np.ndarray:
+    """A unit quaternion (w, x, y, z) from a quaternion or a 3×3 rotation matrix; ArmikError otherwise."""
+    try:
+        a = np.asarray(orientation)
+        if a.dtype.kind not in "fiu":
+            raise TypeError
+        a = a.astype(float)
+    except (TypeError, ValueError):
+        raise ArmikError("orientation must be a 3×3 rotation matrix or a quaternion (w, x, y, z)") from None
+    if not np.all(np.isfinite(a)):
+        raise ArmikError("orientation must be finite")
+    if a.shape == (3, 3):
+        if np.abs(a @ a.T - np.eye(3)).max() > 1e-6 or np.linalg.det(a) < 0:
+            raise ArmikError("orientation matrix is not a rotation (RRᵀ = I, det R = 1)")
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, a.reshape(-1))
+        return quat
+    if a.shape == (4,) and np.linalg.norm(a) > 1e-9:
+        return a / np.linalg.norm(a)
+    raise ArmikError("orientation must be a 3×3 rotation matrix or a quaternion (w, x, y, z)")
+
+
+_CACHE: dict[tuple, Options] = {}
+
+
+def check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any,
+          line_search: Any, orientation: Any, orientation_weight: Any, orientation_tol: Any, secondary: Any,
+          secondary_weight: Any, secondary_iters: Any, posture: Any, singular_tol: Any, stall_window: Any,
+          stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any]) -> Options:
+    """`solve`'s keywords checked into an Options (cached for hashable keywords without an orientation
+    or posture array). Raises ArmikError naming the first bad one."""
+    key = None
+    if orientation is None and posture is None:
+        key = (method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation_weight,
+               orientation_tol, secondary, secondary_weight, secondary_iters, singular_tol, stall_window,
+               stall_rtol, stall_qtol, fast, *sorted(options.items()))
+        try:
+            hit = _CACHE.get(key)
+        except TypeError:  # an unhashable value: checked below, not cached
+            key, hit = None, None
+        if hit is not None and METHOD_INFO.get(method) is not None:
+            return hit
+    opts = _check(method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation,
+                  orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, posture,
+                  singular_tol, stall_window, stall_rtol, stall_qtol, fast, options)
+    if key is not None and len(_CACHE) < 4096:
+        _CACHE[key] = opts
+    return opts
+
+
+def _check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any,
+           line_search: Any, orientation: Any, orientation_weight: Any, orientation_tol: Any, secondary: Any,
+           secondary_weight: Any, secondary_iters: Any, posture: Any, singular_tol: Any, stall_window: Any,
+           stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any]) -> Options:
+    params = method_options(method, options)
+    quat = None if orientation is None else as_quat(orientation)
+    if max_iter is None:
+        max_iter = DEFAULT_MAX_ITER * (1 if quat is None else 4)
+    if secondary is not None and secondary not in redundancy.OBJECTIVES:
+        raise ArmikError(f"unknown secondary objective {secondary!r}; choose one of: "
+                         f"{', '.join(redundancy.OBJECTIVES)}")
+    if quat is not None and method == "sdls":
+        params["effectors"] = 2  # position and rotation rows are two "end effectors" for SDLS
+    return Options(
+        method=method, params=params, tol=nonneg("tol", tol, positive=True),
+        max_iter=whole("max_iter", max_iter, 1, MAX_ITER_CEILING), limits=flag("limits", limits),
+        restarts=whole("restarts", restarts, 0, 10**6), seed=whole("seed", seed, 0),
+        step_cap=None if step_cap is None else nonneg("step_cap", step_cap, positive=True),
+        clamp=None if clamp is None else nonneg("clamp", clamp, positive=True),
+        line_search=flag("line_search", line_search), quat=quat,
+        orientation_weight=nonneg("orientation_weight", orientation_weight, positive=True),
+        orientation_tol=nonneg("orientation_tol", orientation_tol, positive=True), secondary=secondary,
+        secondary_weight=nonneg("secondary_weight", secondary_weight),
+        secondary_iters=whole("secondary_iters", secondary_iters, 0), posture=posture,
+        singular_tol=SINGULAR_TOL if singular_tol is None else nonneg("singular_tol", singular_tol),
+        stall_window=whole("stall_window", stall_window, 1, 10**6), stall_rtol=nonneg("stall_rtol", stall_rtol),
+        stall_qtol=nonneg("stall_qtol", stall_qtol), fast=flag("fast", fast))

@@ -1,0 +1,238 @@
+"""The reference loop: the lecture's algorithm in numpy, for every task and method (`solve(...,
+fast=False)`), and the oracle the compiled loop (`armik.ik.compiled`) is tested against.
+
+One iteration (Laczkó & Tibold; Buss 2004): J = the task Jacobian at θ (MuJoCo's `mj_jacSite`);
+Δe = target − endpoint (and the weighted rotation error), clamped; Δθ = inverse(J) Δe for the chosen
+method, with joints pinned at a limit dropped from J; plus, with a secondary objective, its null-space
+step; capped at the step bound; θ ← clip(θ + Δθ) if the line search accepts it; forward kinematics;
+repeat. Every decision is a rule of `armik.ik.rules`, the same functions the compiled loop calls.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from armik.arm import Arm
+from armik.ik import redundancy, rules
+from armik.ik.methods import METHOD_INFO
+from armik.ik.options import Options
+
+Meta = tuple[int, int, int, float, float]  # status code, iterations, restarts, error m, rotation error rad
+
+
+class Task:
+    """Error and Jacobian of the task at the arm's current posture: position rows, then the rotation
+    rows weighted by `weight` (m/rad) when there is a target orientation `quat` (w, x, y, z)."""
+
+    def __init__(self, arm: Arm, target: np.ndarray, quat: np.ndarray | None, weight: float):
+        self.arm, self.target, self.quat, self.weight = arm, target, quat, weight
+        self.rows = arm.task_dims + (0 if quat is None else 3)
+        self._cur, self._neg, self._dq, self._rot = np.empty(4), np.empty(4), np.empty(4), np.empty(3)
+
+    def error(self) -> tuple[np.ndarray, float, float, float]:
+        """(e, merit = ‖e‖, position error m, rotation error rad) at the posture last set."""
+        td = self.arm.task_dims
+        e = self.target[:td] - self.arm.endpoint()[:td]
+        pos = float(np.linalg.norm(e))
+        if self.quat is None:
+            return e, pos, pos, 0.0
+        # The rotation error as a world-frame rotation vector: q_err = q_target · q_current⁻¹.
+        mujoco.mju_mat2Quat(self._cur, self.arm.data.site_xmat[self.arm.site_id])
+        mujoco.mju_negQuat(self._neg, self._cur)
+        mujoco.mju_mulQuat(self._dq, self.quat, self._neg)
+        mujoco.mju_quat2Vel(self._rot, self._dq, 1.0)
+        e = np.concatenate([e, self.weight * self._rot])
+        return e, float(np.linalg.norm(e)), pos, float(np.linalg.norm(self._rot))
+
+    def jacobian(self) -> np.ndarray:
+        """The task J (rows, n) m/rad at the posture last set (the position rows first)."""
+        jp, jr = self.arm.jacobian_full()
+        jp = jp[: self.arm.task_dims]
+        return jp.copy() if self.quat is None else np.vstack([jp, self.weight * jr])
+
+
+def clamped_step(inverse, J: np.ndarray, e: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse's step with joints pinned at a limit (and pushed outward) dropped from J, one at a
+    time (`rules.pushed_hardest`): clipping alone leaves the other joints solving for a motion the
+    pinned joint cannot make (Baerlocher & Boulic 2004). Returns (Δθ rad, free-joint mask)."""
+    free = np.ones(q.size, dtype=bool)
+    dq = inverse(J, e)
+    for _ in range(q.size if np.any((q <= lo) | (q >= hi)) else 0):
+        worst = rules.pushed_hardest(free, q, lo, hi, dq)
+        if worst < 0:
+            break
+        free[worst] = False
+        dq = inverse(J * free, e)
+    return np.where(free, dq, 0.0), free
+
+
+class Loop:
+    """One solve in numpy: attempts, restarts and the history rows (see `armik.ik.result.ROW_LAYOUT`)."""
+
+    def __init__(self, arm: Arm, target: np.ndarray, opts: Options, lo: np.ndarray, hi: np.ndarray,
+                 posture: np.ndarray, table: np.ndarray, clamp: float):
+        self.arm, self.opts, self.lo, self.hi, self.posture, self.table = arm, opts, lo, hi, posture, table
+        self.task = Task(arm, target, opts.quat, opts.orientation_weight)
+        self.target, self.clamp = target, clamp
+        info = METHOD_INFO[opts.method]
+        self.info = info
+        self.inverse = (lambda J, e: info.inverse(J, e, **opts.params)) if opts.params else info.inverse
+        d = float(np.linalg.norm((target - arm.base)[: arm.task_dims]))
+        self.beyond, self.floor = d > arm.max_reach, max(0.0, d - arm.max_reach)
+        self.rows: list[np.ndarray] = []
+        self.iterations, self.attempt, self.best, self.best_row, self.last_merit = 0, 0, math.inf, 0, math.inf
+
+    def done(self, pos: float, rot: float) -> bool:
+        return pos <= self.opts.tol and (self.opts.quat is None or rot <= self.opts.orientation_tol)
+
+    def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, float, float, float]:
+        self.arm.set_q(q)
+        return self.task.error()
+
+    def keep(self, q: np.ndarray, pos: float, rot: float, merit: float) -> np.ndarray:
+        """Record the posture last evaluated as a history row; returns its task J."""
+        J = self.task.jacobian()
+        Jp = J[: self.arm.task_dims]
+        self.rows.append(np.concatenate([q, self.arm.endpoint(), [pos, rot, self.attempt], Jp.reshape(-1)]))
+        if merit < self.best:
+            self.best, self.best_row = merit, len(self.rows) - 1
+        self.last_merit = merit
+        return J
+
+    def step_inverse(self, boost: float):
+        """The method's inverse with its damping raised `boost`-fold by the reversal guard."""
+        name = self.info.damping_option
+        if boost == 1.0 or name is None:
+            return self.inverse
+        params = {**self.opts.params, name: max(self.opts.params[name], 1e-3 * self.arm.max_reach) * boost}
+        return lambda J, e: self.info.inverse(J, e, **params)
+
+    def direction(self, q: np.ndarray, e: np.ndarray, merit: float, J: np.ndarray, boost: float, trust: float,
+                  polished: int) -> tuple[np.ndarray, bool]:
+        """The step before the line search, capped at `trust` rad, and whether the secondary objective
+        has settled (its null-space step negligible)."""
+        e_step = e * (self.clamp / merit) if merit > self.clamp else e  # Buss's target clamping
+        dq, free = clamped_step(self.step_inverse(boost), J, e_step, q, self.lo, self.hi)
+        settled = False
+        if self.opts.secondary_code:
+            d = redundancy.objective_direction(self.opts.secondary or "", q, self.arm.lower, self.arm.upper,
+                                               self.posture, lambda qq: self.arm.jacobian(np.clip(qq, self.lo, self.hi)))
+            if self.opts.secondary == "manipulability":
+                self.arm.set_q(q)  # the finite differences moved the arm
+            dq_null = self.opts.secondary_weight * redundancy.null_space_step(J * free, d * free)
+            settled = polished > 0 and float(np.max(np.abs(dq_null))) < rules.SETTLED
+            dq = dq + dq_null
+        peak = float(np.max(np.abs(dq)))
+        return (dq * (trust / peak) if peak > trust else dq), settled
+
+    def line_search(self, q: np.ndarray, dq: np.ndarray, merit: float, e: np.ndarray, J: np.ndarray,
+                    polished: int) -> tuple[np.ndarray, tuple | None]:
+        """Halve dq until the step is accepted; returns (dq, (q, e, merit, pos, rot) there) or (dq, None)."""
+        armijo = rules.ARMIJO * max(float(e @ (J @ dq)), 0.0)
+        for _ in range(rules.HALVINGS + 1):
+            q_try = np.clip(q + dq, self.lo, self.hi)
+            e_try, merit_try, pos_try, rot_try = self.evaluate(q_try)
+            ok = (self.done(pos_try, rot_try) if polished
+                  else rules.accepts(merit, merit_try, armijo, self.opts.line_search))
+            if ok:
+                return dq, (q_try, e_try, merit_try, pos_try, rot_try)
+            dq, armijo = 0.5 * dq, 0.5 * armijo
+        self.arm.set_q(q)
+        return dq, None
+
+    def run_attempt(self, q: np.ndarray) -> int:
+        """One attempt from q; returns its outcome code (`rules.CONVERGED` ...)."""
+        opts, w = self.opts, self.opts.stall_window
+        size = rules.ring_size(w)
+        merits, steps, revs = np.empty(size), np.zeros(size), np.zeros(size, dtype=np.int64)
+        e, merit, pos, rot = self.evaluate(q)
+        J = self.keep(q, pos, rot, merit)
+        merits[0], k = merit, 1
+        trust, boost, prev, polished, settled = opts.cap, 1.0, None, 0, False
+        while True:
+            done = self.done(pos, rot)
+            if self.beyond and pos - self.floor <= rules.closest_tolerance(opts.tol, self.arm.max_reach) and not done:
+                return rules.CLOSEST
+            if done:
+                if not opts.secondary_code or polished >= opts.secondary_iters or settled \
+                        or self.iterations >= opts.max_iter:
+                    return rules.CONVERGED
+                polished += 1
+            if self.iterations >= opts.max_iter:
+                return rules.MAX_ITER
+            dq, settled = self.direction(q, e, merit, J, boost, trust, polished)
+            trial = None
+            if np.any(dq):
+                dq, trial = self.line_search(q, dq, merit, e, J, polished)
+            if trial is not None:
+                peak = float(np.max(np.abs(dq)))
+                reversed_ = prev is not None and rules.is_reversal(float(dq @ prev), float(np.linalg.norm(dq)),
+                                                                   float(np.linalg.norm(prev)), True)
+                boost, trust = rules.guard(reversed_, self.info.damping_option is not None, boost, trust, peak,
+                                           opts.cap)
+                prev, (q, e, merit, pos, rot) = dq, trial
+                self.iterations += 1
+                J = self.keep(q, pos, rot, merit)
+                merits[k % size], steps[k % size], revs[k % size] = merit, peak, int(reversed_)
+                k += 1
+            stalled = trial is None or rules.stalled(merits, steps, revs, k, w, opts.stall_rtol, opts.stall_qtol,
+                                                     self.floor)
+            if stalled and polished:
+                return rules.CONVERGED
+            if stalled and not self.done(pos, rot):
+                return rules.STALLED
+
+    def run(self, q0: np.ndarray) -> int:
+        """Every attempt (restarts from the table), then the status code at the returned posture."""
+        opts, n, td = self.opts, self.arm.n, self.arm.task_dims
+        q, status = q0, -1
+        while True:
+            code = self.run_attempt(q)
+            if code != rules.STALLED:
+                status = {rules.CONVERGED: rules.S_CONVERGED, rules.MAX_ITER: rules.S_MAX_ITER}.get(
+                    code, rules.S_UNREACHABLE)
+                break
+            row = self.rows[-1]
+            Jp, e = row[n + 6:].reshape(td, n), self.target[:td] - row[n:n + td]
+            at_stationary = self.beyond and rules.stationary(Jp, e, row[:n], self.lo, self.hi)
+            decision = rules.after_stall(self.beyond, row[n + 3] - self.floor, opts.tol, at_stationary, self.attempt,
+                                         opts.restarts, self.iterations, opts.max_iter)
+            if decision == rules.UNREACHABLE:
+                status = rules.S_UNREACHABLE
+                break
+            if decision == rules.GIVE_UP:
+                break
+            self.attempt += 1
+            q = np.clip(self.table[self.attempt - 1], self.lo, self.hi)
+        if status < 0 or (status != rules.S_CONVERGED and self.best < self.last_merit):
+            if self.best < self.last_merit:  # return the best posture: the history's last row repeats it
+                self.rows.append(self.rows[self.best_row].copy())
+            if status < 0:
+                row = self.rows[-1]
+                Jp, e = row[n + 6:].reshape(td, n), self.target[:td] - row[n:n + td]
+                status = rules.final_status(Jp, e, row[:n], self.lo, self.hi, self.beyond, row[n + 3] - self.floor,
+                                            opts.tol, opts.singular_tol)
+        self.arm.set_q(self.rows[-1][:n])  # leave the data at the returned posture
+        return status
+
+
+def solve(arm: Arm, target: np.ndarray, q0: np.ndarray, opts: Options, lo: np.ndarray, hi: np.ndarray,
+          posture: np.ndarray, table: np.ndarray, clamp: float) -> tuple[np.ndarray, np.ndarray]:
+    """Solve one target with the reference loop.
+
+    Args:
+        arm; target (3,) m; q0 (n,) rad; opts: checked options; lo, hi: clip bounds (rad); posture: the
+        secondary objective's reference (rad); table: restart postures (restarts, n) rad; clamp: m.
+    Returns:
+        (meta (1, 7) as `armik.ik.compiled.run`'s, the history block (rows, width)).
+    """
+    loop = Loop(arm, target, opts, lo, hi, posture, table, clamp)
+    status = loop.run(np.array(q0, dtype=float))
+    rows = np.array(loop.rows)
+    n = arm.n
+    meta = np.array([[status, loop.iterations, loop.attempt, 0, len(rows), rows[-1, n + 3], rows[-1, n + 4]]])
+    return meta, rows

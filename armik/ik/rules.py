@@ -1,0 +1,205 @@
+"""The rules of the IK loop, each written once: both loops (`armik.ik.reference`, the numpy statement
+of the algorithm, and `armik.ik.compiled`) call these functions, compiled with numba (Python calls
+them too). Changing a rule here changes it for every method and both loops.
+
+The decisions, in the order a step meets them:
+1. Target clamping (Buss 2004): the error handed to the inverse is at most `clamp` m long.
+2. Clamping of pinned joints (Baerlocher & Boulic 2004): a joint at a limit that the step pushes
+   further out is dropped from J, one at a time, the one pushed hardest first (`pushed_hardest`).
+3. Step acceptance (Armijo): a step must achieve a fraction ARMIJO of the decrease of ½‖e‖² that its
+   linearisation eᵀJΔθ promises; else it is halved, up to HALVINGS times (`accepts`).
+4. Reversal guard: a step that turns back on the previous one (cosine below REVERSAL_COS) starts a
+   2-cycle; methods with a damping get it raised BOOST-fold (Levenberg–Marquardt style), the others
+   a halved step bound; both relax while the steps agree (`guard`).
+5. Stall test (`stalled`), on the error's excess over the least possible error (`floor`).
+6. After a stall (`after_stall`): as close as it gets beyond reach (unreachable), a restart, or an end
+   decided from the best posture (`final_status`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+njit = numba.njit(cache=True, nogil=True)
+
+ARMIJO = 0.1
+"""Fraction of the linearly predicted decrease of ½‖e‖² a step must achieve."""
+HALVINGS = 10
+"""Halvings of a step the line search tries before it calls the step stalled."""
+REVERSAL_COS = -0.5
+"""A step whose cosine with the previous one is below this (> 120°) turns back."""
+BOOST = 4.0
+"""Factor on the damping after a reversal (methods with a damping option)."""
+RANK_EPS = 1e-13
+"""Relative size below which a singular value counts as exactly zero (numpy.linalg.pinv's default rcond
+is 1e-15; a few ulps more absorbs the rounding of a zero singular value)."""
+KAPPA_MAX = 1e4
+"""Largest condition number of JJᵀ for which a compiled step uses the closed-form solve (else the SVD)."""
+STATIONARY_RTOL = 1e-3
+"""A posture is a local closest point when ‖projected Jᵀe‖ ≤ STATIONARY_RTOL·‖J‖‖e‖ (`stationary`)."""
+SINGULAR_TOL = 0.02
+"""A posture counts as (near-)singular when σ_min/σ_max of its position Jacobian is below this (a
+condition number above 50): where the pseudo-inverses' steps blow up and truncation cuts."""
+SETTLED = 1e-5
+"""A null-space step (rad, largest joint) below which the secondary objective counts as settled."""
+
+# How an attempt ends (the compiled loop's codes).
+CONVERGED, MAX_ITER, STALLED, CLOSEST = 0, 1, 2, 3
+# What follows a stall.
+UNREACHABLE, RESTART, GIVE_UP = 0, 1, 2
+# Status codes (armik.ik.result.STATUS_CODES).
+S_CONVERGED, S_UNREACHABLE, S_SINGULAR, S_MAX_ITER = 0, 1, 2, 3
+
+
+@njit
+def ring_size(stall_window):
+    """Entries of the stall test's ring buffers: the last 4·w + 1 rows (`stalled` looks no further back)."""
+    return 4 * stall_window + 1
+
+
+@njit
+def clamp_error(e, m, merit, clamp, out):
+    """Buss's target clamping: out[:m] = e scaled to length `clamp` (m) when ‖e‖ = merit exceeds it."""
+    s = clamp / merit if merit > clamp else 1.0
+    for r in range(m):
+        out[r] = e[r] * s
+
+
+@njit
+def pushed_hardest(free, q, lo, hi, dq):
+    """The free joint at a limit that dq pushes out of its range the most, or -1 when there is none."""
+    worst, push = -1, -1.0
+    for j in range(q.size):
+        if free[j] and ((q[j] <= lo[j] and dq[j] < 0) or (q[j] >= hi[j] and dq[j] > 0)):
+            if abs(dq[j]) > push:
+                worst, push = j, abs(dq[j])
+    return worst
+
+
+@njit
+def accepts(merit, merit_try, armijo, line_search):
+    """Armijo's sufficient decrease on f = ½‖e‖²: the step from merit to merit_try (m) achieves
+    `armijo` (= ARMIJO·max(eᵀJΔθ, 0), halved with the step). Always True without the line search."""
+    return not line_search or (merit_try < merit and 0.5 * (merit * merit - merit_try * merit_try) >= armijo)
+
+
+@njit
+def is_reversal(dot, norm, prev_norm, have_prev):
+    """Whether a step (norm, and dot with the previous step) turns back on the previous one."""
+    return have_prev and dot < REVERSAL_COS * norm * prev_norm
+
+
+@njit
+def guard(reversed_, boostable, boost, trust, peak, cap):
+    """The reversal guard's new (damping boost, step bound rad) after an accepted step of largest joint
+    motion `peak` rad: a reversal raises the damping (or halves the bound); agreement relaxes both."""
+    if reversed_:
+        if boostable:
+            return boost * BOOST, trust
+        return boost, 0.5 * peak
+    return max(1.0, 0.5 * boost), min(cap, 1.5 * trust)
+
+
+@njit
+def stalled(merits, steps, revs, k, w, rtol, qtol, floor):
+    """The stall test on an attempt's k rows so far (ring buffers of `ring_size(w)` entries: error m,
+    largest joint step rad, 1 if the step turned back), row i at index i % size.
+
+    Progress is measured on the error's excess over `floor`, the least error any posture can have.
+    Stalled: over the last w steps the excess fell by less than rtol (relative) and the joints moved
+    less than qtol rad in all; or over the last 4w steps by less than 100·rtol; or by less than 1 %
+    while the steps kept turning back (two reversals or more): moving, but going nowhere.
+    """
+    size = merits.size
+    merit = merits[(k - 1) % size]
+    if k > w:
+        old = merits[(k - 1 - w) % size]
+        moved = 0.0
+        for i in range(k - w, k):
+            moved += steps[i % size]
+        if old - merit <= rtol * (old - floor) and moved <= qtol:
+            return True
+    if k > 4 * w:
+        old = merits[(k - 1 - 4 * w) % size]
+        nrev = 0
+        for i in range(k - 4 * w, k):
+            nrev += revs[i % size]
+        if old - merit <= 100 * rtol * (old - floor) or (nrev >= 2 and old - merit <= 1e-2 * (old - floor)):
+            return True
+    return False
+
+
+@njit
+def stationary(J, e, q, lo, hi):
+    """Whether q is a local closest point to the target: the error's gradient Jᵀe (position rows),
+    less the components a pinned joint cannot follow out of its range, is small against ‖J‖‖e‖."""
+    m, n = J.shape
+    gg, jj, ee = 0.0, 0.0, 0.0
+    for j in range(n):
+        g = 0.0
+        for r in range(m):
+            g += J[r, j] * e[r]
+            jj += J[r, j] * J[r, j]
+        if not ((q[j] <= lo[j] and g < 0) or (q[j] >= hi[j] and g > 0)):
+            gg += g * g
+    for r in range(m):
+        ee += e[r] * e[r]
+    scale = math.sqrt(jj) * math.sqrt(ee)
+    return scale == 0.0 or math.sqrt(gg) <= STATIONARY_RTOL * scale
+
+
+@njit
+def is_singular(J, singular_tol):
+    """Whether σ_min/σ_max of J (m/rad; rows ≤ columns, else always) is below singular_tol."""
+    m, n = J.shape
+    if m > n:
+        return True
+    s = np.linalg.svd(np.ascontiguousarray(J))[1]
+    return not s[0] > 0 or s[s.size - 1] < singular_tol * s[0]
+
+
+@njit
+def after_stall(beyond, excess, tol, at_stationary, attempt, restarts, iterations, max_iter):
+    """What follows a stall away from convergence: UNREACHABLE (beyond reach, within tol of the least
+    possible error: as close as it gets), RESTART (within reach, or at a local closest point that is
+    not the best, while restarts and budget remain: a restart costs a unit of it), or GIVE_UP (the
+    status is then decided from the best posture). Beyond reach, a stall away from any closest point
+    (a pseudo-inverse dithering at the stretched arm) is the method's failure: no restart mends it."""
+    if beyond and excess <= tol:
+        return UNREACHABLE
+    if beyond and not at_stationary:
+        return GIVE_UP
+    if attempt < restarts and iterations + attempt < max_iter:
+        return RESTART
+    return GIVE_UP
+
+
+@njit
+def final_status(J, e, q, lo, hi, beyond, excess, tol, singular_tol):
+    """The status code of a solve whose every attempt stalled, at its returned posture q.
+
+    J, e: position Jacobian and error there; excess: the error above the least possible (m). A
+    stationary posture is a local closest point (unreachable) unless it is singular: at a singular
+    posture Jᵀe = 0 also at saddles (the arm stretched away from the target, or folded), so there it
+    counts only beyond reach within tol of the least possible error (the arm pointing at the target).
+    Else singular where σ_min/σ_max < singular_tol, else max_iter (no progress, no singularity to blame).
+    """
+    singular = is_singular(J, singular_tol)
+    if stationary(J, e, q, lo, hi) and (not singular or (beyond and excess <= tol)):
+        return S_UNREACHABLE
+    return S_SINGULAR if singular else S_MAX_ITER
+
+
+def closest_tolerance(tol: float, max_reach: float) -> float:
+    """How close (m) to the least possible error an out-of-reach solve must get to end there.
+
+    Args:
+        tol: the convergence tolerance, m; max_reach: the arm's reach bound, m.
+    Returns:
+        10·tol²/max_reach, m: the arm is then stretched to within that of its reach, and the endpoint
+        lies within about √(2·max_reach·that) ≈ 0.5 mm of the closest point for tol = 1e-4 m.
+    """
+    return 10.0 * tol * tol / max(max_reach, tol)

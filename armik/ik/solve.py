@@ -1,0 +1,186 @@
+"""`solve` and `velocity_ik`: check the input once, run the compiled loop (or the reference loop),
+return an `IKResult`.
+
+How a solve ends (`Status`; the rules are in `armik.ik.rules`):
+- converged:    the endpoint error is ≤ tol (and the orientation error ≤ orientation_tol).
+- unreachable:  the endpoint is at a local closest point of a target it cannot reach: beyond
+                `arm.max_reach`, within `closest_tolerance` of the least error any posture can have
+                (the arm points at the target), or within tol of it at a stall; or, after every
+                restart, stalled where no feasible joint motion reduces the error (the arm pinned at its
+                joint limits, not at a singularity).
+- singular:     stalled at a (near-)singular posture, σ_min/σ_max < `singular_tol` (0.02), away from
+                any closest point, after the restarts that can help.
+- max_iter:     the step budget ran out while still making progress, or the solve could make no
+                progress away from any closest point with no singularity to blame.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from armik.arm import Arm
+from armik.errors import ArmikError
+from armik.ik import compiled, options, reference
+from armik.ik.methods import METHOD_INFO
+from armik.ik.result import STATUSES, History, IKResult, make_result
+
+METHODS: tuple[str, ...] = (*METHOD_INFO, "mink")
+"""Every method `solve` takes: the armik inverses, then "mink" (the reference solver)."""
+
+
+def _floats(value: Any) -> list[float] | None:
+    """The numbers of a 1-D float array, list or tuple as Python floats, or None for anything else."""
+    if type(value) is np.ndarray:
+        return value.tolist() if value.ndim == 1 and value.dtype == np.float64 else None
+    if type(value) in (list, tuple) and all(type(v) in (float, int) for v in value):
+        return [float(v) for v in value]
+    return None
+
+
+def checked_target(arm: Arm, target: Any) -> np.ndarray:
+    """`arm.check_target(target)` (a new (3,) array, m), with a cheap path for a valid target."""
+    t = _floats(target)
+    if t is not None and t and all(map(math.isfinite, t)) and max(map(abs, t)) <= 1e3 * max(arm.max_reach, 1e-9):
+        if arm.task_dims == 2 and len(t) == 2:
+            return np.array([t[0], t[1], arm.plane_z])
+        if len(t) == 3 and (arm.task_dims == 3 or abs(t[2] - arm.plane_z) <= 1e-9):
+            return np.array(t)
+    return arm.check_target(target)  # the general case, and the error messages
+
+
+def checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
+    """`arm.check_q(q0, "q0", within_limits=limits)` (a new array, rad), with a cheap path."""
+    if q0 is None:
+        return arm.q_home.copy()
+    q = _floats(q0)
+    if q is not None and len(q) == arm.n and all(map(math.isfinite, q)):
+        if not limits or all(a <= v <= b for v, a, b in zip(q, arm.lower.tolist(), arm.upper.tolist())):
+            return np.array(q)
+    return arm.check_q(q0, "q0", within_limits=limits)
+
+
+def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float = 1e-4, max_iter: int | None = None,
+          *, limits: bool = True, restarts: int = 10, seed: int = 0, step_cap: float | None = None,
+          clamp: float | None = None, line_search: bool = True, orientation: Any = None,
+          orientation_weight: float = options.ORIENTATION_WEIGHT, orientation_tol: float = 1e-3, secondary: str | None = None,
+          secondary_weight: float = 0.1, secondary_iters: int = 50, posture: Any = None,
+          singular_tol: float | None = None, stall_window: int = options.STALL_WINDOW,
+          stall_rtol: float = options.STALL_RTOL, stall_qtol: float = options.STALL_QTOL, fast: bool = True, **method_options: Any) -> IKResult:
+    """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
+
+    Args (angles in radians, lengths in metres):
+        target: (3,) position, or (x, y) for a planar arm.
+        q0: start posture (default `arm.q_home`); must lie within the ranges.
+        method: one of `armik.METHODS`; its options (e.g. `damping` for "dls") go in **method_options,
+            see `armik.METHOD_INFO`.
+        tol: endpoint distance (m) that counts as converged (> 0).
+        max_iter: step budget across all attempts (default 500; 2000 with an orientation).
+        limits: keep q within the joint ranges (clip and clamp).
+        restarts, seed: seeded random restarts allowed after a stall (each costs a unit of max_iter).
+        step_cap: largest joint step per iteration (rad); default per method (Buss: transpose 30°,
+            pseudo-inverses 5°, DLS and SDLS 45°).
+        clamp: largest task error handed to the inverse per step (m); default max_reach / 4.
+        line_search: Armijo backtracking (default on); off shows each method's raw iteration.
+        orientation: target orientation of the site, 3×3 rotation or quaternion (w, x, y, z); adds the
+            rotation rows of `mj_jacSite` weighted by `orientation_weight` (m/rad); converged also needs
+            the rotation error ≤ `orientation_tol` (rad).
+        secondary: null-space objective "posture" (toward `posture`, default q_home), "limits" or
+            "manipulability", weight `secondary_weight`; after convergence up to `secondary_iters`
+            null-space steps (within tol) let it settle.
+        singular_tol: σ_min/σ_max below which a stall counts as singular (default 0.02).
+        stall_window, stall_rtol, stall_qtol: the stall test (`armik.ik.rules.stalled`).
+        fast: the compiled loop (default); False runs the numpy reference loop (equal to rounding).
+    Returns:
+        An `IKResult`. Raises `ArmikError` for bad input, before any work is done.
+    """
+    if method == "mink":
+        from armik.ik import mink as mink_adapter  # mink loads only when asked for
+
+        return mink_adapter.solve_mink(arm, target, q0=q0, tol=tol, max_iter=max_iter, orientation=orientation,
+                                       orientation_tol=orientation_tol, singular_tol=singular_tol,
+                                       _ignored=_not_for_mink(limits, restarts, seed, step_cap, clamp, line_search,
+                                                              orientation_weight, secondary, posture),
+                                       **method_options)
+    opts = options.check(method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation,
+                         orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, posture,
+                         singular_tol, stall_window, stall_rtol, stall_qtol, fast, method_options)
+    target = checked_target(arm, target)
+    q0 = checked_q0(arm, q0, opts.limits)
+    meta, rows = run(arm, opts, target, q0)
+    return result(arm, opts, meta[0], rows, target, q0)
+
+
+def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(meta, rows) of one checked solve, on the compiled loop where it applies, else the reference."""
+    if opts.fast and METHOD_INFO[opts.method].code is not None:
+        return compiled.run(arm, opts, target.reshape(1, 3), q0.reshape(1, -1))
+    lo, hi = compiled.bounds(arm, opts)
+    return reference.solve(arm, target, q0, opts, lo, hi, compiled.posture_of(arm, opts),
+                           compiled.restart_table(arm, opts.seed, opts.restarts), compiled.clamp_of(arm, opts))
+
+
+def result(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, target: np.ndarray,
+           q0: np.ndarray) -> IKResult:
+    """The IKResult of one solve from its meta row and its history rows (its history built on first use)."""
+    n = arm.n
+    quat = opts.quat is not None
+    a, k = int(meta[3]), int(meta[4])
+    block = rows[a:a + k]
+    return make_result(STATUSES[int(meta[0])], block[k - 1, :n].copy(), float(meta[5]), int(meta[1]), opts.method,
+                       (History.from_rows, block, n, arm.task_dims, quat), target, q0, opts.tol, int(meta[2]),
+                       float(meta[6]) if quat else None, arm.joint_names, arm.name)
+
+
+def _not_for_mink(limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any, line_search: Any,
+                  orientation_weight: Any, secondary: Any, posture: Any) -> list[str]:
+    """The options given that apply to armik's methods only."""
+    return [name for name, given in (
+        ("limits", limits is not True), ("restarts", restarts != 10), ("seed", seed != 0),
+        ("step_cap", step_cap is not None), ("clamp", clamp is not None), ("line_search", line_search is not True),
+        ("orientation_weight", orientation_weight != 0.2), ("secondary", secondary is not None),
+        ("posture", posture is not None)) if given]
+
+
+def velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str = "dls", fast: bool = True,
+                **method_options: Any) -> np.ndarray:
+    """Joint velocities that give an endpoint velocity at posture q (the lecture's problem b).
+
+    q̇ = J⁺ẋ with the method's inverse of the position Jacobian at q; e.g. "dls" gives
+    Jᵀ(JJᵀ + λ²I)⁻¹ẋ. No step cap or limit handling: a velocity is not a step. Leaves `arm.data` at q.
+
+    Args:
+        arm: the arm; q: (n,) rad; endpoint_velocity: (task_dims,) m/s (2 values for a planar arm);
+        method: an armik method; fast: the compiled step (False: the reference inverse, equal to rounding).
+    Returns:
+        q̇ (n,) rad/s.
+    """
+    if method == "mink":
+        raise ArmikError("velocity_ik takes the armik methods only: " + ", ".join(METHOD_INFO))
+    opts = options.check(method, 1e-4, None, True, 10, 0, None, None, True, None, 0.2, 1e-3, None, 0.1, 50, None,
+                         None, 5, 1e-6, 1e-4, fast, method_options)
+    qf = arm.check_q(q, "q")
+    v = _floats(endpoint_velocity)
+    if v is None or len(v) != arm.task_dims or not all(map(math.isfinite, v)):
+        v = _checked_velocity(arm, endpoint_velocity)
+    if opts.fast and METHOD_INFO[method].code is not None:
+        return compiled.velocity(arm, opts, qf, np.array(v))
+    arm.set_q(qf)
+    J = arm.jacobian_full()[0][: arm.task_dims].copy()
+    return METHOD_INFO[method].inverse(J, np.array(v), **opts.params)
+
+
+def _checked_velocity(arm: Arm, value: Any) -> list[float]:
+    try:
+        a = np.asarray(value)
+        if a.dtype.kind not in "fiu":
+            raise TypeError
+        v = a.astype(float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ArmikError(f"endpoint_velocity must be real numbers (m/s), got {value!r}") from None
+    if v.shape != (arm.task_dims,) or not np.all(np.isfinite(v)):
+        raise ArmikError(f"endpoint_velocity must be {arm.task_dims} finite numbers (m/s) for this "
+                         f"{'planar' if arm.task_dims == 2 else 'spatial'} arm, got {value!r}")
+    return v.tolist()
