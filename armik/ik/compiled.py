@@ -31,9 +31,10 @@ from armik.arm import Arm
 from armik.ik import rules
 from armik.ik.methods import METHOD_INFO
 from armik.ik.methods import dispatch
+from armik.ik.methods.linalg import svd
 from armik.ik.options import F, I, Options
 from armik.ik.redundancy import FD_STEP, limits_direction, null_step_compiled
-from armik.ik.rules import njit
+from armik.ik.rules import inline, njit
 
 
 def _libmujoco_path() -> str:
@@ -72,23 +73,37 @@ def _voidptr(typingctx, addr):  # type: ignore[no-untyped-def]
 
 
 @njit
-def _context(W, Iv):
-    """The arrays every kernel function reads, from the parameter blocks (see `Workspace`):
-    (W, Iv, qpos, site_xpos, site_xmat, qadr, dofs, jacp, jacr, lo, hi, range_lo, range_hi, posture,
-    table, scratch)."""
-    n, nv, a = Iv[I.N], Iv[I.NV], F.ARRAYS
-    nsite = Iv[I.SITE] + 1
-    qpos = numba.carray(_voidptr(Iv[I.QPOS]), (Iv[I.NQ],), np.float64)
-    xpos = numba.carray(_voidptr(Iv[I.XPOS]), (3 * nsite,), np.float64)
-    xmat = numba.carray(_voidptr(Iv[I.XMAT]), (9 * nsite,), np.float64)
-    jacs = np.zeros(6 * nv)
-    b = I.ARRAYS
-    return (W, Iv, qpos, xpos, xmat, Iv[b:b + n], Iv[b + n:b + 2 * n], jacs[:3 * nv], jacs[3 * nv:],
-            W[a:a + n], W[a + n:a + 2 * n], W[a + 2 * n:a + 3 * n], W[a + 3 * n:a + 4 * n],
-            W[a + 4 * n:a + 5 * n], W[a + 5 * n:], np.zeros(16))
+def _f64(addr, n):
+    """A float64 view of n values at an address (no reference count: the owner outlives the call)."""
+    return numba.carray(_voidptr(addr), (n,), np.float64)
 
 
 @njit
+def _i64(addr, n):
+    """An int64 view of n values at an address (as `_f64`)."""
+    return numba.carray(_voidptr(addr), (n,), np.int64)
+
+
+@njit
+def _context(W, Iv):
+    """The arrays every kernel function reads (see `Workspace`): (W, Iv, qpos, site_xpos, site_xmat,
+    qadr, dofs, jacp, jacr, lo, hi, range_lo, range_hi, posture, table, scratch). All are views without a
+    reference count (numba counts references atomically, and a tuple of counted arrays passed to
+    every helper cost more than MuJoCo's kinematics); W and Iv, which own them, outlive the call."""
+    n, nv, a = Iv[I.N], Iv[I.NV], F.ARRAYS
+    nsite = Iv[I.SITE] + 1
+    w, iv = W.ctypes.data, Iv.ctypes.data
+    qpos = _f64(Iv[I.QPOS], Iv[I.NQ])
+    xpos, xmat = _f64(Iv[I.XPOS], 3 * nsite), _f64(Iv[I.XMAT], 9 * nsite)
+    b, t = I.ARRAYS * 8, (W.size - a - 5 * n - 6 * nv - 16)
+    return (_f64(w, W.size), _i64(iv, Iv.size), qpos, xpos, xmat, _i64(iv + b, n), _i64(iv + b + 8 * n, n),
+            _f64(w + 8 * (W.size - 6 * nv - 16), 3 * nv), _f64(w + 8 * (W.size - 3 * nv - 16), 3 * nv),
+            _f64(w + 8 * a, n), _f64(w + 8 * (a + n), n), _f64(w + 8 * (a + 2 * n), n),
+            _f64(w + 8 * (a + 3 * n), n), _f64(w + 8 * (a + 4 * n), n), _f64(w + 8 * (a + 5 * n), t),
+            _f64(w + 8 * (W.size - 16), 16))
+
+
+@inline
 def _rotation_error(c, rot):
     """rot = the site's orientation error as a world-frame rotation vector (rad): q_target · q_site⁻¹."""
     W, Iv, xmat, s = c[0], c[1], c[4], c[15]
@@ -102,7 +117,7 @@ def _rotation_error(c, rot):
         rot[k] = s[12 + k]
 
 
-@njit
+@inline
 def _evaluate(c, tgt, q, x, e):
     """Forward kinematics at q: x = the site (m), e = the task error (weighted rotation rows after the
     position rows); returns (merit = ‖e‖, position error m, rotation error rad)."""
@@ -129,7 +144,7 @@ def _evaluate(c, tgt, q, x, e):
     return math.sqrt(s + w * w * r2), pos, math.sqrt(r2)
 
 
-@njit
+@inline
 def _jacobian(c, J):
     """J = the task Jacobian at the posture last evaluated (position rows, then weighted rotation rows)."""
     W, Iv, dofs, jacp, jacr = c[0], c[1], c[6], c[7], c[8]
@@ -145,7 +160,7 @@ def _jacobian(c, J):
                 J[td + r, j] = w * jacr[r * nv + dofs[j]]
 
 
-@njit
+@inline
 def _record(rows, k, q, x, pos, rot, attempt, J, td):
     """Write history row k (see `armik.ik.result.ROW_LAYOUT`), growing the block when full."""
     if k >= rows.shape[0]:
@@ -170,9 +185,11 @@ def _log_manipulability_at(c, q, J):
     _evaluate(c, np.zeros(3), q, x, e)
     _jacobian(c, J)
     td = c[1][I.TASK_DIMS]
-    Jp = np.ascontiguousarray(J[:td])
-    w = math.sqrt(max(np.linalg.det(Jp @ Jp.T), 0.0))
-    return math.log(max(w, 1e-300))
+    s = svd(J, td, np.ones(q.size, dtype=np.bool_))[1]
+    w = 1.0
+    for k in range(s.size):
+        w *= s[k]
+    return math.log(max(w if td <= q.size else 0.0, 1e-300))
 
 
 @njit
@@ -244,12 +261,12 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch):
     return dq, peak, settled
 
 
-@njit
+@inline
 def _done(pos, rot, W, Iv):
     return pos <= W[F.TOL] and (Iv[I.HAS_QUAT] == 0 or rot <= W[F.OTOL])
 
 
-@njit
+@inline
 def _line_search(c, tgt, q, dq, peak, merit, e, J, polished, trial):
     """Halve dq until the step is accepted (`rules.accepts`; while polishing: the task stays converged).
     Returns (accepted, merit, position and rotation errors, peak) of the step; trial = (q, x, e) there."""
@@ -349,7 +366,7 @@ def _attempt(c, tgt, q0, rows, st):
             return rules.STALLED, rows
 
 
-@njit
+@inline
 def _keep(rows, st, q, x, pos, rot, merit, J, td):
     """Record the current posture as the next history row; track the best one."""
     k = int(st[2])
@@ -360,7 +377,7 @@ def _keep(rows, st, q, x, pos, rot, merit, J, td):
     return rows
 
 
-@njit
+@inline
 def _solve_one(c, tgt, q0, rows, st):
     """Every attempt of one solve (restarts from the table), then its status. Returns (status code,
     error m, rotation error rad, rows); st as in `_attempt` (st[2] moves past this solve's rows)."""
@@ -401,7 +418,8 @@ def _solve_one(c, tgt, q0, rows, st):
         r = int(st[2]) - 1
         if status < 0:
             Jp, e = rows[r, n + 6:].reshape(td, n), tgt[:td] - rows[r, n:n + td]
-            status = rules.final_status(Jp, e, rows[r, :n], lo, hi, st[6] != 0.0, rows[r, n + 3] - st[5], tol,
+            s = svd(Jp, td, np.ones(n, dtype=np.bool_))[1]
+            status = rules.final_status(Jp, s, e, rows[r, :n], lo, hi, st[6] != 0.0, rows[r, n + 3] - st[5], tol,
                                         W[F.SINGULAR_TOL])
     r = int(st[2]) - 1
     x, e = np.empty(3), np.empty(td + 3 * Iv[I.HAS_QUAT])
@@ -419,6 +437,10 @@ def solve_chunk(W, Iv, T, Q0):
     N, n, td = T.shape[0], Iv[I.N], Iv[I.TASK_DIMS]
     rows = np.empty((max(16, 8 * N), n + 6 + td * n))
     meta = np.empty((N, 7))
+    if Iv[I.VELOCITY] != 0:  # velocity IK: T holds endpoint velocities, rows[i, :n] the joint velocities
+        for i in range(N):
+            _velocity(c, Q0[i if Q0.shape[0] > 1 else 0].copy(), T[i], rows[i, :n])
+        return meta, rows[:N].copy()
     st = np.zeros(8)
     for i in range(N):
         start = st[2]
@@ -489,7 +511,7 @@ def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
     n = arm.n
     lo, hi = bounds(arm, opts)
     table = restart_table(arm, opts.seed, opts.restarts)
-    W = np.zeros(F.ARRAYS + 5 * n + table.size)
+    W = np.zeros(F.ARRAYS + 5 * n + table.size + 6 * arm.model.nv + 16)  # then jacp, jacr, scratch
     W[[F.P0, F.P1, F.KAPPA, F.TOL, F.CAP, F.CLAMP, F.BOOST_FLOOR, F.RTOL, F.QTOL, F.OTOL, F.OWEIGHT, F.SWEIGHT,
        F.SINGULAR_TOL, F.MAX_REACH, F.CLOSEST_TOL]] = (
         p0, p1, kappa, opts.tol, opts.cap, clamp_of(arm, opts), 1e-3 * arm.max_reach, opts.stall_rtol,
@@ -500,7 +522,7 @@ def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
     a = F.ARRAYS
     W[a:a + n], W[a + n:a + 2 * n], W[a + 2 * n:a + 3 * n], W[a + 3 * n:a + 4 * n] = lo, hi, arm.lower, arm.upper
     W[a + 4 * n:a + 5 * n] = posture_of(arm, opts)
-    W[a + 5 * n:] = table.reshape(-1)
+    W[a + 5 * n:a + 5 * n + table.size] = table.reshape(-1)
     return W
 
 
@@ -566,22 +588,25 @@ def _say_when_compiling() -> None:
 
 
 @njit
-def velocity_kernel(W, Iv, q, v):
-    """q̇ (n,) rad/s = the method's inverse of the position Jacobian at q applied to the endpoint
+def _velocity(c, q, v, dq):
+    """dq (n,) rad/s = the method's inverse of the position Jacobian at q applied to the endpoint
     velocity v (task_dims,) m/s; no clamping, no step cap (a velocity is not a step)."""
-    c = _context(W, Iv)
+    W, Iv = c[0], c[1]
     n, td = q.size, Iv[I.TASK_DIMS]
-    x, e = np.empty(3), np.empty(td + 3 * Iv[I.HAS_QUAT])
+    x, e = np.empty(3), np.empty(td + 3)
     _evaluate(c, x, q, x, e)
     J = np.empty((td + 3 * Iv[I.HAS_QUAT], n))
     _jacobian(c, J)
-    dq = np.empty(n)
-    dispatch.step(Iv[I.METHOD], np.ascontiguousarray(J[:td]), td, np.ones(n, dtype=np.bool_), v, W[F.P0], W[F.P1],
-                  W[F.KAPPA], np.empty((td, td)), np.empty(td), dq)
-    return dq
+    dispatch.step(Iv[I.METHOD], J, td, np.ones(n, dtype=np.bool_), v, W[F.P0], W[F.P1], W[F.KAPPA],
+                  np.empty((td + 3, td + 3)), np.empty(td + 3), dq)
 
 
 def velocity(arm: Arm, opts: Options, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """`velocity_kernel` on arm's own data (leaves it at q)."""
+    """Joint velocities (n,) rad/s for the endpoint velocity v (task_dims,) m/s at q (rad), from the same
+    compiled call as the solves (`solve_chunk` with the velocity flag); leaves arm.data at q."""
     W, Iv = workspace(arm).blocks(arm, opts)
-    return velocity_kernel(W, Iv, q, v)
+    Iv[I.VELOCITY] = 1
+    try:
+        return solve_chunk(W, Iv, np.concatenate([v, np.zeros(3 - v.size)]).reshape(1, 3), q.reshape(1, -1))[1][0]
+    finally:
+        Iv[I.VELOCITY] = 0

@@ -276,7 +276,8 @@ class _MinkRun:
                     return Status.UNREACHABLE, iterations, q
                 Jp = arm.jacobian(q)
                 e = (self.target - arm.endpoint())[: arm.task_dims]
-                code = rules.final_status(Jp, e, q, arm.lower, arm.upper, beyond, pos - floor, tol, singular_tol)
+                s = np.linalg.svd(Jp, compute_uv=False)
+                code = rules.final_status(Jp, s, e, q, arm.lower, arm.upper, beyond, pos - floor, tol, singular_tol)
                 return STATUSES[code], iterations, q
         return Status.CONVERGED, iterations, q
 

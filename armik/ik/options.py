@@ -74,7 +74,8 @@ class I(IntEnum):  # noqa: E742 (the kernel's int slots, beside F)
     SECONDARY = 16
     SECONDARY_ITERS = 17
     NQ = 18
-    ARRAYS = 19  # then qpos addresses (n), dof addresses (n)
+    VELOCITY = 19  # 1: solve_chunk computes joint velocities (velocity IK)
+    ARRAYS = 20  # then qpos addresses (n), dof addresses (n)
 
 
 @dataclass(frozen=True)

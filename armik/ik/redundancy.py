@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from armik.errors import ArmikError
-from armik.ik.methods.linalg import gram, jt, sym_solve
+from armik.ik.methods.linalg import gram, jt, svd, sym_solve
 from armik.ik.rules import KAPPA_MAX, njit
 
 OBJECTIVES = ("posture", "limits", "manipulability")
@@ -105,10 +105,12 @@ def null_step_compiled(J, m, free, d, A, y, out):
         for j in range(n):
             out[j] = df[j] - out[j]
         return
-    Jf = np.zeros((m, n))
-    for r in range(m):
-        for j in range(n):
-            if free[j]:
-                Jf[r, j] = J[r, j]
-    P = np.eye(n) - np.linalg.pinv(Jf, rcond=PINV_RCOND) @ Jf
-    out[:] = P @ df
+    U, s, Vt = svd(J, m, free)  # J_f⁺J_f = Σ_{σᵢ > rcond·σ_max} vᵢvᵢᵀ
+    out[:] = df
+    for i in range(s.size):
+        if s[i] > PINV_RCOND * s[0]:
+            c = 0.0
+            for j in range(n):
+                c += Vt[i, j] * df[j]
+            for j in range(n):
+                out[j] -= c * Vt[i, j]

@@ -214,7 +214,8 @@ class Loop:
             if status < 0:
                 row = self.rows[-1]
                 Jp, e = row[n + 6:].reshape(td, n), self.target[:td] - row[n:n + td]
-                status = rules.final_status(Jp, e, row[:n], self.lo, self.hi, self.beyond, row[n + 3] - self.floor,
+                s = np.linalg.svd(Jp, compute_uv=False)
+                status = rules.final_status(Jp, s, e, row[:n], self.lo, self.hi, self.beyond, row[n + 3] - self.floor,
                                             opts.tol, opts.singular_tol)
         self.arm.set_q(self.rows[-1][:n])  # leave the data at the returned posture
         return status

@@ -24,6 +24,9 @@ import numba
 import numpy as np
 
 njit = numba.njit(cache=True, nogil=True)
+inline = numba.njit(cache=True, nogil=True, inline="always")
+"""For the kernel's small helpers: numba then compiles them into their callers (a call that passes
+the kernel's arrays costs more than the helper's own work)."""
 
 ARMIJO = 0.1
 """Fraction of the linearly predicted decrease of ½‖e‖² a step must achieve."""
@@ -152,12 +155,11 @@ def stationary(J, e, q, lo, hi):
 
 
 @njit
-def is_singular(J, singular_tol):
-    """Whether σ_min/σ_max of J (m/rad; rows ≤ columns, else always) is below singular_tol."""
-    m, n = J.shape
+def is_singular(s, m, n, singular_tol):
+    """Whether σ_min/σ_max of an (m, n) position Jacobian with singular values s (descending, m/rad) is
+    below singular_tol; always for m > n (more task rows than joints)."""
     if m > n:
         return True
-    s = np.linalg.svd(np.ascontiguousarray(J))[1]
     return not s[0] > 0 or s[s.size - 1] < singular_tol * s[0]
 
 
@@ -178,16 +180,16 @@ def after_stall(beyond, excess, tol, at_stationary, attempt, restarts, iteration
 
 
 @njit
-def final_status(J, e, q, lo, hi, beyond, excess, tol, singular_tol):
+def final_status(J, s, e, q, lo, hi, beyond, excess, tol, singular_tol):
     """The status code of a solve whose every attempt stalled, at its returned posture q.
 
-    J, e: position Jacobian and error there; excess: the error above the least possible (m). A
+    J, e: position Jacobian and error there, s its singular values; excess: the error above the least possible (m). A
     stationary posture is a local closest point (unreachable) unless it is singular: at a singular
     posture Jᵀe = 0 also at saddles (the arm stretched away from the target, or folded), so there it
     counts only beyond reach within tol of the least possible error (the arm pointing at the target).
     Else singular where σ_min/σ_max < singular_tol, else max_iter (no progress, no singularity to blame).
     """
-    singular = is_singular(J, singular_tol)
+    singular = is_singular(s, J.shape[0], J.shape[1], singular_tol)
     if stationary(J, e, q, lo, hi) and (not singular or (beyond and excess <= tol)):
         return S_UNREACHABLE
     return S_SINGULAR if singular else S_MAX_ITER

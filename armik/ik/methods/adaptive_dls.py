@@ -46,7 +46,7 @@ def kernel_params(options: dict[str, Any]) -> tuple[float, float, float]:
 def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     """Compiled Δθ: σ_min from the smallest eigenvalue of J_f J_fᵀ, then the closed-form damped solve."""
     gram(J, m, free, A)
-    if m > free.size:
+    if m > free.size or m > 3:  # no closed form of σ_min here: the SVD gives it
         svd_filter_step(J, m, free, e, 3, p0, p1, dq)
         return
     smin = math.sqrt(max(eig_min(A, m), 0.0))

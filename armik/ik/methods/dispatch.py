@@ -5,10 +5,10 @@ them by name; a kernel that took the step function as an argument would recompil
 from __future__ import annotations
 
 from armik.ik.methods import adaptive_dls, dls, pinv, sdls, svd, transpose, truncated
-from armik.ik.rules import njit
+from armik.ik.rules import inline
 
 
-@njit
+@inline
 def step(code, J, m, free, e, p0, p1, kappa, A, y, dq):
     """dq = the step of the method with this code (`armik.ik.methods.COMPILED`) on J's free columns."""
     if code == 0:

@@ -43,18 +43,6 @@ def jt(J, m, free, y, dq):
 
 
 @njit
-def masked(J, m, free):
-    """J_f: J with its columns outside `free` zeroed (a new (m, n) array)."""
-    n = free.size
-    Jf = np.zeros((m, n))
-    for r in range(m):
-        for j in range(n):
-            if free[j]:
-                Jf[r, j] = J[r, j]
-    return Jf
-
-
-@njit
 def clamp_max_abs(x, bound):
     """Scale x in place so that its largest |component| is at most bound (Buss & Kim's ClampMaxAbs)."""
     peak = 0.0
@@ -151,12 +139,12 @@ def sym_solve(A, m, e, shift, kappa, y):
 
 @njit
 def eig_min(A, m):
-    """The smallest eigenvalue of the symmetric A[:m, :m] (closed forms for m = 2, 3; LAPACK above)."""
+    """The smallest eigenvalue of the symmetric positive semi-definite A[:m, :m] (closed forms for m = 2,
+    3; above, σ_min² of its Cholesky-free square root is not needed: the SVD of J gives it directly,
+    so callers with m > 3 take the SVD form)."""
     if m == 2:
         a, b, d = A[0, 0], A[0, 1], A[1, 1]
         return 0.5 * (a + d) - math.hypot(0.5 * (a - d), b)
-    if m > 3:
-        return np.linalg.eigvalsh(np.ascontiguousarray(A[:m, :m]))[0]
     a, b, c, d, f, g = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
     p1 = b * b + c * c + f * f
     mean = (a + d + g) / 3.0
@@ -172,6 +160,89 @@ def eig_min(A, m):
 
 
 @njit
+def svd(J, m, free):
+    """The thin SVD of J_f (m, n; the columns outside `free` zero): (U (m, k), s (k,), Vt (k, n)),
+    k = min(m, n), s descending. One-sided Jacobi (Hestenes 1958; Demmel & Veselić 1992): the columns
+    of Jᵀ (or of J when it is tall) are rotated until orthogonal; accurate to the last digits for
+    these small matrices, and plain loops, which numba compiles in a fraction of LAPACK's time."""
+    n = free.size
+    wide = m <= n
+    rows, k = (n, m) if wide else (m, n)
+    B = np.zeros((rows, k))  # B = Jᵀ (wide) or J (tall), column by column
+    for r in range(m):
+        for j in range(n):
+            if free[j]:
+                if wide:
+                    B[j, r] = J[r, j]
+                else:
+                    B[r, j] = J[r, j]
+    Q = np.eye(k)
+    for _ in range(60):
+        off = 0.0
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                alpha, beta, gamma = 0.0, 0.0, 0.0
+                for i in range(rows):
+                    alpha += B[i, p] * B[i, p]
+                    beta += B[i, q] * B[i, q]
+                    gamma += B[i, p] * B[i, q]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                off = max(off, abs(gamma) / math.sqrt(alpha * beta))
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                sn = c * t
+                for i in range(rows):
+                    bp, bq = B[i, p], B[i, q]
+                    B[i, p], B[i, q] = c * bp - sn * bq, sn * bp + c * bq
+                for i in range(k):
+                    qp, qq = Q[i, p], Q[i, q]
+                    Q[i, p], Q[i, q] = c * qp - sn * qq, sn * qp + c * qq
+        if off <= 1e-15:
+            break
+    s = np.zeros(k)
+    for p in range(k):
+        acc = 0.0
+        for i in range(rows):
+            acc += B[i, p] * B[i, p]
+        s[p] = math.sqrt(acc)
+    order = np.argsort(-s)
+    U, Vt, ss = np.zeros((m, k)), np.zeros((k, n)), np.zeros(k)
+    for o in range(k):
+        p = order[o]
+        ss[o] = s[p]
+        inv = 1.0 / s[p] if s[p] > 0.0 else 0.0
+        for i in range(rows):  # the normalised column: V's (wide) or U's (tall)
+            if wide:
+                Vt[o, i] = B[i, p] * inv
+            else:
+                U[i, o] = B[i, p] * inv
+        for i in range(k):  # Q's column: U's (wide) or V's (tall)
+            if wide:
+                U[i, o] = Q[i, p]
+            else:
+                Vt[o, i] = Q[i, p]
+    return U, ss, Vt
+
+
+@njit
+def filtered(U, f, Vt, e, m, dq):
+    """dq = V diag(f) Uᵀ e (rad) for the thin SVD of J."""
+    k = f.size
+    dq[:] = 0.0
+    for o in range(k):
+        if f[o] == 0.0:
+            continue
+        c = 0.0
+        for r in range(m):
+            c += U[r, o] * e[r]
+        c *= f[o]
+        for j in range(dq.size):
+            dq[j] += c * Vt[o, j]
+
+
+@njit
 def svd_filter_step(J, m, free, e, filt_kind, p0, p1, dq):
     """dq = V diag(f(σ)) Uᵀ e on J_f: the SVD form that every pseudo-inverse and DLS falls back to.
 
@@ -179,23 +250,21 @@ def svd_filter_step(J, m, free, e, filt_kind, p0, p1, dq):
     (truncated, p0 = threshold); 2 σ/(σ² + p0²) for σ > RANK_EPS·σ_max (dls, p0 = λ); 3 σ/(σ² + λ²)
     with Chiaverini's λ from σ_min (adaptive_dls, p0 = λ_max, p1 = ε).
     """
-    Jf = masked(J, m, free)
-    ev = np.ascontiguousarray(e[:m])
-    U, s, Vt = np.linalg.svd(Jf, full_matrices=False)
+    U, s, Vt = svd(J, m, free)
     smax = s[0] if s.size else 0.0
     lam = p0
     if filt_kind == 3:
         smin = s[s.size - 1] if m <= free.size else 0.0
         lam = 0.0 if smin >= p1 else p0 * math.sqrt(1.0 - (smin / p1) ** 2)
-    filt = np.zeros(s.size)
+    f = np.zeros(s.size)
     for i in range(s.size):
         si = s[i]
         if filt_kind == 0 and si > p0 * smax:
-            filt[i] = 1.0 / si
+            f[i] = 1.0 / si
         elif filt_kind == 1 and si >= p0 * smax and si > RANK_EPS * smax:
-            filt[i] = 1.0 / si
+            f[i] = 1.0 / si
         elif filt_kind == 2 and si > RANK_EPS * smax:
-            filt[i] = si / (si * si + lam * lam)
+            f[i] = si / (si * si + lam * lam)
         elif filt_kind == 3 and si * si + lam * lam > 0:
-            filt[i] = si / (si * si + lam * lam)
-    dq[:] = Vt.T @ (filt * (U.T @ ev))
+            f[i] = si / (si * si + lam * lam)
+    filtered(U, f, Vt, e, m, dq)

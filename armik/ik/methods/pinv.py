@@ -12,11 +12,12 @@ fewer joints are free than the task has rows. `halving_tol=None` turns the rule 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from armik.ik.methods.linalg import gram, jt, masked, sym_solve
+from armik.ik.methods.linalg import filtered, gram, jt, svd, sym_solve
 from armik.ik.rules import KAPPA_MAX, RANK_EPS, njit
 
 OPTIONS: dict[str, Any] = {"halving_tol": 1e-4}
@@ -51,33 +52,40 @@ def kernel_params(options: dict[str, Any]) -> tuple[float, float, float]:
 
 @njit
 def _svd_form(J, m, free, e, p0, dq):
-    """`inverse` in numba: the same rank test, inverse and halving."""
-    Jf = masked(J, m, free)
-    ev = np.ascontiguousarray(e[:m])
-    A = Jf @ Jf.T
-    S = np.linalg.svd(A)[1]
-    if np.sum(S > S.max() * m * np.finfo(np.float64).eps) == m:  # numpy.linalg.matrix_rank's rule
-        Jp = Jf.T @ np.linalg.inv(A)
-    else:
-        u, sv, vt = np.linalg.svd(Jf, full_matrices=False)
-        sinv = np.zeros(sv.size)
-        for i in range(sv.size):
-            if sv[i] > RANK_EPS * sv.max():
-                sinv[i] = 1.0 / sv[i]
-        Jp = vt.T @ (sinv.reshape(-1, 1) * u.T)
+    """`inverse` in numba: J⁺ from the SVD (the rank as numpy.linalg.matrix_rank counts it on JJᵀ, then
+    σᵢ⁻¹ for σᵢ > RANK_EPS·σ_max below full rank), and the same halving of Δe."""
+    U, s, Vt = svd(J, m, free)
+    k = s.size
+    full = k == m and s[k - 1] ** 2 > s[0] ** 2 * m * np.finfo(np.float64).eps  # matrix_rank(JJᵀ) == m
+    f = np.zeros(k)
+    for i in range(k):
+        if full or s[i] > RANK_EPS * s[0]:
+            f[i] = 1.0 / s[i]
+    ev = np.empty(m)
+    ev[:] = e[:m]
     nonzero = 0
     for j in range(free.size):
+        col = False
         for r in range(m):
-            if Jf[r, j] != 0.0:
-                nonzero += 1
-                break
+            col = col or (free[j] and J[r, j] != 0.0)
+        nonzero += col
     if p0 >= 0.0 and nonzero >= m:
-        P = np.eye(m) - Jf @ Jp
-        for _ in range(30):
-            if np.linalg.norm(P @ ev) <= p0:
+        for _ in range(30):  # ‖(I − JJ⁺)Δe‖ = the part of Δe outside the span of U's kept columns
+            out = 0.0
+            for r in range(m):
+                proj = 0.0
+                for i in range(k):
+                    if f[i] != 0.0:
+                        c = 0.0
+                        for rr in range(m):
+                            c += U[rr, i] * ev[rr]
+                        proj += U[r, i] * c
+                out += (ev[r] - proj) ** 2
+            if math.sqrt(out) <= p0:
                 break
-            ev = 0.5 * ev
-    dq[:] = Jp @ ev
+            for r in range(m):
+                ev[r] *= 0.5
+    filtered(U, f, Vt, ev, m, dq)
 
 
 @njit

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from armik.ik.methods.linalg import clamp_max_abs, masked
+from armik.ik.methods.linalg import clamp_max_abs, svd
 from armik.ik.rules import KAPPA_MAX, RANK_EPS, njit
 
 OPTIONS: dict[str, Any] = {"gamma_max": float(np.pi / 4)}
@@ -60,21 +60,24 @@ def _block_norm(x, lo, hi):
 def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     """Compiled Δθ on J_f (the SVD from numba's LAPACK); p0 = γ_max, p1 = effectors."""
     n = free.size
-    Jf = masked(J, m, free)
-    U, s, Vt = np.linalg.svd(Jf, full_matrices=False)
+    U, s, Vt = svd(J, m, free)
     split = m if p1 == 1.0 else m - 3
-    rho = np.empty(n)
+    rho = np.zeros(n)
+    col = np.empty(m)
     for j in range(n):
-        rho[j] = _block_norm(Jf[:, j], 0, split) + (_block_norm(Jf[:, j], split, m) if split < m else 0.0)
+        if free[j]:
+            col[:] = J[:m, j]
+            rho[j] = _block_norm(col, 0, split) + (_block_norm(col, split, m) if split < m else 0.0)
     phi = np.empty(n)
     dq[:] = 0.0
     for i in range(s.size):
         sigma = s[i]
         if sigma <= RANK_EPS * s[0]:
             continue
-        u = U[:, i]
+        u = np.empty(m)
         alpha = 0.0
         for r in range(m):
+            u[r] = U[r, i]
             alpha += u[r] * e[r]
         N = _block_norm(u, 0, split) + (_block_norm(u, split, m) if split < m else 0.0)
         M = 0.0

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from armik.ik.methods.linalg import jt, masked
+from armik.ik.methods.linalg import jt
 from armik.ik.rules import KAPPA_MAX, njit
 
 OPTIONS: dict[str, Any] = {}
@@ -46,16 +46,7 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
                 sj += J[r, j] * J[r, j]
     for r in range(m):
         se += e[r] * e[r]
-    if gg <= 1e-20 * (sj * se):  # Jᵀe ≈ 0: the reference's own arithmetic decides whether it is exactly 0
-        Jf = masked(J, m, free)
-        ev = np.ascontiguousarray(e[:m])
-        g = Jf.T @ ev
-        Jg = Jf @ g
-        denom = Jg @ Jg
-        if denom == 0.0:
-            dq[:] = 0.0
-        else:
-            dq[:] = (ev @ Jg) / denom * g
+    if gg <= 1e-20 * (sj * se) and gg == 0.0:  # Jᵀe = 0 exactly: no step (the reference's zero)
         return
     num, den = 0.0, 0.0
     for r in range(m):
@@ -64,6 +55,9 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
             s += J[r, j] * dq[j]
         num += e[r] * s
         den += s * s
+    if den == 0.0:  # ‖JJᵀe‖ = 0
+        dq[:] = 0.0
+        return
     alpha = num / den
     for j in range(n):
         dq[j] *= alpha
