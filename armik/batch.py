@@ -99,6 +99,8 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
     if chunksize is not None:
         chunksize = options.whole("chunksize", chunksize, 1)
     n = len(T)
+    if n == 0:
+        return []
     if executor is not None:
         from armik.distributed import solve_on_executor
 
@@ -188,7 +190,7 @@ def _real_array(value: Any, name: str, want: str) -> np.ndarray:
         a = np.asarray(value)
     except (TypeError, ValueError):
         raise ArmikError(f"{name} must be {want}") from None
-    if a.dtype.kind not in "fiu" or a.size == 0:
+    if a.dtype.kind not in "fiu" and not (a.size == 0 and a.dtype.kind in "fiub"):
         raise ArmikError(f"{name} must be {want} (real numbers), got {a.dtype} of shape {a.shape}")
     return a.astype(float)
 

@@ -54,15 +54,15 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from armik import jit
 from armik.arm import Arm
 from armik.errors import ArmikError
 from armik.ik.methods import METHOD_INFO
 from armik.compare import machine, versions  # one definition for both reports
+from armik.ik import compiled
 from armik.ik.solve import solve
 
 ARMS: tuple[str, ...] = ("planar", "human")
-SECTIONS: tuple[str, ...] = ("floor", "methods", "simulate", "record", "solve_many")
+SECTIONS: tuple[str, ...] = ("floor", "methods", "tasks", "pose_peer", "simulate", "record", "solve_many")
 MOVES = {"planar": (0.15, 0.10, 0.0), "human": (0.10, 0.10, 0.10)}  # the simulated reach: hand at q_home + this (m)
 DEFAULTS = {"n": 500, "seed": 0, "repeats": 3, "sim_repeats": 7, "record_steps": 10001, "batch": 10000}
 QUICK = {"n": 50, "repeats": 1, "sim_repeats": 2, "record_steps": 2001, "batch": 1000}
@@ -105,7 +105,6 @@ def time_method(arm: Arm, targets: np.ndarray, method: str, repeats: int, tick: 
     """Solve every target `repeats` times; success, iterations and times (see the module docstring)."""
     per_target = np.zeros((repeats, len(targets)))
     totals, iterations, converged = [], 0, 0
-    stats0 = dict(jit.STATS)
     for rep in range(repeats):
         its = 0
         for i, t in enumerate(targets):
@@ -118,31 +117,28 @@ def time_method(arm: Arm, targets: np.ndarray, method: str, repeats: int, tick: 
             tick()
         totals.append(per_target[rep].sum())
         iterations = its
-    ran = jit.STATS["compiled"] - stats0["compiled"], jit.STATS["deferred"] - stats0["deferred"]
-    solves = repeats * len(targets)
+    compiled_method = method in METHOD_INFO and METHOD_INFO[method].code is not None and options.get("fast", True)
     times = np.median(per_target, axis=0) * 1e6
     return {
         "method": method, "n": len(targets), "success_rate": converged / len(targets),
         "iterations_per_solve": iterations / len(targets),
         "us_per_iter": statistics.median(totals) / max(iterations, 1) * 1e6,
         "median_us": float(np.median(times)), "p95_us": float(np.percentile(times, 95)),
-        "compiled_share": ran[0] / solves if method != "mink" else 0.0,
-        "deferred_share": ran[1] / solves if method != "mink" else 0.0,
+        "compiled_share": 1.0 if compiled_method else 0.0,
     }
 
 
 def kernel_us_per_iter(arm: Arm, targets: np.ndarray, method: str) -> float | None:
-    """Time inside the compiled kernel per iteration (µs), one untimed pass; None if nothing ran compiled."""
-    if not jit.available() or method not in jit.COMPILED:
+    """µs per iteration inside `solve_many` on one thread (the compiled loop over all targets in one
+    call, results built), one pass; None for a method without a compiled step."""
+    if method not in METHOD_INFO or METHOD_INFO[method].code is None:
         return None
-    before, its = jit.STATS["kernel_s"], 0
-    jit.TIME_KERNEL = True
-    try:
-        for t in targets:
-            its += solve(arm, t, method=method).iterations
-    finally:
-        jit.TIME_KERNEL = False
-    return (jit.STATS["kernel_s"] - before) / max(its, 1) * 1e6
+    from armik.batch import solve_many
+
+    solve_many(arm, targets[:4], method=method)  # warm-up
+    t0 = time.perf_counter()
+    results = solve_many(arm, targets, method=method, chunksize=len(targets))
+    return (time.perf_counter() - t0) / max(sum(r.iterations for r in results), 1) * 1e6
 
 
 def _median_wall(fn: Callable[[], Any], repeats: int) -> float:
@@ -241,57 +237,98 @@ more of them moves less."""
 PAIRS_BUDGET_S = 15.0
 
 
-def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, path: str,
-                     budget_s: float = PAIRS_BUDGET_S) -> dict[str, Any]:
-    """Targets per second of `solve_many` with 1 worker (in-process) and every core; identical results?
+def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, budget_s: float = PAIRS_BUDGET_S) -> dict[str, Any]:
+    """A loop of `solve`, `solve_many` on one thread and on every core, on the same n targets.
 
-    The two are timed in pairs, side by side (serial then parallel, the order swapped every other
-    pair so that a load that drifts favours neither), and the speedup is the median of the pairs'
-    ratios: on a shared machine that is steadier than a ratio of two separate medians. The parallel
-    runs are with the worker processes already running (they are kept from one batch to the next);
-    `speedup_cold` is one batch that starts them (after `batch.shutdown()`), against the serial median.
+    Timed in rounds, side by side (the order rotated every round so that a drifting load favours none);
+    each speedup is the median of the rounds' ratios, steadier on a shared machine than a ratio of two
+    separate medians. `identical`: every result of both batches equals the loop's, byte for byte.
     """
-    from armik import batch
+    from armik.batch import solve_many
 
     cores = os.cpu_count() or 1
     rng = np.random.default_rng([seed, 7])
     targets = np.array([arm.forward(q) for q in arm.random_q(rng, n)])
-    saved = jit.ENABLED
-    jit.ENABLED = path == "compiled"
-    results: dict[int, list] = {}
+    runs = {"loop": lambda: [solve(arm, t) for t in targets], "one": lambda: solve_many(arm, targets),
+            "all": lambda: solve_many(arm, targets, workers=cores)}
+    results: dict[str, list] = {}
 
-    def run(workers: int) -> tuple[float, float | None]:
-        results.pop(workers, None)  # freeing the last run's 10,000 results is not this run's time
-        c0, t0 = _cpu_s(), time.perf_counter()
-        results[workers] = batch.solve_many(arm, targets, workers=None if workers == 1 else workers)
-        wall, c1 = time.perf_counter() - t0, _cpu_s()
-        return wall, None if c0 is None or c1 is None else c1 - c0
+    def timed(name: str) -> float:
+        results.pop(name, None)  # freeing the last run's results is not this run's time
+        t0 = time.perf_counter()
+        results[name] = runs[name]()
+        return time.perf_counter() - t0
 
-    try:
-        batch.solve_many(arm, targets[:20])  # warm-up (loads the kernel)
-        batch.shutdown()
-        cold = run(cores)[0]
-        run(1)
-        pairs: list[tuple[tuple[float, float | None], tuple[float, float | None]]] = []
-        start = time.perf_counter()
-        while len(pairs) < max(repeats, PAIRS[0]) or (len(pairs) < PAIRS[1]
-                                                     and time.perf_counter() - start < budget_s):
-            order = (1, cores) if len(pairs) % 2 == 0 else (cores, 1)
-            timed = {w: run(w) for w in order}
-            pairs.append((timed[1], timed[cores]))
-    finally:
-        jit.ENABLED = saved
-    identical = all(a.q.tobytes() == b.q.tobytes() and a.status == b.status and a.iterations == b.iterations
-                    for a, b in zip(results[1], results[cores]))
-    serial = statistics.median(s[0] for s, _ in pairs)
-    cpu = [(s[1], p[1]) for s, p in pairs]
-    return {"arm": arm.name, "path": path, "n": n, "cores": cores, "pairs": len(pairs),
-            "targets_per_s_1": n / serial, "targets_per_s_all": n / statistics.median(p[0] for _, p in pairs),
-            "speedup": statistics.median(s[0] / p[0] for s, p in pairs),
-            "speedup_range": [min(s[0] / p[0] for s, p in pairs), max(s[0] / p[0] for s, p in pairs)],
-            "speedup_cold": serial / cold, "identical": identical,
-            "capacity": parallel_capacity(cores) if cores > 1 else 1.0,
-            "cpu_efficiency": (None if any(None in c for c in cpu) else statistics.median(s / p for s, p in cpu))}
+    solve_many(arm, targets[:20], workers=cores)  # warm-up
+    rounds: list[dict[str, float]] = []
+    start = time.perf_counter()
+    while len(rounds) < max(repeats, PAIRS[0]) or (len(rounds) < PAIRS[1] and time.perf_counter() - start < budget_s):
+        order = list(runs)[len(rounds) % 3:] + list(runs)[:len(rounds) % 3]
+        rounds.append({name: timed(name) for name in order})
+    same = [all(a.q.tobytes() == b.q.tobytes() and a.status == b.status and a.iterations == b.iterations
+                for a, b in zip(results["loop"], results[k], strict=True)) for k in ("one", "all")]
+    its = sum(r.iterations for r in results["loop"])
+    return {"arm": arm.name, "n": n, "cores": cores, "rounds": len(rounds),
+            "loop_us_per_iter": statistics.median(r["loop"] for r in rounds) / its * 1e6,
+            "one_us_per_iter": statistics.median(r["one"] for r in rounds) / its * 1e6,
+            "one_over_loop": statistics.median(r["loop"] / r["one"] for r in rounds),
+            "all_over_one": statistics.median(r["one"] / r["all"] for r in rounds),
+            "all_over_one_range": [min(r["one"] / r["all"] for r in rounds), max(r["one"] / r["all"] for r in rounds)],
+            "targets_per_s_all": n / statistics.median(r["all"] for r in rounds),
+            "identical": all(same), "capacity": parallel_capacity(cores) if cores > 1 else 1.0}
+
+
+TASKS: tuple[tuple[str, str], ...] = (("dls", "position"), ("dls", "pose"), ("sdls", "pose"), ("dls", "posture"),
+                                      ("sdls", "posture"), ("mink", "position"), ("mink", "pose"),
+                                      ("mink", "posture"))
+"""The task table (human arm): method and task; mink's posture task is its default PostureTask toward
+q_home, which armik's "posture" objective also pulls toward."""
+
+
+def tasks_speed(arm: Arm, n: int, seed: int, repeats: int, tick: Callable[[], None] = lambda: None
+                ) -> list[dict[str, Any]]:
+    """Median solve time and success of each (method, task) of TASKS on the same n targets (FK of seeded
+    random postures; pose targets also take their orientation), and mink's median over armik's."""
+    rng = np.random.default_rng([seed, 11])
+    Q = arm.random_q(rng, n)
+    T = np.array([arm.forward(q) for q in Q])
+    R = [arm.site_rotation(q) for q in Q]
+    rows = []
+    for method, task in TASKS:
+        per = np.zeros((1 if method == "mink" else repeats, n))
+        ok = 0
+        for rep in range(len(per)):
+            for i in range(n):
+                kw: dict[str, Any] = {"orientation": R[i]} if task == "pose" else {}
+                if task == "posture" and method != "mink":
+                    kw["secondary"] = "posture"
+                t0 = time.perf_counter()
+                r = solve(arm, T[i], method=method, **kw)
+                per[rep, i] = time.perf_counter() - t0
+                ok += rep == 0 and r.converged
+                tick()
+        rows.append({"arm": arm.name, "method": method, "task": task, "n": n, "success_rate": ok / n,
+                     "median_us": float(np.median(np.median(per, axis=0))) * 1e6})
+    for row in rows:
+        mink = next(r for r in rows if r["method"] == "mink" and r["task"] == row["task"])
+        row["mink_over_armik"] = mink["median_us"] / row["median_us"]
+        row["success_vs_mink"] = row["success_rate"] - mink["success_rate"]
+    return rows
+
+
+def pose_peer_speed(n: int, seed: int) -> list[dict[str, Any]]:
+    """6-D pose on the Franka Panda (tests/fixtures/panda.xml): armik's methods against the Robotics
+    Toolbox's C++ `ik_LM` (`armik.peers`; needs `pip install ".[bench]"` and a source checkout)."""
+    from armik import peers
+
+    arm = peers.panda_arm()
+    rows = [{"peer": "rtb ik_LM", **peers.bench_pose_peer(n=n, seed=seed, arm=arm)}]
+    for method, res in peers.bench_pose_armik(n=n, seed=seed, methods=("dls", "sdls", "adaptive_dls"),
+                                              arm=arm).items():
+        rows.append({"peer": f"armik {method}", **res})
+    for row in rows:
+        row["over_rtb"] = row["median_us"] / rows[0]["median_us"]
+    return rows
 
 
 def _cpu_s() -> float | None:
@@ -358,10 +395,9 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
     figures: dict[str, Any] = {
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "machine": machine(), "versions": versions(), "settings": settings,
-        "path": "compiled" if jit.available() else "python",
-        "path_note": "" if jit.available() else f"no compiled path: {jit.unavailable_reason}",
+        "path": "compiled", "path_note": "",
         "finished": [], "complete": False, "interrupted": False,
-        "floor": [], "methods": [], "simulate": [], "record": [], "solve_many": [],
+        "floor": [], "methods": [], "tasks": [], "pose_peer": [], "simulate": [], "record": [], "solve_many": [],
     }
     loaded = {name: Arm.load(name) for name in arms}
     bar = _progress(progress)
@@ -370,7 +406,7 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
             if "floor" in sections:
                 figures["floor"].append({"arm": name, "python_us": floor_us(arm),
                                          "python_with_rotation_us": floor_us(arm, rotation=True),
-                                         "compiled_us": jit.compiled_floor_us(arm)})
+                                         "compiled_us": compiled.compiled_floor_us(arm)})
                 _done(figures, f"floor:{name}", out_path)
             if "methods" in sections:
                 from armik.compare import make_tasks
@@ -402,14 +438,7 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
                 figures["record"].append(record_speed(loaded["human"], settings["record_steps"], 3))
                 b.update(1)
             _done(figures, "record:human", out_path)
-        if "solve_many" in sections and "human" in loaded:
-            for path in (["compiled"] if jit.available() else []) + ["python"]:
-                with bar(total=1, desc=f"human solve_many ({path})") as b:
-                    figures["solve_many"].append(solve_many_speed(loaded["human"], settings["batch"], seed,
-                                                                  1 if quick else 3, path,
-                                                                  0.0 if quick else PAIRS_BUDGET_S))
-                    b.update(1)
-                _done(figures, f"solve_many:{path}", out_path)
+        _extra_sections(figures, loaded, sections, settings, seed, quick, bar, out_path)
         figures["complete"] = True
         _write(out_path, figures)
     except KeyboardInterrupt:
@@ -417,6 +446,29 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
         _write(out_path, figures)
         raise BenchInterrupted(figures) from None
     return figures
+
+
+def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: Sequence[str],
+                    settings: dict[str, Any], seed: int, quick: bool, bar: Any, out_path: Path | None) -> None:
+    """The human arm's task table, the Panda pose peer, and solve_many."""
+    human = loaded.get("human")
+    if "tasks" in sections and human is not None:
+        with bar(total=len(TASKS) * settings["n"] * settings["repeats"], desc="human tasks") as b:
+            figures["tasks"].extend(tasks_speed(human, settings["n"], seed, settings["repeats"],
+                                                tick=lambda: b.update(1)))
+        _done(figures, "tasks:human", out_path)
+    if "pose_peer" in sections:
+        try:
+            figures["pose_peer"].extend(pose_peer_speed(settings["n"], seed))
+        except (ArmikError, ImportError) as exc:
+            figures["pose_peer_note"] = f"not run: {exc}"
+        _done(figures, "pose_peer:panda", out_path)
+    if "solve_many" in sections and human is not None:
+        with bar(total=1, desc="human solve_many") as b:
+            figures["solve_many"].append(solve_many_speed(human, settings["batch"], seed, 1 if quick else 3,
+                                                          0.0 if quick else PAIRS_BUDGET_S))
+            b.update(1)
+        _done(figures, "solve_many:human", out_path)
 
 
 def _done(figures: dict[str, Any], what: str, out: Path | None) -> None:
@@ -477,24 +529,37 @@ def format_table(f: dict[str, Any]) -> str:
                   f"{'arm':<8}{'steps':>7}{'joints':>7}{'seconds':>9}{'steps/s':>11}{'MB':>7}"]
         lines += [f"{r['arm']:<8}{r['steps']:>7}{r['joints']:>7}{r['seconds']:>9.3f}{r['steps_per_s']:>11,.0f}"
                   f"{r['file_mb']:>7.2f}" for r in f["record"]]
+    lines += _task_lines(f)
     if f["solve_many"]:
-        lines += ["", "solve_many (human arm): 1 worker (in-process) against every core",
-                  f"{'path':<10}{'targets':>8}{'cores':>6}{'1: targets/s':>13}{'all: targets/s':>15}{'speedup':>8}"
-                  f"{'pairs':>6}{'cold':>6}{'min/max':>12}{'identical':>10}{'capacity':>9}{'cpu eff.':>9}"]
-        lines += [f"{r['path']:<10}{r['n']:>8}{r['cores']:>6}{r['targets_per_s_1']:>13,.0f}"
-                  f"{r['targets_per_s_all']:>15,.0f}{r['speedup']:>8.2f}{r.get('pairs', 0):>6}"
-                  f"{_f(r.get('speedup_cold'), '.2f'):>6}"
-                  f"{'/'.join(format(x, '.2f') for x in r['speedup_range']):>12}"
-                  f"{str(r['identical']):>10}{r.get('capacity', 1.0):>9.2f}{_f(r.get('cpu_efficiency'), '.2f'):>9}"
-                  for r in f["solve_many"]]
-        lines.append("(speedup: the median over pairs of serial and parallel runs timed side by side, min/max "
-                     "over the pairs (their number: pairs); with the worker processes running, as they are kept "
-                     "between batches; cold: the first batch, which starts them; capacity: the cores a CPU-bound loop got in parallel "
-                     "processes just after: the speedup's ceiling here; cpu eff.: CPU time of the serial run over "
-                     "that of the parallel run, all processes: an idle machine's speedup is about cores x cpu eff.)")
+        lines += ["", "solve_many (human arm): a loop of solve() against solve_many on one thread and on every core",
+                  f"{'targets':>8}{'cores':>6}{'loop us/it':>11}{'1 thread us/it':>15}{'1 thread/loop':>14}"
+                  f"{'all/1 thread':>13}{'min/max':>12}{'rounds':>7}{'identical':>10}{'capacity':>9}"]
+        lines += [f"{r['n']:>8}{r['cores']:>6}{r['loop_us_per_iter']:>11.2f}{r['one_us_per_iter']:>15.2f}"
+                  f"{r['one_over_loop']:>14.2f}{r['all_over_one']:>13.2f}"
+                  f"{'/'.join(format(x, '.2f') for x in r['all_over_one_range']):>12}{r['rounds']:>7}"
+                  f"{str(r['identical']):>10}{r['capacity']:>9.2f}" for r in f["solve_many"]]
+        lines.append("(ratios: medians over rounds timed side by side; capacity: the cores a CPU-bound loop got "
+                     "in parallel processes just after, the speedup's ceiling here)")
     if f["interrupted"]:
         lines += ["", "INTERRUPTED: finished sections: " + (", ".join(f["finished"]) or "none")]
     return "\n".join(lines)
+
+
+def _task_lines(f: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
+    if f.get("tasks"):
+        lines += ["", "Tasks on the human arm (the same targets; mink/armik: mink's median solve time over armik's)",
+                  f"{'method':<8}{'task':<10}{'success':>8}{'median us':>10}{'mink/armik':>11}{'vs mink':>8}"]
+        lines += [f"{r['method']:<8}{r['task']:<10}{r['success_rate']:>8.3f}{r['median_us']:>10.1f}"
+                  f"{r['mink_over_armik']:>11.1f}{r['success_vs_mink']:>+8.3f}" for r in f["tasks"]]
+    if f.get("pose_peer"):
+        lines += ["", "6-D pose on the Franka Panda (1e-4 m and 1e-3 rad by MuJoCo's FK; over rtb: median / rtb's)",
+                  f"{'solver':<20}{'success':>8}{'median us':>10}{'over rtb':>9}"]
+        lines += [f"{r['peer']:<20}{r['success']:>8.3f}{r['median_us']:>10.1f}{r['over_rtb']:>9.2f}"
+                  for r in f["pose_peer"]]
+    elif f.get("pose_peer_note"):
+        lines += ["", f"6-D pose peer: {f['pose_peer_note']}"]
+    return lines
 
 
 # --- command line ------------------------------------------------------------------------

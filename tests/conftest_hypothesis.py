@@ -23,8 +23,18 @@ import numpy as np
 from hypothesis import HealthCheck, Phase, settings
 
 import armik
-from armik.solve import SINGULAR_TOL, is_singular
+from armik.ik.rules import SINGULAR_TOL
 from armik import Status
+
+
+
+def is_singular(J: np.ndarray, singular_tol: float) -> bool:
+    """σ_min/σ_max of J below singular_tol (numpy's SVD: independent of the compiled rule)."""
+    if J.shape[0] > J.shape[1]:
+        return True
+    s = np.linalg.svd(J, compute_uv=False)
+    return not s[0] > 0 or s[-1] < singular_tol * s[0]
+
 
 # --- profiles ------------------------------------------------------------------------------
 

@@ -3,7 +3,27 @@
 import numpy as np
 import pytest
 
-from armik import inverses as inv
+from types import SimpleNamespace
+
+from armik.ik.methods import adaptive_dls, dls, pinv, sdls, svd, transpose, truncated
+
+# the inverses by name, as the formulas' files define them
+inv = SimpleNamespace(transpose=transpose.inverse, pinv=pinv.inverse, svd=svd.inverse, truncated=truncated.inverse,
+                      dls=dls.inverse, dls_svd=dls.inverse_svd, adaptive_dls=adaptive_dls.inverse, sdls=sdls.inverse,
+                      chiaverini_damping=adaptive_dls.chiaverini_damping,
+)
+
+
+def _clamp_max_abs(x, bound):
+    """The compiled ClampMaxAbs (in place), on a copy."""
+    from armik.ik.methods.linalg import clamp_max_abs
+
+    y = np.array(x, dtype=float)
+    clamp_max_abs(y, bound)
+    return y
+
+
+inv.clamp_max_abs = _clamp_max_abs
 
 
 def jacobians(seed=0):

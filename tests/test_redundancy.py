@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import armik
-from armik import redundancy
+from armik.ik import redundancy
 from conftest import random_reachable
 
 

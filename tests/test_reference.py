@@ -6,7 +6,7 @@ import pytest
 
 import armik
 from armik import ArmikError, Status
-from armik.reference import MINK_OPTIONS, mink_setup
+from armik.ik.mink import MINK_OPTIONS, mink_setup
 from conftest import random_reachable
 from test_solve import check_invariants  # the invariants every armik method's result has
 
@@ -180,7 +180,7 @@ def test_a_ctrl_c_that_daqp_turns_into_a_value_error_is_an_interrupt(planar, mon
     import os
     import signal
 
-    from armik import reference
+    from armik.ik import mink as reference
 
     real = reference.mink.solve_ik
 

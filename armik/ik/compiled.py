@@ -610,3 +610,28 @@ def velocity(arm: Arm, opts: Options, q: np.ndarray, v: np.ndarray) -> np.ndarra
         return solve_chunk(W, Iv, np.concatenate([v, np.zeros(3 - v.size)]).reshape(1, 3), q.reshape(1, -1))[1][0]
     finally:
         Iv[I.VELOCITY] = 0
+
+
+@njit
+def floor_loop(mp, dp, jac, site, calls):
+    """`calls` times mj_kinematics + mj_comPos + mj_jacSite from compiled code (the benchmark's floor)."""
+    for _ in range(calls):
+        _kin(mp, dp)
+        _com(mp, dp)
+        _jac(mp, dp, jac.ctypes.data, 0, site)
+
+
+def compiled_floor_us(arm: Arm, calls: int = 20000, repeats: int = 7) -> float:
+    """mj_kinematics + mj_comPos + mj_jacSite per call (µs) from compiled code, median of repeats."""
+    import statistics
+    import time
+
+    jac = np.empty((3, arm.model.nv))
+    args = (arm.model._address, arm.data._address, jac, arm.site_id)
+    floor_loop(*args, 10)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        floor_loop(*args, calls)
+        times.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(times)

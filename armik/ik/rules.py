@@ -23,8 +23,10 @@ import math
 import numba
 import numpy as np
 
-njit = numba.njit(cache=True, nogil=True)
-inline = numba.njit(cache=True, nogil=True, inline="always")
+njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+"""The compiled functions: cached on disk, GIL released, and float division as numpy's (x/0 is ±inf or
+nan, as in the reference loop, not an exception)."""
+inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 """For the kernel's small helpers: numba then compiles them into their callers (a call that passes
 the kernel's arrays costs more than the helper's own work)."""
 

@@ -83,7 +83,7 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
         M = 0.0
         for j in range(n):
             M += abs(Vt[i, j]) * rho[j]
-        gamma = min(1.0, N / (M / sigma)) * p0
+        gamma = (min(1.0, N / (M / sigma)) if M > 0.0 else 1.0) * p0  # N/M = inf when M = 0
         for j in range(n):
             phi[j] = alpha / sigma * Vt[i, j]
         clamp_max_abs(phi, gamma)

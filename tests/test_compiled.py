@@ -1,0 +1,185 @@
+"""The compiled core equals the reference loop: each method's compiled step against its numpy formula,
+the compiled SVD against numpy's, whole solves (position, pose, secondary objectives) step for step,
+velocity IK; and a method added by the documented route alone runs."""
+
+import numpy as np
+import pytest
+
+import armik
+from armik.ik import compiled
+from armik.ik.methods import METHOD_INFO, dispatch, linalg, register, unregister
+from armik.ik.redundancy import null_space_step, null_step_compiled
+from conftest import random_reachable
+
+METHODS = [m for m in METHOD_INFO if METHOD_INFO[m].code is not None]
+OPTIONS = {
+    "transpose": [{}],
+    "pinv": [{}, {"halving_tol": None}, {"halving_tol": 1e-12}],
+    "svd": [{}, {"rcond": 0.1}],
+    "truncated": [{}, {"threshold": 0.0}, {"threshold": 0.5}],
+    "dls": [{}, {"damping": 0.0}, {"damping": 1e-6}, {"damping": 1.0}],
+    "adaptive_dls": [{}, {"damping_max": 0.0}, {"epsilon": 0.5}],
+    "sdls": [{}, {"gamma_max": 0.1}, {"effectors": 2}],
+}
+
+
+def jacobians(seed=0):
+    """Wide, square, tall, 6-row (pose), rank-deficient and nearly singular Jacobians."""
+    rng = np.random.default_rng(seed)
+    out = [rng.normal(size=s) for s in [(2, 3), (3, 7), (2, 2), (3, 3), (2, 7), (3, 4), (6, 7), (5, 3), (6, 9)]]
+    out.append(rng.normal(size=(3, 1)) @ rng.normal(size=(1, 7)))  # rank 1
+    out.append(rng.normal(size=(3, 2)) @ rng.normal(size=(2, 7)))  # rank 2
+    out.append(np.array([[0.0, 0.0, 0.0], [1.0, 0.6, 0.2]]))  # a stretched planar arm
+    U, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+    for smin in (1e-2, 1e-4, 1e-9):
+        out.append(U @ np.diag([0.8, 0.3, smin]) @ V[:, :3].T)
+    out.append(np.zeros((2, 3)))
+    return out
+
+
+def compiled_step(method, J, e, free, options):
+    m, n = J.shape
+    p0, p1, kappa = METHOD_INFO[method].kernel_params({**METHOD_INFO[method].options, **options})
+    dq = np.empty(n)
+    dispatch.step(METHOD_INFO[method].code, np.ascontiguousarray(J), m, free, e.copy(), p0, p1, kappa,
+                  np.empty((6, 6)), np.empty(6), dq)
+    return dq
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("k", range(len(jacobians())))
+def test_compiled_step_equals_the_formula(method, k):
+    J = jacobians()[k]
+    info = METHOD_INFO[method]
+    rng = np.random.default_rng(k)
+    for options in OPTIONS[method]:
+        if options.get("effectors") == 2 and J.shape[0] < 4:
+            continue
+        for free in (np.ones(J.shape[1], dtype=bool), rng.random(J.shape[1]) > 0.3):
+            for scale in (1e-3, 0.3):
+                e = scale * rng.normal(size=J.shape[0])
+                want = np.where(free, info.inverse(J * free, e, **{**info.options, **options}), 0.0)
+                got = compiled_step(method, J, e, free, options)
+                tol = 1e-9 * max(1.0, float(np.max(np.abs(want))))
+                np.testing.assert_allclose(got, want, rtol=0, atol=tol, err_msg=f"{method} {options} J#{k}")
+
+
+@pytest.mark.parametrize("k", range(len(jacobians())))
+def test_jacobi_svd_equals_numpy(k):
+    J = jacobians()[k]
+    free = np.ones(J.shape[1], dtype=bool)
+    U, s, Vt = linalg.svd(np.ascontiguousarray(J), J.shape[0], free)
+    want = np.linalg.svd(J, compute_uv=False)
+    np.testing.assert_allclose(s, want, rtol=0, atol=1e-13 * max(1.0, want[0]))
+    np.testing.assert_allclose((U * s) @ Vt, J, atol=1e-13 * max(1.0, want[0]))
+    keep = s > 1e-10 * max(s[0], 1e-300)
+    np.testing.assert_allclose(Vt[keep] @ Vt[keep].T, np.eye(keep.sum()), atol=1e-12)
+
+
+@pytest.mark.parametrize("k", range(len(jacobians())))
+def test_null_space_step_equals_the_pinv_projector(k):
+    J = jacobians()[k]
+    rng = np.random.default_rng(k)
+    free = rng.random(J.shape[1]) > 0.2
+    d = rng.normal(size=J.shape[1])
+    out = np.empty(J.shape[1])
+    null_step_compiled(np.ascontiguousarray(J), J.shape[0], free, d, np.empty((6, 6)), np.empty(6), out)
+    np.testing.assert_allclose(out, null_space_step(J * free, d * free), atol=1e-9)
+
+
+def agreement(arm, targets, **kw):
+    """(statuses equal on all, fraction with equal iterations, largest q difference where they agree)."""
+    same_status, same_its, dq = True, 0, 0.0
+    for i, t in enumerate(targets):
+        extra = {k: (v[i] if k == "orientation" else v) for k, v in kw.items()}
+        a, b = armik.solve(arm, t, **extra), armik.solve(arm, t, fast=False, **extra)
+        same_status &= a.status == b.status
+        if a.iterations == b.iterations:
+            same_its += 1
+            dq = max(dq, float(np.max(np.abs(a.q - b.q))))
+    return same_status, same_its / len(targets), dq
+
+
+@pytest.fixture(scope="module")
+def human():
+    return armik.Arm.load("human")
+
+
+def suite(arm, n, seed):
+    Q, T = random_reachable(arm, n, seed)
+    far = [arm.base + 1.3 * arm.max_reach * np.r_[np.cos(a), np.sin(a), 0.0] for a in np.linspace(0, 3, 4)]
+    return Q, np.vstack([T, far])
+
+
+@pytest.mark.parametrize("method", ["dls", "adaptive_dls", "sdls", "truncated", "svd", "pinv", "transpose"])
+@pytest.mark.parametrize("arm_name", ["planar", "human"])
+def test_position_solves_equal_the_reference(method, arm_name, planar, human):
+    """The same status on every target; the same iterations on nearly all (a solve that meets the stall
+    test, or the clamping of a joint exactly at its limit, at a step one rounding can move is the
+    exception), and q to 1e-8 rad where they agree."""
+    arm = planar if arm_name == "planar" else human
+    _, T = suite(arm, 24, seed=1)
+    ok, its, dq = agreement(arm, T, method=method)
+    assert ok and its >= (0.9 if method != "transpose" else 0.8) and dq < 1e-8, (ok, its, dq)
+
+
+@pytest.mark.parametrize("method", ["dls", "sdls", "pinv"])
+def test_pose_solves_equal_the_reference(method, human):
+    Q, T = random_reachable(human, 12, seed=2)
+    R = [human.site_rotation(q) for q in Q]
+    ok, its, dq = agreement(human, T, method=method, orientation=R)
+    assert ok and its >= 0.9 and dq < 1e-8, (ok, its, dq)
+
+
+@pytest.mark.parametrize("secondary", ["posture", "limits", "manipulability"])
+@pytest.mark.parametrize("method", ["dls", "sdls"])
+def test_secondary_solves_equal_the_reference(method, secondary, human):
+    _, T = random_reachable(human, 10 if secondary == "manipulability" else 16, seed=3)
+    ok, its, dq = agreement(human, T, method=method, secondary=secondary)
+    assert ok and its >= 0.8 and dq < 1e-7, (ok, its, dq)
+
+
+def test_the_history_rows_are_the_references(planar):
+    a = armik.solve(planar, (0.5, 0.5), q0=np.radians([10, 20, 30]))
+    b = armik.solve(planar, (0.5, 0.5), q0=np.radians([10, 20, 30]), fast=False)
+    for f in ("q", "endpoint", "distance", "attempt", "jacobians", "sigma_min", "manipulability"):
+        np.testing.assert_allclose(getattr(a.history, f), getattr(b.history, f), atol=1e-12, err_msg=f)
+    assert a.history.orientation_error is None and len(a.history) == a.iterations + 1
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_velocity_ik_equals_the_reference(method, planar, human):
+    for arm, v in ((planar, [0.1, -0.2]), (human, [0.1, 0.0, -0.05])):
+        q = arm.random_q(np.random.default_rng(0))
+        a = armik.velocity_ik(arm, q, v, method=method)
+        b = armik.velocity_ik(arm, q, v, method=method, fast=False)
+        np.testing.assert_allclose(a, b, atol=1e-10)
+        if method in ("pinv", "svd"):  # the exact inverse: J q̇ = ẋ
+            np.testing.assert_allclose(arm.jacobian(q) @ a, v, atol=1e-10)
+
+
+def test_a_method_added_by_the_documented_route_runs(planar):
+    """The README's route: an inverse(J, e, **options) registered by name, nothing else."""
+
+    def gauss_newton(J, e, shrink=1.0):
+        return shrink * np.linalg.lstsq(J, e, rcond=None)[0]
+
+    register("toy_gn", gauss_newton, options={"shrink": 0.5}, step_cap_deg=20.0)
+    try:
+        r = armik.solve(planar, (0.5, 0.5), q0=np.radians([10, 20, 30]), method="toy_gn", shrink=0.8)
+        assert r.converged and r.method == "toy_gn"
+        assert np.all(np.abs(np.diff(r.history.q, axis=0)) <= np.radians(20) + 1e-12)
+        assert "toy_gn" in armik.METHOD_INFO
+        many = armik.solve_many(planar, [(0.5, 0.5), (0.3, 0.4)], method="toy_gn")
+        assert all(m.converged for m in many)
+    finally:
+        unregister("toy_gn")
+    with pytest.raises(armik.ArmikError, match="unknown method"):
+        armik.solve(planar, (0.5, 0.5), method="toy_gn")
+
+
+def test_compiled_solves_leave_the_data_at_the_returned_posture(planar):
+    r = armik.solve(planar, (0.9, 0.9))  # out of reach: ends at the best posture
+    np.testing.assert_allclose(planar.endpoint(), r.endpoint, atol=1e-15)
+    assert compiled.LIBMUJOCO
