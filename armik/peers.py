@@ -23,8 +23,9 @@ rtb's settings (measured on roboticstoolbox-python 1.5.0, 500 targets, seed 0, f
   loosest tolerance that guarantees armik's criterion; measured, every one of rtb's successes then
   met it (worst 9.1e-5 m, 8.6e-5 rad). rtb's default 1e-6 met it for only about 53 % of the
   targets (up to 1.4e-3 m off), 1e-7 for about 83 %, 1e-8 for 99.2 % (worst 1.2e-4 m), although
-  rtb flagged every one of them a success. (With unit weights the position bound binds; `mask=(1, 1, 1, .01, .01, .01)` with
-  the same tol encodes ‖p‖² + (θ/10)² < 1e-8, closer to armik's box: 11 iterations median instead of 14, still 100 %.)
+  rtb flagged every one of them a success. (With unit weights the position bound binds;
+  `mask=(1, 1, 1, .01, .01, .01)` with the same tol encodes ‖p‖² + (θ/10)² < 1e-8, closer to
+  armik's box: 11 iterations median instead of 14, still 100 %.)
 - time: median ~200-290 µs per solve on this 2-core shared machine (14 iterations; ~7 µs of it is
   one call's fixed cost in the C++ extension, ~15 µs the Python wrapper).
 - ilimit 50 iterations per search, slimit 100 searches (rtb's defaults: 30, 100): every target
