@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -30,8 +31,13 @@ class Arm:
       base         world position of the first joint (the shoulder);
       task_dims    2 for a planar arm (all hinges about world z: the task is x, y), else 3;
       model, data  the MuJoCo model and this arm's working data. Joints not in `joint_names`
-                   keep the values they have in `data.qpos` (the "home" key or qpos0).
+                   keep the values they have in `data.qpos` (the "home" key or qpos0);
+      source       how `Arm.load` made the model, for rebuilding it elsewhere (armik.distributed):
+                   ("mjcf", text) the MJCF file's text, ("builder", name, options) a bundled model
+                   built with options; None for an Arm made from an MjModel directly.
     """
+
+    source: tuple | None = None
 
     def __init__(self, model: mujoco.MjModel, site: str = "hand", joints: Sequence[str] | None = None,
                  name: str | None = None):
@@ -120,16 +126,27 @@ class Arm:
                     compiled = spec.compile()
                 except ValueError as exc:
                     raise ArmikError(f"could not build model {name!r}: {' '.join(str(exc).split())}") from None
-                return cls(compiled, site=site, joints=joints, name=name)
+                arm = cls(compiled, site=site, joints=joints, name=name)
+                arm.source = ("builder", name, copy.deepcopy(options))
+                return arm
             path = models.bundled_path(name)
-            return cls(_compile_file(path), site=site, joints=joints, name=name)
+            return cls._from_file(path, site, joints, name)
         path = Path(name)
         if options:
             raise ArmikError(f"options {sorted(options)} apply to bundled models only, not to a file")
         if not path.suffix and not path.exists():
             raise ArmikError(f"unknown model {name!r}; bundled models: {', '.join(models.BUNDLED)}; "
                              "or give the path of an MJCF file")
-        return cls(_compile_file(path), site=site, joints=joints, name=path.stem)
+        return cls._from_file(path, site, joints, path.stem)
+
+    @classmethod
+    def _from_file(cls, path: Path, site: str, joints: Sequence[str] | None, name: str) -> "Arm":
+        arm = cls(_compile_file(path), site=site, joints=joints, name=name)
+        try:
+            arm.source = ("mjcf", path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError):  # (the text is only a way to rebuild the model elsewhere)
+            pass
+        return arm
 
     def _chain_joints(self) -> list[int]:
         m = self.model
