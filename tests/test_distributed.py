@@ -270,3 +270,35 @@ def test_bad_input():
         assert dist.solve_on_executor(ex, arm, np.zeros((0, 3))) == []
     with pytest.raises(ArmikError, match="executor"):
         dist.solve_on_executor(object(), arm, np.zeros((3, 3)))
+
+
+def test_sigint_while_waiting(monkeypatch):
+    """A real Ctrl-C (SIGINT) while this thread waits on the executor: the chunks not started are
+    cancelled, and SolveManyInterrupted carries the finished ones."""
+    import os
+    import signal
+    import threading
+    import time
+
+    from armik.batch import SolveManyInterrupted
+
+    arm = _arm("planar")
+    T, _ = _batch(arm, 24, seed=11)
+    real = dist.solve
+    monkeypatch.setattr(dist, "solve", lambda *a, **kw: (time.sleep(0.02), real(*a, **kw))[1])
+    seen = []
+    timer = threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGINT))
+
+    def arrived(i, r):
+        seen.append(i)
+        if len(seen) == 1:
+            timer.start()  # Ctrl-C 0.1 s after the first result, with about 0.4 s of chunks to go
+
+    with ThreadPoolExecutor(1) as ex:
+        try:
+            with pytest.raises(SolveManyInterrupted) as e:
+                dist.solve_on_executor(ex, arm, T, None, "dls", {}, chunk=2, on_result=arrived)
+        finally:
+            timer.cancel()
+    rs = e.value.results
+    assert 0 < e.value.completed < len(T) and [i for i, r in enumerate(rs) if r is not None] == sorted(seen)
