@@ -12,7 +12,9 @@ The batch is cut into chunks of consecutive targets; each chunk is one task,
 `armik.solve` on an arm rebuilt from the payload. Every solve is independent of the others (its
 restarts are seeded by its own `seed`), so the results equal, bit for bit, those of a serial loop
 of `armik.solve` in the caller, provided the workers run the same versions of armik, MuJoCo,
-numpy (and numba, for the compiled path) as the caller.
+numpy (and numba, for the compiled path) as the caller. (The caller's `armik.jit.ENABLED` is
+passed on; whether the kernel can load is each worker's own: a worker with numba where the
+caller has none, or ARMIK_JIT=0 only in the caller, runs the compiled path, equal to rounding.)
 
 The payload (`arm_payload`): what a worker needs to rebuild the arm exactly, and a content hash
 (`payload["key"]`) of it. The model travels as the smallest exact description there is, checked
@@ -32,9 +34,9 @@ changed or not), and the caller's choice of the compiled path (`armik.jit.ENABLE
 Shipping: with a Dask executor (`client.get_executor()`, or a `distributed.Client` itself) the
 payload is scattered to every worker once per batch (`client.scatter(..., broadcast=True)`) and
 the tasks carry only a reference to it. With any other executor the payload goes with every
-chunk: it is small (about 3-5 kB of MJCF text or 0.3 kB of builder options for the bundled arms,
-the pickled model for others, 8-20 kB for the bundled ones), and the worker looks its key up
-before building anything. Either way a worker process builds the arm once per thread that solves
+chunk: it is small (pickled, 4 kB for the planar arm and 10 kB for the human one from their MJCF
+text, under 1 kB from builder options; their pickled MjModels would be 8 and 19 kB), and the
+worker looks its key up before building anything. Either way a worker process builds the arm once per thread that solves
 (once per process with one thread per worker) and keeps it for the next chunks and batches
 (`rebuild_arm`: the last _CACHE_SIZE arms). A model with large meshes, pickled, would cost its
 size per chunk with a plain executor: use Dask, or larger chunks, for those.
@@ -216,8 +218,11 @@ class Interrupted(KeyboardInterrupt):
 
     def __init__(self, results: list[IKResult | None]):
         self.results = results
-        done = sum(r is not None for r in results)
-        super().__init__(f"interrupted: {done} of {len(results)} targets solved")
+        super().__init__(f"interrupted: {self.completed} of {len(results)} targets solved")
+
+    @property
+    def completed(self) -> int:
+        return sum(r is not None for r in self.results)
 
 
 def _interrupted(results: list[IKResult | None]) -> BaseException:
