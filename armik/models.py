@@ -13,6 +13,7 @@ import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -60,56 +61,129 @@ def build_planar(
 ) -> mujoco.MjSpec:
     """A planar arm moving in the horizontal plane (all hinges about +z), as an `MjSpec`.
 
-    Without `lengths` it is the human shoulder-elbow-wrist arm of a subject of `height` (m) and
-    `mass` (kg) from Winter (2009) Table 4.1 / Fig. 4.1, joints named shoulder, elbow, wrist,
-    with AAOS ranges. With `lengths` (m) it is a chain of that many links (joints j0, j1, ...),
-    unlimited unless `ranges` (degrees, one (lo, hi) pair per joint) are given; link masses
-    default to 1 kg per metre of link, as thin rods.
+    Without `lengths` it is the human shoulder-elbow-wrist arm of a subject of `height` and
+    `mass` from Winter (2009) Table 4.1 / Fig. 4.1, joints named shoulder, elbow, wrist, with
+    AAOS ranges. With `lengths` it is a chain of that many links (joints j0, j1, ...),
+    unlimited unless `ranges` are given; link masses default to 1 kg per metre of link, as thin
+    rods.
 
     The shoulder is at the origin; with q = 0 the arm is stretched along +x. The endpoint
     site `hand` is at the tip of the last link. Frame: x lateral, y anterior, z up.
+
+    Args:
+        lengths: link lengths (m), one per joint; None for the human arm.
+        ranges: joint ranges (deg), one (low, high) pair per joint; default the AAOS ranges for
+            the human arm, unlimited joints for a chain.
+        masses: link masses (kg) of a chain (ignored for the human arm); default 1 kg/m of link.
+        height: the subject's height (m), for the human arm.
+        mass: the subject's mass (kg), for the human arm.
+        q_home: the `home` key posture (rad); default `PLANAR_HOME_DEG` for the human arm, no
+            key for a chain.
+
+    Returns:
+        The model specification; `.compile()` gives the `MjModel`.
+
+    Raises:
+        ValueError: for a non-positive height or mass, bad lengths, masses or ranges.
     """
     human = lengths is None
-    if human:
-        if not (np.isfinite(height) and height > 0 and np.isfinite(mass) and mass > 0):
-            raise ValueError(f"height and mass must be positive, got height={height}, mass={mass}")
-        segs = anth.WINTER_ARM
-        lengths = [s.length * height for s in segs]
-        masses = [s.mass * mass for s in segs]
-        coms = [s.com * L for s, L in zip(segs, lengths)]
-        inertias = [s.inertia(L, m) for s, L, m in zip(segs, lengths, masses)]
-        names = list(anth.PLANAR_RANGES_DEG)
+    if lengths is None:
+        links = _planar_human_links(height, mass)
         if ranges is None:
             ranges = list(anth.PLANAR_RANGES_DEG.values())
         if q_home is None:
             q_home = np.deg2rad(PLANAR_HOME_DEG)
     else:
-        lengths = [float(L) for L in lengths]
-        if len(lengths) < 1 or not all(np.isfinite(L) and 1e-6 <= L <= 1e4 for L in lengths):
-            raise ValueError(f"lengths must be one or more positive numbers, between 1e-6 and 1e4 m, got {lengths}")
-        masses = [1.0 * L for L in lengths] if masses is None else [float(m) for m in masses]
-        if len(masses) != len(lengths) or not all(np.isfinite(m) and m > 0 for m in masses):
-            raise ValueError("masses must be one positive number (kg) per link")
-        coms = [0.5 * L for L in lengths]
-        # Thin rod about its centre: m L^2 / 12 across; a small longitudinal moment keeps it physical.
-        inertias = [np.array([m * L * L / 12, m * L * L / 12, 1e-3 * m * L * L]) for L, m in zip(lengths, masses)]
-        names = [f"j{i}" for i in range(len(lengths))]
-    n = len(lengths)
-    if ranges is not None:
-        ranges = [tuple(float(v) for v in r) for r in ranges]
-        if len(ranges) != n or not all(len(r) == 2 and np.all(np.isfinite(r)) and r[0] < r[1] for r in ranges):
-            raise ValueError(f"ranges must be {n} (low, high) pairs in degrees with low < high, got {ranges}")
+        links = _planar_chain_links(lengths, masses)
+    n = len(links.lengths)
+    range_pairs = None if ranges is None else _check_ranges(ranges, n)
 
+    spec = _new_spec("planar_arm" if human else f"planar_{n}link")
+    spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
+    body_names = ("upper_arm", "forearm", "hand") if human else tuple(f"link{i}" for i in range(n))
+    _add_planar_links(spec, links, body_names, range_pairs)
+    # A torque motor per joint (ctrl in N·m); the simulation chooses the control law. Limits: the
+    # human arm's from PLANAR_TORQUE_LIMITS_NM; a generic chain gets enough to swing its links
+    # at 100 rad/s² about the base (a generous bound: the limits only guard against blow-ups).
+    for i, name in enumerate(links.names):
+        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if human:
+            limit = PLANAR_TORQUE_LIMITS_NM[i]
+        else:
+            outer = sum(links.masses[i:]) * sum(links.lengths[i:]) ** 2
+            limit = float(np.ceil(100.0 * outer))
+        act.ctrlrange = [-limit, limit]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    if q_home is not None:
+        spec.add_key(name="home", qpos=np.asarray(q_home, float))
+    return spec
+
+
+@dataclass(frozen=True)
+class _PlanarLinks:
+    """The links of a planar chain: joint names; lengths (m), masses (kg), centre of mass from the
+    proximal joint (m); principal moments of inertia (kg·m²) about the centre of mass, as
+    (across, across, longitudinal)."""
+
+    names: list[str]
+    lengths: list[float]
+    masses: list[float]
+    coms: list[float]
+    inertias: list[np.ndarray]
+
+
+def _new_spec(modelname: str) -> mujoco.MjSpec:
+    """An empty spec with the settings every bundled arm shares: radians, explicit inertias, 2 ms steps."""
     spec = mujoco.MjSpec()
-    spec.modelname = "planar_arm" if human else f"planar_{n}link"
+    spec.modelname = modelname
     spec.compiler.degree = False
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.option.timestep = 0.002
+    return spec
+
+
+def _planar_human_links(height: float, mass: float) -> _PlanarLinks:
+    """Winter's upper arm, forearm and hand (to the knuckles) for a subject of `height` (m), `mass` (kg)."""
+    if not (np.isfinite(height) and height > 0 and np.isfinite(mass) and mass > 0):
+        raise ValueError(f"height and mass must be positive, got height={height}, mass={mass}")
+    segs = anth.WINTER_ARM
+    lengths = [s.length * height for s in segs]
+    masses = [s.mass * mass for s in segs]
+    coms = [s.com * L for s, L in zip(segs, lengths, strict=True)]
+    inertias = [s.inertia(L, m) for s, L, m in zip(segs, lengths, masses, strict=True)]
+    return _PlanarLinks(list(anth.PLANAR_RANGES_DEG), lengths, masses, coms, inertias)
+
+
+def _planar_chain_links(lengths: Sequence[float], masses: Sequence[float] | None) -> _PlanarLinks:
+    """Thin rods of the given lengths (m) and masses (kg, default 1 kg/m), joints j0, j1, ..."""
+    lengths = [float(L) for L in lengths]
+    if len(lengths) < 1 or not all(np.isfinite(L) and 1e-6 <= L <= 1e4 for L in lengths):
+        raise ValueError(f"lengths must be one or more positive numbers, between 1e-6 and 1e4 m, got {lengths}")
+    masses = [1.0 * L for L in lengths] if masses is None else [float(m) for m in masses]
+    if len(masses) != len(lengths) or not all(np.isfinite(m) and m > 0 for m in masses):
+        raise ValueError("masses must be one positive number (kg) per link")
+    coms = [0.5 * L for L in lengths]
+    # Thin rod about its centre: m L^2 / 12 across; a small longitudinal moment keeps it physical.
+    inertias = [np.array([m * L * L / 12, m * L * L / 12, 1e-3 * m * L * L])
+                for L, m in zip(lengths, masses, strict=True)]
+    return _PlanarLinks([f"j{i}" for i in range(len(lengths))], lengths, masses, coms, inertias)
+
+
+def _check_ranges(ranges: Sequence[tuple[float, float]], n: int) -> list[tuple[float, ...]]:
+    """`ranges` as n (low, high) pairs of floats (deg) with low < high, or ValueError."""
+    pairs = [tuple(float(v) for v in r) for r in ranges]
+    if len(pairs) != n or not all(len(r) == 2 and np.all(np.isfinite(r)) and r[0] < r[1] for r in pairs):
+        raise ValueError(f"ranges must be {n} (low, high) pairs in degrees with low < high, got {pairs}")
+    return pairs
+
+
+def _add_planar_links(spec: mujoco.MjSpec, links: _PlanarLinks, body_names: Sequence[str],
+                      ranges: list[tuple[float, ...]] | None) -> None:
+    """The chain of bodies along +x, a hinge about +z at each body's origin, and the `hand` site at the tip."""
     parent = spec.worldbody
-    spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
-    for i, (name, L, m, c, inertia) in enumerate(zip(names, lengths, masses, coms, inertias)):
-        body = parent.add_body(name=f"link{i}" if not human else ("upper_arm", "forearm", "hand")[i],
-                               pos=[lengths[i - 1] if i else 0.0, 0, 0])
+    rows = zip(body_names, links.names, links.lengths, links.masses, links.coms, links.inertias, strict=True)
+    for i, (body_name, name, L, m, c, inertia) in enumerate(rows):
+        body = parent.add_body(name=body_name, pos=[links.lengths[i - 1] if i else 0.0, 0, 0])
         body.mass = m
         body.ipos = [c, 0, 0]
         # Body x runs along the segment: longitudinal moment about x, the across moments about y, z.
@@ -124,22 +198,7 @@ def build_planar(
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, L, 0, 0], size=[_capsule_radius(L), 0, 0],
                       contype=0, conaffinity=0, rgba=[0.85, 0.7, 0.6, 1], mass=0)
         parent = body
-    parent.add_site(name="hand", pos=[lengths[-1], 0, 0], size=[0.01, 0, 0])
-    # A torque motor per joint (ctrl in N·m); the simulation chooses the control law. Limits: the
-    # human arm's from PLANAR_TORQUE_LIMITS_NM; a generic chain gets enough to swing its links
-    # at 100 rad/s² about the base (a generous bound: the limits only guard against blow-ups).
-    for i, name in enumerate(names):
-        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        if human:
-            limit = PLANAR_TORQUE_LIMITS_NM[i]
-        else:
-            outer = sum(masses[i:]) * sum(lengths[i:]) ** 2
-            limit = float(np.ceil(100.0 * outer))
-        act.ctrlrange = [-limit, limit]
-        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    if q_home is not None:
-        spec.add_key(name="home", qpos=np.asarray(q_home, float))
-    return spec
+    parent.add_site(name="hand", pos=[links.lengths[-1], 0, 0], size=[0.01, 0, 0])
 
 
 # --- The 3D 7-DoF human arm -------------------------------------------------------------------
@@ -197,15 +256,27 @@ def build_human(height: float = anth.REFERENCE_HEIGHT_M, mass: float = anth.REFE
                 sex: str = "male", side: str = "right") -> mujoco.MjSpec:
     """The 7-DoF human arm on a fixed torso, as an `MjSpec`; `models/human_arm.xml` is the default.
 
-    height (m) and mass (kg) scale lengths and masses by de Leva (1996) (columns chosen by `sex`,
-    "male" or "female"); inertias follow as m·(Rg·L)². `side` "right" or "left": the left arm is
-    the mirror image across the sagittal plane (y -> -y, axis (ax, ay, az) -> (-ax, ay, -az)), so
-    the same q puts its hand at the mirror image of the right hand.
+    Lengths and masses scale with height and mass by de Leva (1996) (columns chosen by `sex`);
+    inertias follow as m·(Rg·L)². The left arm is the mirror image of the right across the
+    sagittal plane (y -> -y, axis (ax, ay, az) -> (-ax, ay, -az)), so the same q puts its hand at
+    the mirror image of the right hand.
 
     World frame: origin on the floor under the mid-point between the shoulders, x forward, y left,
     z up. Joints as in `HUMAN_JOINTS`, ranges `anthropometry.HUMAN_RANGES_DEG`. The endpoint site
     `hand` is at the head of the third metacarpal (middle-finger knuckle), the distal end of de
     Leva's hand segment. Torque limits scale with mass × height (as gravity torques do).
+
+    Args:
+        height: the subject's height (m).
+        mass: the subject's mass (kg).
+        sex: "male" or "female": which of de Leva's columns.
+        side: "right" or "left" arm.
+
+    Returns:
+        The model specification; `.compile()` gives the `MjModel`.
+
+    Raises:
+        ValueError: for a height or mass that is not a positive finite number, or an unknown sex or side.
     """
     for what, value, unit in (("height", height, "metres"), ("mass", mass, "kilograms")):
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (np.isfinite(value) and value > 0):
@@ -215,89 +286,22 @@ def build_human(height: float = anth.REFERENCE_HEIGHT_M, mass: float = anth.REFE
     if side not in ("right", "left"):
         raise ValueError(f"side must be 'right' or 'left', got {side!r}")
     H, M = float(height), float(mass)
-    ym = 1.0 if side == "right" else -1.0    # y of a point given for the right side
     s = H / anth.REFERENCE_HEIGHT_M          # scale of the picture-only geoms
-    torque_scale = (M / anth.REFERENCE_MASS_KG) * s
-
-    def axis(a: tuple[float, float, float]) -> list[float]:
-        # An axis given for the right arm; the reflection y -> -y also flips the sense of rotation.
-        return list(a) if side == "right" else [-a[0], a[1], -a[2]]
-
     seg = anth.DELEVA_ARM[sex]
     L = {k: v.length * H for k, v in seg.items()}
-    m = {k: v.mass * M for k, v in seg.items()}
 
-    spec = mujoco.MjSpec()
-    spec.modelname = "human_arm" if side == "right" else "human_arm_left"
-    spec.compiler.degree = False
-    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-    spec.option.timestep = 0.002
-    world = spec.worldbody
-    world.add_light(pos=[1.5, -1.0, 3.0], dir=[-0.5, 0.35, -1.0])
-
-    # Torso and head, fixed, for context only (no mass, no collisions).
-    torso = world.add_body(name="torso")
-    z_acr, z_hip, w = anth.ACROMION_HEIGHT * H, anth.HIP_HEIGHT * H, anth.BIACROMIAL_WIDTH * H
-    z_chin = z_acr + 0.052 * H
-    visual = dict(contype=0, conaffinity=0, group=1)
-    torso.add_geom(name="chest", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos=[-0.01 * s, 0, z_acr - 0.2 * s],
-                   size=[0.105 * s, 0.165 * s, 0.25 * s], rgba=_SHIRT, **visual)
-    torso.add_geom(name="abdomen", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos=[-0.01 * s, 0, z_hip + 0.1 * s],
-                   size=[0.095 * s, 0.9 * anth.HIP_WIDTH * H / 2, 0.16 * s], rgba=_SHIRT, **visual)
-    torso.add_geom(name="shoulders", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.055 * s, 0, 0],
-                   fromto=[-0.01 * s, -(w / 2 - 0.06 * s), z_acr - 0.05 * s, -0.01 * s, w / 2 - 0.06 * s, z_acr - 0.05 * s],
-                   rgba=_SHIRT, **visual)
-    torso.add_geom(name="neck", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.05 * s, 0, 0],
-                   fromto=[-0.01 * s, 0, z_acr - 0.03 * s, -0.01 * s, 0, z_chin + 0.02 * s], rgba=_SKIN, **visual)
-    head_c = [0.0, 0.0, z_chin + anth.HEAD_LENGTH * H / 2]
-    torso.add_geom(name="head", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, pos=head_c,
-                   size=[0.1 * s, 0.078 * s, anth.HEAD_LENGTH * H / 2], rgba=_SKIN, **visual)
-    torso.add_geom(name="nose", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.018 * s, 0, 0],
-                   pos=[0.1 * s, 0, head_c[2] - 0.01 * s], rgba=_SKIN, **visual)
-
-    # The arm: upper_arm -> forearm -> hand, each body at its proximal joint centre.
-    shoulder = [0.0, -ym * w / 2, anth.shoulder_height(sex) * H]
-    bodies = {}
-    parent, pos = torso, shoulder
-    for name in ("upper_arm", "forearm", "hand"):
-        body = parent.add_body(name=name, pos=pos)
-        I = seg[name].inertia(L[name], m[name])  # (sagittal, transverse, longitudinal)
-        body.mass = m[name]
-        body.ipos = [0.0, 0.0, -seg[name].com * L[name]]
-        # Upper arm: anatomical axes = body axes. Forearm and hand are in neutral at q = 0, turned
-        # 90 deg about their long axis from the anatomical pose: the sagittal axis is body y.
-        body.inertia = [I[0], I[1], I[2]] if name == "upper_arm" else [I[1], I[0], I[2]]
-        body.explicitinertial = True
-        bodies[name] = body
-        parent, pos = body, [0.0, 0.0, -L[name]]
+    spec = _new_spec("human_arm" if side == "right" else "human_arm_left")
+    spec.worldbody.add_light(pos=[1.5, -1.0, 3.0], dir=[-0.5, 0.35, -1.0])
+    torso = _add_torso(spec.worldbody, H, s)
+    shoulder = [0.0, -_ym(side) * anth.BIACROMIAL_WIDTH * H / 2, anth.shoulder_height(sex) * H]
+    bodies = _add_arm_bodies(torso, seg, L, {k: v.mass * M for k, v in seg.items()}, shoulder)
     for j in HUMAN_JOINTS:
         lo, hi = anth.HUMAN_RANGES_DEG[j.name]
-        bodies[j.body].add_joint(name=j.name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis(j.axis),
+        bodies[j.body].add_joint(name=j.name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=_side_axis(j.axis, side),
                                  range=np.deg2rad([lo, hi]), limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                                  damping=j.damping, armature=j.armature)
-
-    # Looks: capsules for the segments, ellipsoids for the palm and fingers (no mass, no contacts).
-    cap, ell = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_ELLIPSOID
-    ua, fa, hd = bodies["upper_arm"], bodies["forearm"], bodies["hand"]
-    ua.add_geom(name="upper_arm", type=cap, fromto=[0, 0, 0, 0, 0, -L["upper_arm"]], size=[0.048 * s, 0, 0],
-                rgba=_SKIN, **visual)
-    fa.add_geom(name="forearm", type=cap, fromto=[0, 0, 0, 0, 0, -L["forearm"]], size=[0.032 * s, 0, 0],
-                rgba=_SKIN, **visual)
-    fa.add_geom(name="forearm_muscle", type=ell, pos=[0, 0, -0.3 * L["forearm"]],
-                size=[0.042 * s, 0.04 * s, 0.1 * s], rgba=_SKIN, **visual)
-    # Neutral forearm: thumb side +x, palm facing the body (+y for the right hand, -y for the left).
-    hd.add_geom(name="palm", type=ell, pos=[0, 0, -0.55 * L["hand"]],
-                size=[0.04 * s, 0.014 * s, 0.6 * L["hand"]], rgba=_SKIN, **visual)
-    # Fingers from the knuckle row (index on the thumb side), straight; lengths for looks only.
-    for i, (x, length) in enumerate(zip((0.024, 0.008, -0.008, -0.023), (0.075, 0.085, 0.078, 0.062))):
-        hd.add_geom(name=f"finger{i + 2}", type=cap, size=[0.0085 * s, 0, 0],
-                    fromto=[x * s, 0, -L["hand"] + 0.005 * s, x * s, 0, -L["hand"] - length * s], rgba=_SKIN,
-                    **visual)
-    hd.add_geom(name="thumb", type=cap, size=[0.01 * s, 0, 0],
-                fromto=[0.03 * s, ym * 0.006 * s, -0.015 * s, 0.058 * s, ym * 0.022 * s, -0.07 * s],
-                rgba=_SKIN, **visual)
-    hd.add_site(name="hand", pos=[0, 0, -L["hand"]], size=[0.012 * s, 0, 0], rgba=[0.9, 0.2, 0.2, 1])
-
+    _add_arm_geoms(bodies, L, s, _ym(side))
+    torque_scale = (M / anth.REFERENCE_MASS_KG) * s
     for j in HUMAN_JOINTS:
         # A torque motor per joint (ctrl in N·m), limited to the joint's torque.
         tau = j.torque * torque_scale
@@ -309,6 +313,96 @@ def build_human(height: float = anth.REFERENCE_HEIGHT_M, mass: float = anth.REFE
         act.forcerange = [-tau, tau]
     spec.add_key(name="home", qpos=np.deg2rad([HUMAN_HOME_DEG[j.name] for j in HUMAN_JOINTS]))
     return spec
+
+
+# Picture-only geoms: no mass, no collisions, in visual group 1.
+_VISUAL: dict[str, Any] = {"contype": 0, "conaffinity": 0, "group": 1}
+
+
+def _ym(side: str) -> float:
+    """The sign of y of a point given for the right side: +1 on the right arm, -1 on the left."""
+    return 1.0 if side == "right" else -1.0
+
+
+def _side_axis(a: tuple[float, float, float], side: str) -> list[float]:
+    """An axis given for the right arm, on `side`: the reflection y -> -y also flips the sense of rotation."""
+    return list(a) if side == "right" else [-a[0], a[1], -a[2]]
+
+
+def _add_torso(world: Any, H: float, s: float) -> Any:
+    """The fixed torso and head (for context only) of a subject of height H (m); s: H / reference height."""
+    torso = world.add_body(name="torso")
+    z_acr, z_hip, w = anth.ACROMION_HEIGHT * H, anth.HIP_HEIGHT * H, anth.BIACROMIAL_WIDTH * H
+    z_chin = z_acr + 0.052 * H
+    ell, cap = mujoco.mjtGeom.mjGEOM_ELLIPSOID, mujoco.mjtGeom.mjGEOM_CAPSULE
+    torso.add_geom(name="chest", type=ell, pos=[-0.01 * s, 0, z_acr - 0.2 * s],
+                   size=[0.105 * s, 0.165 * s, 0.25 * s], rgba=_SHIRT, **_VISUAL)
+    torso.add_geom(name="abdomen", type=ell, pos=[-0.01 * s, 0, z_hip + 0.1 * s],
+                   size=[0.095 * s, 0.9 * anth.HIP_WIDTH * H / 2, 0.16 * s], rgba=_SHIRT, **_VISUAL)
+    y_sh, z_sh = w / 2 - 0.06 * s, z_acr - 0.05 * s
+    torso.add_geom(name="shoulders", type=cap, size=[0.055 * s, 0, 0],
+                   fromto=[-0.01 * s, -y_sh, z_sh, -0.01 * s, y_sh, z_sh], rgba=_SHIRT, **_VISUAL)
+    torso.add_geom(name="neck", type=cap, size=[0.05 * s, 0, 0],
+                   fromto=[-0.01 * s, 0, z_acr - 0.03 * s, -0.01 * s, 0, z_chin + 0.02 * s], rgba=_SKIN, **_VISUAL)
+    head_c = [0.0, 0.0, z_chin + anth.HEAD_LENGTH * H / 2]
+    torso.add_geom(name="head", type=ell, pos=head_c,
+                   size=[0.1 * s, 0.078 * s, anth.HEAD_LENGTH * H / 2], rgba=_SKIN, **_VISUAL)
+    torso.add_geom(name="nose", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.018 * s, 0, 0],
+                   pos=[0.1 * s, 0, head_c[2] - 0.01 * s], rgba=_SKIN, **_VISUAL)
+    return torso
+
+
+def _add_arm_bodies(torso: Any, seg: dict[str, anth.Segment], L: dict[str, float], m: dict[str, float],
+                    shoulder: list[float]) -> dict[str, Any]:
+    """upper_arm -> forearm -> hand from `shoulder` (m), each body at its proximal joint centre.
+
+    L (m) and m (kg): the segments' lengths and masses by name. Returns the bodies by name.
+    """
+    bodies = {}
+    parent, pos = torso, shoulder
+    for name in ("upper_arm", "forearm", "hand"):
+        body = parent.add_body(name=name, pos=pos)
+        moments = seg[name].inertia(L[name], m[name])  # (sagittal, transverse, longitudinal)
+        body.mass = m[name]
+        body.ipos = [0.0, 0.0, -seg[name].com * L[name]]
+        # Upper arm: anatomical axes = body axes. Forearm and hand are in neutral at q = 0, turned
+        # 90 deg about their long axis from the anatomical pose: the sagittal axis is body y.
+        if name == "upper_arm":
+            body.inertia = [moments[0], moments[1], moments[2]]
+        else:
+            body.inertia = [moments[1], moments[0], moments[2]]
+        body.explicitinertial = True
+        bodies[name] = body
+        parent, pos = body, [0.0, 0.0, -L[name]]
+    return bodies
+
+
+def _add_arm_geoms(bodies: dict[str, Any], L: dict[str, float], s: float, ym: float) -> None:
+    """Looks: capsules for the segments, ellipsoids for the palm and fingers, and the `hand` site.
+
+    L: segment lengths (m); s: the subject's height / reference height; ym: `_ym(side)`.
+    """
+    cap, ell = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_ELLIPSOID
+    ua, fa, hd = bodies["upper_arm"], bodies["forearm"], bodies["hand"]
+    ua.add_geom(name="upper_arm", type=cap, fromto=[0, 0, 0, 0, 0, -L["upper_arm"]], size=[0.048 * s, 0, 0],
+                rgba=_SKIN, **_VISUAL)
+    fa.add_geom(name="forearm", type=cap, fromto=[0, 0, 0, 0, 0, -L["forearm"]], size=[0.032 * s, 0, 0],
+                rgba=_SKIN, **_VISUAL)
+    fa.add_geom(name="forearm_muscle", type=ell, pos=[0, 0, -0.3 * L["forearm"]],
+                size=[0.042 * s, 0.04 * s, 0.1 * s], rgba=_SKIN, **_VISUAL)
+    # Neutral forearm: thumb side +x, palm facing the body (+y for the right hand, -y for the left).
+    hd.add_geom(name="palm", type=ell, pos=[0, 0, -0.55 * L["hand"]],
+                size=[0.04 * s, 0.014 * s, 0.6 * L["hand"]], rgba=_SKIN, **_VISUAL)
+    # Fingers from the knuckle row (index on the thumb side), straight; lengths for looks only.
+    fingers = zip((0.024, 0.008, -0.008, -0.023), (0.075, 0.085, 0.078, 0.062), strict=True)
+    for i, (x, length) in enumerate(fingers):
+        hd.add_geom(name=f"finger{i + 2}", type=cap, size=[0.0085 * s, 0, 0],
+                    fromto=[x * s, 0, -L["hand"] + 0.005 * s, x * s, 0, -L["hand"] - length * s], rgba=_SKIN,
+                    **_VISUAL)
+    hd.add_geom(name="thumb", type=cap, size=[0.01 * s, 0, 0],
+                fromto=[0.03 * s, ym * 0.006 * s, -0.015 * s, 0.058 * s, ym * 0.022 * s, -0.07 * s],
+                rgba=_SKIN, **_VISUAL)
+    hd.add_site(name="hand", pos=[0, 0, -L["hand"]], size=[0.012 * s, 0, 0], rgba=[0.9, 0.2, 0.2, 1])
 
 
 # Builders by bundled name: Arm.load(name, **options) calls these.
