@@ -35,6 +35,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armik import control, inverses
 from armik.arm import Arm
@@ -306,37 +307,44 @@ def _index(idx: np.ndarray) -> slice | np.ndarray:
 
 # --- the whole reach ---------------------------------------------------------------------
 
-def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method: str = "dls",
-                   controller: str | control.Controller = "computed_torque", dt: float | None = None,
-                   hold: float = HOLD_S, path: PathLike | None = None, via=None,
-                   settle_tol: float = SETTLE_TOL_M, velocity_method: str = VELOCITY_METHOD,
-                   **ik_options) -> SimResult:
+def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 1.0, q0: ArrayLike | None = None,
+                   method: str = "dls", controller: str | control.Controller = "computed_torque",
+                   dt: float | None = None, hold: float = HOLD_S, path: PathLike | None = None,
+                   via: ArrayLike | None = None, settle_tol: float = SETTLE_TOL_M,
+                   velocity_method: str = VELOCITY_METHOD, **ik_options: Any) -> SimResult:
     """Simulate a reach in MuJoCo: plan, IK at every control step, control, `mj_step`.
 
-    arm         an `armik.Arm` with a torque motor on each joint.
-    target      (3,) m, or (x, y) for a planar arm; may be None when `path` is given (then its end).
-    duration    movement time of the planned path (s, > 0).
-    q0          start posture (rad, default `arm.q_home`), at rest.
-    method      IK method (`armik.METHOD_INFO`) for the target and the per-step position IK.
-    controller  "computed_torque" (default), "pd", "off", or a controller object from
-                `armik.control` (e.g. `ComputedTorque(kp=400, kd=40)`) for other gains.
-    dt          control and physics step (s); default the model's timestep (2 ms for the
-                bundled arms). Must divide `duration` and `hold` into whole numbers of steps,
-                at least `MIN_STEPS` for the movement.
-    hold        settling time recorded after the movement (s, default 0.3).
-    path        a user hand path instead of the minimum-jerk line: an (N, d) array of positions
-                over [0, duration], a function of time t (s) -> position (m), or a `HandPath`;
-                it must start at the hand's position at q0.
-    via         via points (k, d) m for the planned path (`armik.path.plan_path`).
-    settle_tol  final distance (m) to a reachable target that counts as converged.
-    velocity_method  the method of the feed-forward velocity IK (default "adaptive_dls", see
-                `VELOCITY_METHOD`).
-    ik_options  method options (e.g. damping=0.05 for "dls") and `solve` options (limits,
-                step_cap, ...) for all IK; tol, max_iter, restarts only for the per-step IK
-                (defaults `STEP_IK_DEFAULTS`).
-
     The planar arm moves in a horizontal plane: gravity does no work on it. The human arm moves
-    under gravity. Raises ArmikError for bad input, before anything is simulated.
+    under gravity.
+
+    Args:
+        arm: an `armik.Arm` with a torque motor on each joint.
+        target: (3,) m, or (x, y) m for a planar arm; may be None when `path` is given (then its end).
+        duration: movement time of the planned path (s, > 0).
+        q0: start posture (rad, default `arm.q_home`), at rest.
+        method: IK method (`armik.METHOD_INFO`) for the target and the per-step position IK.
+        controller: "computed_torque" (default), "pd", "off", or a controller object from
+            `armik.control` (e.g. `ComputedTorque(kp=400, kd=40)`) for other gains.
+        dt: control and physics step (s); default the model's timestep (2 ms for the bundled
+            arms). Must divide `duration` and `hold` into whole numbers of steps, at least
+            `MIN_STEPS` for the movement.
+        hold: settling time recorded after the movement (s, default 0.3).
+        path: a user hand path instead of the minimum-jerk line: an (N, d) array of positions (m)
+            over [0, duration], a function of time t (s) -> position (m), or a `HandPath`; it
+            must start at the hand's position at q0.
+        via: via points (k, d) m for the planned path (`armik.path.plan_path`).
+        settle_tol: final distance (m) to a reachable target that counts as converged.
+        velocity_method: the method of the feed-forward velocity IK (default "adaptive_dls", see
+            `VELOCITY_METHOD`).
+        **ik_options: method options (e.g. damping=0.05 (m) for "dls") and `solve` options
+            (limits, step_cap, ...) for all IK; tol (m), max_iter, restarts only for the per-step
+            IK (defaults `STEP_IK_DEFAULTS`).
+
+    Returns:
+        The `SimResult`: per-step arrays (rad, m, N·m over time in s) and the reach's status.
+
+    Raises:
+        ArmikError: for bad input, before anything is simulated.
     """
     # --- check everything first ---
     for name, m in (("method", method), ("velocity_method", velocity_method)):
@@ -344,12 +352,7 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
             raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
                              f"{', '.join(inverses.METHOD_INFO)}")
     ctrl = control.make_controller(controller)
-    dt = float(arm.model.opt.timestep) if dt is None else dt
-    grid = time_grid(duration, dt)
-    duration, dt = float(duration), float(dt)
-    if len(grid) - 1 < MIN_STEPS:
-        raise ArmikError(f"dt = {dt:g} s gives only {len(grid) - 1} control steps for a {duration:g} s movement; "
-                         f"use dt <= {duration / MIN_STEPS:g} s")
+    duration, dt = _movement_time(arm, duration, dt)
     hold_steps = _hold_steps(hold, dt)
     settle_tol = positive("settle_tol", settle_tol, "m")
     q0 = arm.check_q(q0, "q0", within_limits=ik_options.get("limits", True))
@@ -357,28 +360,14 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
     method_options(method, method_opts)  # validates them
     motors = control.Motors(arm, arm.model)
     x_start = arm.forward(q0)
-    user_path = None
-    if path is not None:
-        if via is not None:
-            raise ArmikError("give either a path or via points, not both")
-        user_path = _arm_path(arm, as_path(path, duration, dt), x_start)
-        if target is None:
-            target = user_path.end
-    if via is not None:
-        try:
-            via = [arm.check_target(v) for v in np.atleast_2d(np.asarray(via, dtype=float))]
-        except ValueError as exc:  # ArmikError is a ValueError too
-            raise ArmikError(f"via points: {exc}") from None
-    if target is None:
-        raise ArmikError("simulate_reach needs a target (or a path)")
-    target = arm.check_target(target)
+    user_path, target, via_points = _check_goal(arm, target, path, via, duration, dt, x_start)
 
     # --- plan: the target, or the closest reachable point ---
     target_opts = {k: v for k, v in ik_options.items() if k not in STEP_IK_DEFAULTS}
     ik = solve(arm, target, q0=q0, method=method, **target_opts)
     reach_point = ik.endpoint.copy() if ik.status is Status.UNREACHABLE else target
     if user_path is None:
-        hand_path = plan_path(x_start, reach_point, duration, dt, via=via)
+        hand_path = plan_path(x_start, reach_point, duration, dt, via=via_points)
     else:
         hand_path = user_path
         reach_point = hand_path.end.copy()
@@ -388,21 +377,59 @@ def simulate_reach(arm: Arm, target=None, duration: float = 1.0, q0=None, method
                             velocity_method=velocity_method, **ik_options)
     sim = track(arm, traj, ctrl, q0=q0)
     distance = np.linalg.norm(sim.endpoint - target, axis=1)
-    if ik.status is Status.UNREACHABLE:
-        status = Status.UNREACHABLE
-    elif distance[-1] <= settle_tol:
-        status = Status.CONVERGED
-    elif ik.status is Status.SINGULAR:
-        status = Status.SINGULAR
-    else:
-        status = Status.MAX_ITER
     return SimResult(
         time=traj.time, q=sim.q, qvel=sim.qvel, q_desired=traj.q, qvel_desired=traj.qvel,
         qacc_desired=traj.qacc, endpoint=sim.endpoint, endpoint_desired=traj.hand, distance=distance,
-        torque=sim.torque, status=status, method=method, controller=ctrl.name, target=target,
-        reach_point=np.asarray(reach_point, dtype=float), joint_names=arm.joint_names, arm=arm.name,
-        duration=duration, hold=hold_steps * dt, dt=dt, path=hand_path, torque_low=motors.limit_low,
-        torque_high=motors.limit_high, ik=ik)
+        torque=sim.torque, status=_reach_status(ik.status, float(distance[-1]), settle_tol), method=method,
+        controller=ctrl.name, target=target, reach_point=np.asarray(reach_point, dtype=float),
+        joint_names=arm.joint_names, arm=arm.name, duration=duration, hold=hold_steps * dt, dt=dt, path=hand_path,
+        torque_low=motors.limit_low, torque_high=motors.limit_high, ik=ik)
+
+
+def _movement_time(arm: Arm, duration: float, dt: float | None) -> tuple[float, float]:
+    """(duration, dt) in s as floats, dt defaulting to the model's timestep; ArmikError unless dt
+    divides the duration into at least `MIN_STEPS` steps."""
+    dt = float(arm.model.opt.timestep) if dt is None else dt
+    grid = time_grid(duration, dt)
+    duration, dt = float(duration), float(dt)
+    if len(grid) - 1 < MIN_STEPS:
+        raise ArmikError(f"dt = {dt:g} s gives only {len(grid) - 1} control steps for a {duration:g} s movement; "
+                         f"use dt <= {duration / MIN_STEPS:g} s")
+    return duration, dt
+
+
+def _check_goal(arm: Arm, target: ArrayLike | None, path: PathLike | None, via: ArrayLike | None,
+                duration: float, dt: float, x_start: np.ndarray,
+                ) -> tuple[HandPath | None, np.ndarray, list[np.ndarray] | None]:
+    """The user's path in world coordinates (or None), the checked target (3,) m (the path's end
+    when None) and the checked via points (m, or None). ArmikError for bad or conflicting input."""
+    user_path = None
+    if path is not None:
+        if via is not None:
+            raise ArmikError("give either a path or via points, not both")
+        user_path = _arm_path(arm, as_path(path, duration, dt), x_start)
+        if target is None:
+            target = user_path.end
+    via_points = None
+    if via is not None:
+        try:
+            via_points = [arm.check_target(v) for v in np.atleast_2d(np.asarray(via, dtype=float))]
+        except ValueError as exc:  # ArmikError is a ValueError too
+            raise ArmikError(f"via points: {exc}") from None
+    if target is None:
+        raise ArmikError("simulate_reach needs a target (or a path)")
+    return user_path, arm.check_target(target), via_points
+
+
+def _reach_status(ik_status: Status, final_distance: float, settle_tol: float) -> Status:
+    """The reach's status (see `SimResult`) from the target's IK and the final hand distance (m)."""
+    if ik_status is Status.UNREACHABLE:
+        return Status.UNREACHABLE
+    if final_distance <= settle_tol:
+        return Status.CONVERGED
+    if ik_status is Status.SINGULAR:
+        return Status.SINGULAR
+    return Status.MAX_ITER
 
 
 def _arm_path(arm: Arm, path: HandPath, x_start: np.ndarray) -> HandPath:
@@ -413,8 +440,8 @@ def _arm_path(arm: Arm, path: HandPath, x_start: np.ndarray) -> HandPath:
         pos = np.hstack([pos, z])
         vel, acc = np.hstack([vel, 0 * z]), np.hstack([acc, 0 * z])
     if pos.shape[1] != 3:
-        raise ArmikError(f"the path must have 3 coordinates per point{' (or 2 for this planar arm)' if arm.task_dims == 2 else ''}, "
-                         f"got {pos.shape[1]}")
+        planar = " (or 2 for this planar arm)" if arm.task_dims == 2 else ""
+        raise ArmikError(f"the path must have 3 coordinates per point{planar}, got {pos.shape[1]}")
     if arm.task_dims == 2 and np.abs(pos[:, 2] - arm.plane_z).max() > 1e-9:
         raise ArmikError(f"this planar arm reaches in the plane z = {arm.plane_z:g} m; the path leaves it")
     gap = float(np.linalg.norm(pos[0] - x_start))
@@ -431,7 +458,7 @@ def _hold_steps(hold: float, dt: float) -> int:
         raise ArmikError(f"hold must be a number of seconds, got {hold!r}") from None
     if not np.isfinite(h) or h < 0:
         raise ArmikError(f"hold must be >= 0 and finite (s), got {hold!r}")
-    steps = int(round(h / dt))
+    steps = round(h / dt)
     if abs(h / dt - steps) > 1e-6 * max(1.0, h / dt):
         raise ArmikError(f"dt = {dt:g} s must divide the hold {h:g} s into a whole number of steps")
     return steps
