@@ -57,7 +57,8 @@ def _traces(run: Any) -> tuple[np.ndarray, str, np.ndarray, np.ndarray, tuple[st
     raise ArmikError(f"cannot plot {type(run).__name__}: expected an IKResult or a SimResult")
 
 
-def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None = None, title: str | None = None) -> Path:
+def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None = None,
+              title: str | None = None) -> Path:
     """Joint angles (degrees) and distance to the target (m) against iteration or time, one column per run.
 
     `runs`: one IKResult/SimResult or a list. Writes `path` (.png/.pdf/.svg) and returns it.
@@ -68,9 +69,11 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
     path = _check_out(path)
     plt = _pyplot()
     labels = list(labels) if labels is not None else [getattr(r, "method", f"run {i}") for i, r in enumerate(runs)]
+    if len(labels) != len(runs):
+        raise ArmikError(f"give one label per run: {len(labels)} labels for {len(runs)} runs")
     rows = 3 if any(hasattr(r, "torque") for r in runs) else 2  # simulated reaches add their torques
     fig, axes = plt.subplots(rows, len(runs), figsize=(4.2 * len(runs) + 1, 3 * rows), squeeze=False, sharex="col")
-    for k, (run, label) in enumerate(zip(runs, labels)):
+    for k, (run, label) in enumerate(zip(runs, labels, strict=True)):
         x, xlabel, deg, dist, names = _traces(run)
         status = getattr(run, "status", "")
         top, bottom = axes[0, k], axes[1, k]
