@@ -35,10 +35,11 @@ _LAZY = {
     "solve_many": "armik.batch",
 }
 
-__all__ = [
-    "Arm", "ArmikError", "METHOD_INFO", "METHODS", "DEFAULT_MAX_ITER", "History", "IKResult", "Status",
-    "solve", "velocity_ik", *_LAZY,
+__all__ = [  # the eager names, sorted; then the lazy ones
+    "DEFAULT_MAX_ITER", "METHODS", "METHOD_INFO", "Arm", "ArmikError", "History", "IKResult", "Status", "solve",
+    "velocity_ik",
 ]
+__all__ += list(_LAZY)
 __version__ = "0.1.0"
 
 

@@ -35,9 +35,11 @@ class Arm:
 
     def __init__(self, model: mujoco.MjModel, site: str = "hand", joints: Sequence[str] | None = None,
                  name: str | None = None):
-        for field in ("body_pos", "body_quat", "body_mass", "jnt_pos", "jnt_axis", "jnt_range", "site_pos", "site_quat"):
+        for field in ("body_pos", "body_quat", "body_mass", "jnt_pos", "jnt_axis", "jnt_range", "site_pos",
+                      "site_quat"):
             if not np.all(np.isfinite(getattr(model, field))):  # MuJoCo compiles NaN with only a warning
-                raise ArmikError(f"the model has a non-finite value in {field.replace('_', ' ')} (NaN or inf in the MJCF)")
+                raise ArmikError(f"the model has a non-finite value in {field.replace('_', ' ')} "
+                                 "(NaN or inf in the MJCF)")
         self.model = model
         self.data = mujoco.MjData(model)
         self.name = name or model.names[: model.names.find(b"\0")].decode() or "arm"
@@ -95,7 +97,7 @@ class Arm:
     # --- construction ------------------------------------------------------------------
     @classmethod
     def load(cls, name_or_path: str | Path = "planar", site: str = "hand", joints: Sequence[str] | None = None,
-             **options) -> "Arm":
+             **options) -> Arm:
         """Load a bundled arm by name ("planar", "human") or any MJCF file.
 
         Options for "planar": `lengths` (m) and `ranges` (deg) for an arbitrary chain, or `height`
@@ -239,7 +241,8 @@ class Arm:
         far = float(np.max(np.abs(t - self.base)))  # (no overflow for huge coordinates)
         if far > MAX_TARGET_REACHES * max(self.max_reach, 1.0):
             raise ArmikError(f"target is {far:.3g} m from the shoulder, more than {MAX_TARGET_REACHES:.0e} times the "
-                             f"arm's reach ({self.max_reach:.3g} m, at least 1 m counted): give a target in metres near the arm")
+                             f"arm's reach ({self.max_reach:.3g} m, at least 1 m counted): give a target in metres "
+                             "near the arm")
         if self.task_dims == 2 and abs(t[2] - self.plane_z) > 1e-9:
             raise ArmikError(f"this planar arm reaches in the plane z = {self.plane_z:g} m; got z = {t[2]:g} "
                              "(give (x, y) only)")
@@ -255,10 +258,12 @@ class Arm:
         """Finite bounds to sample postures from: the ranges, or ±π (hinge) / ±1 m (slide)."""
         slide = self.model.jnt_type[self.joint_ids] == _SLIDE
         default = np.where(slide, 1.0, np.pi)
-        return np.where(np.isfinite(self.lower), self.lower, -default), np.where(np.isfinite(self.upper), self.upper, default)
+        return (np.where(np.isfinite(self.lower), self.lower, -default),
+                np.where(np.isfinite(self.upper), self.upper, default))
 
     def __repr__(self) -> str:
-        return f"Arm({self.name!r}, joints={list(self.joint_names)}, site={self.site!r}, max_reach={self.max_reach:.3f} m)"
+        return (f"Arm({self.name!r}, joints={list(self.joint_names)}, site={self.site!r}, "
+                f"max_reach={self.max_reach:.3f} m)")
 
 
 def _jname(model: mujoco.MjModel, j: int) -> str:

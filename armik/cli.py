@@ -20,6 +20,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -36,7 +37,7 @@ HUMAN_TARGET_DIRECTION = (0.8, 0.0, 0.1)  # × max_reach from the shoulder: forw
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as one line and exit code 2."""
 
-    def error(self, message: str) -> None:  # noqa: D401
+    def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
         raise SystemExit(2)
 
@@ -156,7 +157,7 @@ def summary(result: IKResult) -> str:
              f"target      ({', '.join(f'{v:.4f}' for v in result.target)}) m",
              "joint angles (deg):"]
     width = max(len(n) for n in result.joint_names)
-    for name, a0, a in zip(result.joint_names, np.degrees(result.q0), np.degrees(result.q)):
+    for name, a0, a in zip(result.joint_names, np.degrees(result.q0), np.degrees(result.q), strict=True):
         lines.append(f"  {name:<{width}}  {a0:8.2f} -> {a:8.2f}")
     return "\n".join(lines)
 
@@ -247,7 +248,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
                            out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
                            record=args.record)
     print(compare.format_table(rows))
-    print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}" + (f" and {args.record}" if args.record else ""))
+    also = f" and {args.record}" if args.record else ""
+    print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}{also}")
     if args.plot:
         from armik.plot import plot_comparison
 
@@ -275,7 +277,8 @@ def cmd_models(args: argparse.Namespace) -> int:
         print(f"{name}: {models.bundled_path(name).name}, {arm.n} joints, task {arm.task_dims}-D, "
               f"max reach {arm.max_reach:.3f} m")
         width = max(len(n) for n in arm.joint_names)
-        for jn, lo, hi, h in zip(arm.joint_names, np.degrees(arm.lower), np.degrees(arm.upper), np.degrees(arm.q_home)):
+        columns = (arm.joint_names, np.degrees(arm.lower), np.degrees(arm.upper), np.degrees(arm.q_home))
+        for jn, lo, hi, h in zip(*columns, strict=True):
             print(f"  {jn:<{width}}  range {lo:7.1f} .. {hi:6.1f} deg   home {h:6.1f} deg")
         lengths = segment_lengths(arm)
         print("  segments: " + ", ".join(f"{k} {v:.3f} m" for k, v in lengths.items()))
@@ -288,7 +291,7 @@ def segment_lengths(arm: Arm) -> dict[str, float]:
     pts = [arm.data.xanchor[j].copy() for j in arm.joint_ids] + [arm.endpoint().copy()]
     names = [arm.joint_names[i] for i in range(arm.n)] + [arm.site]
     out, prev, prev_name = {}, pts[0], names[0]
-    for p, nm in zip(pts[1:], names[1:]):
+    for p, nm in zip(pts[1:], names[1:], strict=True):
         d = float(np.linalg.norm(p - prev))
         if d > 1e-9:
             out[f"{prev_name}->{nm}"] = d
@@ -300,7 +303,7 @@ def segment_lengths(arm: Arm) -> dict[str, float]:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--verbose"):
+    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--verbose")):
         argv = ["reach", *argv]
     elif argv == ["--verbose"]:
         argv = ["--verbose", "reach"]

@@ -208,7 +208,7 @@ def summarize(arm: Arm, suite: str, method: str, runs: Sequence[Run],
     diff = []
     is_reference = reference is not None and runs is reference
     if reference is not None and not is_reference:
-        for mine, ref in zip(res, (r.result for r in reference)):
+        for mine, ref in zip(res, (r.result for r in reference), strict=True):
             if mine.converged and ref.converged:
                 diff.append(float(np.degrees(np.max(np.abs(mine.q - ref.q)))))
     return {
@@ -285,7 +285,7 @@ def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, settings: dic
     csv_path = final if complete else partial_path(final)
     json_path = csv_path.with_suffix(".json")
     _atomic_write(csv_path, csv_text(rows))
-    doc = {"complete": complete, "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    doc = {"complete": complete, "written": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "settings": settings, "versions": versions(), "machine": machine(), "columns": COLUMNS,
            "suites": {s: _SUITE_DOC[s] for s in settings["suites"]}, "rows": list(rows)}
     _atomic_write(json_path, json.dumps(doc, indent=1) + "\n")
@@ -311,7 +311,8 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
             "err med/max (m)", "viol", "dq° vs mink"]
     lines = []
     for r in rows:
-        pd = "" if r["posture_diff_deg_median"] is None else f"{r['posture_diff_deg_median']:.2f} (n={r['posture_diff_n']})"
+        pd = ("" if r["posture_diff_deg_median"] is None
+              else f"{r['posture_diff_deg_median']:.2f} (n={r['posture_diff_n']})")
         lines.append([r["arm"], r["suite"], r["method"], str(r["n"]), f"{r['success_rate']:.3f}",
                       f"{r['converged']}/{r['unreachable']}/{r['singular']}/{r['max_iter']}",
                       f"{r['iter_median']:g}/{r['iter_p95']:g}",
@@ -319,7 +320,7 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
                       f"{r['error_median_m']:.2g}/{r['error_max_m']:.2g}",
                       f"{r['range_violations']} ({r['max_violation_deg']:.1g}°)" if r["range_violations"] else "0", pd])
     widths = [max(len(h), *(len(line[i]) for line in lines)) if lines else len(h) for i, h in enumerate(head)]
-    fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    fmt = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()  # noqa: E731
     return "\n".join([fmt(head), fmt(["-" * w for w in widths]), *map(fmt, lines)])
 
 

@@ -3,7 +3,8 @@
 A controller is bound once to an arm, its MuJoCo model and the `MjData` the physics runs on
 (`bind`), which returns a control law `law(q, qvel, q_d, qvel_d, qacc_d) -> τ` (n,) N·m,
 evaluated after `mj_step1` has computed the position- and velocity-dependent quantities (mass
-matrix, `qfrc_bias`, `qfrc_passive`) at the current state in that data. Joint angles in rad, velocities rad/s, accelerations rad/s².
+matrix, `qfrc_bias`, `qfrc_passive`) at the current state in that data. Joint angles in rad,
+velocities rad/s, accelerations rad/s².
 
 - `ComputedTorque` (default): inverse dynamics of the commanded acceleration
       a = q̈_d + Kp (q_d − q) + Kd (q̇_d − q̇)
@@ -46,7 +47,7 @@ class Motors:
 
     def __init__(self, arm: Arm, model: mujoco.MjModel):
         ids = []
-        for name, j in zip(arm.joint_names, arm.joint_ids):
+        for name, j in zip(arm.joint_names, arm.joint_ids, strict=True):
             acts = [a for a in range(model.nu)
                     if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j]
             if len(acts) != 1:

@@ -88,7 +88,7 @@ def time_grid(duration: float, dt: float) -> np.ndarray:
     """t = 0, dt, ..., duration (s). Raises ArmikError unless dt divides duration into >= 2 steps."""
     duration, dt = _positive("duration", duration), _positive("dt", dt)
     ratio = duration / dt
-    steps = int(round(ratio))
+    steps = round(ratio)
     if steps < 2 or abs(ratio - steps) > 1e-6 * ratio:
         raise ArmikError(f"dt = {dt:g} s must divide the duration {duration:g} s into a whole number "
                          f"(>= 2) of steps; got {ratio:.6g} steps")
@@ -232,7 +232,8 @@ def as_path(path: PathLike, duration: float, dt: float, dims: int | None = None)
         try:
             samples = np.asarray(path, dtype=float)
         except (TypeError, ValueError):
-            raise ArmikError("path must be a HandPath, an (N, d) array of positions (m), or a function of time") from None
+            raise ArmikError("path must be a HandPath, an (N, d) array of positions (m), "
+                             "or a function of time") from None
         if samples.ndim != 2 or samples.shape[0] < 2:
             raise ArmikError(f"a path array must be (N, d) positions with N >= 2, got shape {samples.shape}")
         if samples.shape[0] == len(t):

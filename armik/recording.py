@@ -182,7 +182,7 @@ def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int,
     try:
         with src.open("rb") as stdin:
             done = subprocess.run(cmd, stdin=stdin, capture_output=True, text=True, timeout=timeout,
-                                  env=None if env is None else dict(env))
+                                  env=None if env is None else dict(env), check=False)  # checked below
     except subprocess.TimeoutExpired:
         raise ArmikError(f"the Rerun viewer took more than {timeout:g} s to take a screenshot") from None
     if done.returncode != 0 or not out.is_file():
@@ -290,7 +290,7 @@ def _array(run: Any, name: str, i: int, shape: tuple[int | None, ...]) -> np.nda
         raise ArmikError(f"run {i} has no {name}") from None
     except (TypeError, ValueError):
         raise ArmikError(f"run {i}: {name} is not an array of numbers") from None
-    if a.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, a.shape)):
+    if a.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, a.shape, strict=True)):
         want = "×".join("T" if s is None else str(s) for s in shape)
         raise ArmikError(f"run {i}: {name} has shape {a.shape}, expected ({want})")
     return a
