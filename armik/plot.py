@@ -66,11 +66,11 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
     runs = list(runs) if isinstance(runs, (list, tuple)) else [runs]
     if not runs:
         raise ArmikError("nothing to plot: the run list is empty")
-    path = _check_out(path)
-    plt = _pyplot()
     labels = list(labels) if labels is not None else [getattr(r, "method", f"run {i}") for i, r in enumerate(runs)]
     if len(labels) != len(runs):
-        raise ArmikError(f"give one label per run: {len(labels)} labels for {len(runs)} runs")
+        raise ArmikError(f"labels must have one entry per run: {len(runs)} runs, {len(labels)} labels")
+    path = _check_out(path)
+    plt = _pyplot()
     rows = 3 if any(hasattr(r, "torque") for r in runs) else 2  # simulated reaches add their torques
     fig, axes = plt.subplots(rows, len(runs), figsize=(4.2 * len(runs) + 1, 3 * rows), squeeze=False, sharex="col")
     for k, (run, label) in enumerate(zip(runs, labels, strict=True)):

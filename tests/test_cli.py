@@ -112,6 +112,15 @@ def test_reach_writes_recording_and_plot(tmp_path, capsys):
     assert rrd.is_file() and png.is_file() and f"armik view {rrd}" in out
 
 
+def test_plot_needs_one_label_per_run(tmp_path):
+    from armik.plot import plot_runs
+
+    r = armik.solve(armik.Arm.load("planar"), (0.5, 0.5))
+    with pytest.raises(armik.ArmikError, match="one entry per run: 2 runs, 1 labels"):
+        plot_runs([r, r], tmp_path / "p.png", labels=["only one"])
+    assert not (tmp_path / "p.png").exists()
+
+
 def test_simulated_reach_summary(capsys, tmp_path):
     assert main(["reach", "--simulate", "--duration", "0.8", "--no-record"]) == 0
     out = capsys.readouterr().out
