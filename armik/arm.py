@@ -7,6 +7,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armik import models
 from armik.errors import ArmikError
@@ -140,7 +141,7 @@ class Arm:
         while body > 0:
             bodies.append(body)
             body = int(m.body_parentid[body])
-        joints = []
+        joints: list[int] = []
         for b in reversed(bodies):
             joints.extend(range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]))
         return joints
@@ -180,12 +181,12 @@ class Arm:
         """The endpoint site's world position (m) for the q last set: a view, copy it to keep it."""
         return self.data.site_xpos[self.site_id]
 
-    def forward(self, q: Sequence[float]) -> np.ndarray:
+    def forward(self, q: ArrayLike) -> np.ndarray:
         """Endpoint position (3,) in world coordinates (m) for joint angles q (rad)."""
         self.set_q(self.check_q(q))
         return self.endpoint().copy()
 
-    def site_rotation(self, q: Sequence[float]) -> np.ndarray:
+    def site_rotation(self, q: ArrayLike) -> np.ndarray:
         """The endpoint site's orientation, a 3×3 rotation matrix (world from site)."""
         self.set_q(self.check_q(q))
         return self.data.site_xmat[self.site_id].reshape(3, 3).copy()
@@ -196,36 +197,49 @@ class Arm:
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.site_id)
         return self._jacp[:, self.dof_adr], self._jacr[:, self.dof_adr]
 
-    def jacobian(self, q: Sequence[float]) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """Task Jacobian (task_dims, n) at q (rad): d endpoint / d q in m/rad, from `mj_jacSite`."""
         self.set_q(self.check_q(q))
         return self.jacobian_full()[0][: self.task_dims].copy()
 
     # --- input checking ----------------------------------------------------------------
-    def check_q(self, q: Sequence[float] | None, name: str = "q", within_limits: bool = False) -> np.ndarray:
-        """q as a float array of length n; raises ArmikError if it is not that (or out of range)."""
+    def check_q(self, q: ArrayLike | None, name: str = "q", within_limits: bool = False) -> np.ndarray:
+        """Check joint angles and return them as a float array.
+
+        Args:
+            q: n joint angles (rad; m for a slide joint), or None for `q_home`.
+            name: what to call q in an error message.
+            within_limits: also require q within the joint ranges (to 1e-9 rad of rounding slack,
+                clipped onto them).
+
+        Returns:
+            q as an (n,) float array (rad).
+
+        Raises:
+            ArmikError: if q is not n finite numbers (or is outside the ranges, when asked).
+        """
         if q is None:
             return self.q_home.copy()
         try:
-            q = np.asarray(q, dtype=float).reshape(-1)
+            v = np.asarray(q, dtype=float).reshape(-1)
         except (TypeError, ValueError):
             raise ArmikError(f"{name} must be {self.n} numbers (rad), got {q!r}") from None
-        if q.shape != (self.n,):
+        if v.shape != (self.n,):
             raise ArmikError(f"{name} must have {self.n} values (one per joint: {', '.join(self.joint_names)}), "
-                             f"got {q.size}")
-        if not np.all(np.isfinite(q)):
-            raise ArmikError(f"{name} must be finite, got {q}")
+                             f"got {v.size}")
+        if not np.all(np.isfinite(v)):
+            raise ArmikError(f"{name} must be finite, got {v}")
         if within_limits:
-            out = (q < self.lower - 1e-9) | (q > self.upper + 1e-9)
+            out = (v < self.lower - 1e-9) | (v > self.upper + 1e-9)
             if np.any(out):
-                bad = ", ".join(f"{self.joint_names[i]}={np.degrees(q[i]):.2f} deg (range "
+                bad = ", ".join(f"{self.joint_names[i]}={np.degrees(v[i]):.2f} deg (range "
                                 f"{np.degrees(self.lower[i]):.1f}..{np.degrees(self.upper[i]):.1f})"
                                 for i in np.flatnonzero(out))
                 raise ArmikError(f"{name} is outside the joint ranges: {bad}")
-            q = np.clip(q, self.lower, self.upper)  # within the rounding slack: onto the range
-        return q
+            v = np.clip(v, self.lower, self.upper)  # within the rounding slack: onto the range
+        return v
 
-    def check_target(self, target: Sequence[float]) -> np.ndarray:
+    def check_target(self, target: ArrayLike) -> np.ndarray:
         """A target position as a (3,) array (m). A planar arm also takes (x, y)."""
         try:
             t = np.asarray(target, dtype=float).reshape(-1)

@@ -20,13 +20,16 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
 from armik.solve import METHODS, IKResult, solve
+
+if TYPE_CHECKING:
+    from armik.simulate import SimResult
 
 # The lecture's 2D example (Laczkó & Tibold): start shoulder 10°, elbow 20°, wrist 30°; reach (0.5, 0.5) m.
 LECTURE_Q0_DEG = (10.0, 20.0, 30.0)
@@ -53,6 +56,11 @@ def _floats(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The `armik` argument parser.
+
+    Returns:
+        The parser of the command line: its sub-commands set `func`, the function that runs them.
+    """
     p = _Parser(prog="armik", description="Human reaching in MuJoCo with readable Jacobian IK.")
     p.add_argument("--verbose", action="store_true", help="show details (tracebacks) on errors")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
@@ -126,8 +134,16 @@ def _add_bench_arguments(b: argparse.ArgumentParser) -> None:
 
 
 def default_target(arm: Arm) -> np.ndarray:
-    """The default reach target: the lecture's (0.5, 0.5) for a planar arm within reach of it; for
-    the human arm a point ahead of the shoulder; else 60 % of the reach toward the home endpoint."""
+    """The default reach target of `armik reach`.
+
+    Args:
+        arm: the arm to reach with.
+
+    Returns:
+        The target (m): the lecture's (0.5, 0.5) for a planar arm within reach of it; for the
+        human arm a point ahead of the shoulder, (3,); else 60 % of the reach from the base toward
+        the home endpoint, (2,) for a planar arm, (3,) otherwise.
+    """
     if arm.task_dims == 2 and np.hypot(*np.subtract(LECTURE_TARGET, arm.base[:2])) < arm.max_reach:
         return np.array(LECTURE_TARGET, dtype=float)
     if arm.name == "human":  # straight ahead of the shoulder, a little above it: 0.8 of the reach
@@ -140,7 +156,15 @@ def default_target(arm: Arm) -> np.ndarray:
 
 
 def default_q0(arm: Arm) -> np.ndarray:
-    """The lecture's start (10°, 20°, 30°) on a 3-joint planar arm whose ranges allow it, else q_home."""
+    """The default start posture of `armik reach`.
+
+    Args:
+        arm: the arm to reach with.
+
+    Returns:
+        (n,) rad: the lecture's start (10°, 20°, 30°) on a 3-joint planar arm whose ranges allow
+        it, else a copy of `arm.q_home`.
+    """
     q = np.radians(LECTURE_Q0_DEG)
     if arm.task_dims == 2 and arm.n == 3 and np.all((q >= arm.lower) & (q <= arm.upper)):
         return q
@@ -148,7 +172,15 @@ def default_q0(arm: Arm) -> np.ndarray:
 
 
 def summary(result: IKResult) -> str:
-    """A short human-readable table of a solve."""
+    """A short human-readable table of a solve.
+
+    Args:
+        result: the solve.
+
+    Returns:
+        Lines of text: status, method, iterations, distance (m), endpoint and target (m), and each
+        joint's start and final angle (deg).
+    """
     lines = [f"status      {result.status.value}",
              f"method      {result.method}",
              f"iterations  {result.iterations}" + (f" ({result.restarts} restarts)" if result.restarts else ""),
@@ -162,8 +194,17 @@ def summary(result: IKResult) -> str:
     return "\n".join(lines)
 
 
-def sim_summary(sim) -> str:
-    """A short table of a simulated reach."""
+def sim_summary(sim: SimResult) -> str:
+    """A short table of a simulated reach.
+
+    Args:
+        sim: the simulated reach.
+
+    Returns:
+        Lines of text: status, timing (s, ms), final distance (m), hand speeds (m/s), the largest
+        deviation from the straight line (mm), and each joint's start and end angle (deg) and peak
+        torque (N·m).
+    """
     lines = [f"status        {sim.status.value}",
              f"method        {sim.method} ({sim.controller} control)",
              f"duration      {sim.duration:g} s + {sim.hold:g} s hold, dt {sim.dt * 1e3:g} ms",
@@ -191,6 +232,14 @@ def _check_output(path: str, what: str) -> Path:
 
 
 def cmd_reach(args: argparse.Namespace) -> int:
+    """`armik reach`: solve (or simulate) one reach, print its summary, record and plot it.
+
+    Args:
+        args: the parsed command line (angles in degrees, lengths in metres, times in seconds).
+
+    Returns:
+        The exit code: 0 if the reach converged, else 1.
+    """
     arm = Arm.load(args.arm, site=args.site) if args.arm not in ("planar", "human") else Arm.load(args.arm)
     target = np.array(args.target) if args.target else default_target(arm)
     q0 = np.radians(args.q0) if args.q0 else default_q0(arm)
@@ -201,18 +250,19 @@ def cmd_reach(args: argparse.Namespace) -> int:
         _check_out(args.plot)
         _pyplot()  # a missing matplotlib is a usage error before the work, not after
     kw = {} if args.max_iter is None else {"max_iter": args.max_iter}
+    run: IKResult | SimResult
     if args.simulate:
         from armik.simulate import simulate_reach
 
-        run = simulate_reach(arm, target, duration=args.duration, q0=q0, method=args.method,
+        sim = simulate_reach(arm, target, duration=args.duration, q0=q0, method=args.method,
                              controller=args.controller, hold=args.hold, dt=args.dt,
                              **({"secondary": args.secondary} if args.secondary else {}))
-        print(sim_summary(run))
-        ok = run.status.value == "converged"
+        print(sim_summary(sim))
+        ok, run = sim.status.value == "converged", sim
     else:
-        run = solve(arm, target, q0=q0, method=args.method, tol=args.tol, secondary=args.secondary, **kw)
-        print(summary(run))
-        ok = run.converged
+        ik = solve(arm, target, q0=q0, method=args.method, tol=args.tol, secondary=args.secondary, **kw)
+        print(summary(ik))
+        ok, run = ik.converged, ik
     if out is not None or args.spawn:
         from armik.recording import record
 
@@ -226,6 +276,14 @@ def cmd_reach(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    """`armik view FILE`: open a recording in the Rerun viewer and wait for it to close.
+
+    Args:
+        args: the parsed command line (`file`: the .rrd).
+
+    Returns:
+        The exit code, 0.
+    """
     from armik.recording import view
 
     path = Path(args.file)
@@ -236,6 +294,14 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """`armik compare`: run the methods and mink on the task suites; print and write the table.
+
+    Args:
+        args: the parsed command line (see `armik.compare.add_arguments`).
+
+    Returns:
+        The exit code, 0.
+    """
     import armik.compare as compare
 
     _check_output(args.out, "the table")
@@ -258,6 +324,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    """`armik bench`: the speed measurements of `armik.bench`.
+
+    Args:
+        args: the parsed command line.
+
+    Returns:
+        The exit code of the benchmark run.
+    """
     if getattr(args, "bench_missing", False):
         raise ArmikError("this armik has no benchmark module yet")
     from armik import bench
@@ -266,6 +340,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_models(args: argparse.Namespace) -> int:
+    """`armik models`: list the bundled arms, their joints, ranges and home (deg), segments (m), reach (m).
+
+    Args:
+        args: the parsed command line (no options).
+
+    Returns:
+        The exit code, 0.
+    """
     from armik import models
 
     for name in models.BUNDLED:
@@ -286,7 +368,15 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 
 def segment_lengths(arm: Arm) -> dict[str, float]:
-    """Distances (m) between successive distinct joint centres and from the last to the endpoint site."""
+    """The arm's segment lengths at q = 0. Leaves the arm at `q_home`.
+
+    Args:
+        arm: the arm.
+
+    Returns:
+        Distances (m) between successive distinct joint centres and from the last to the endpoint
+        site, keyed "joint->joint" and "joint->site".
+    """
     arm.set_q(np.zeros(arm.n))
     pts = [arm.data.xanchor[j].copy() for j in arm.joint_ids] + [arm.endpoint().copy()]
     names = [arm.joint_names[i] for i in range(arm.n)] + [arm.site]
@@ -301,6 +391,15 @@ def segment_lengths(arm: Arm) -> dict[str, float]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Args:
+        argv: the arguments (default `sys.argv[1:]`); none, or options only, mean `reach`.
+
+    Returns:
+        The exit code: 0 success, 1 a reach that ended unconverged, 2 a usage error (one line on
+        stderr), 130 interrupted.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--verbose")):

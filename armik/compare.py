@@ -181,7 +181,8 @@ def success(suite: str, arm: Arm, result: IKResult) -> bool:
 def run_method(arm: Arm, tasks: Sequence[ReachTask], method: str, tol: float = 1e-4,
                max_iter: int = DEFAULT_MAX_ITER, tick: Callable[[], None] | None = None) -> list[Run]:
     """Solve every task with `method` (a spec, see `parse_method`), timing each `armik.solve` call."""
-    name, options = parse_method(method)
+    name, numbers = parse_method(method)
+    options: dict[str, Any] = dict(numbers)  # method options, passed on through solve's **options
     runs = []
     for task in tasks:
         t0 = time.perf_counter()

@@ -4,13 +4,27 @@ It subclasses ValueError so that plain `except ValueError` works; the command li
 into one line on stderr and exit code 2.
 """
 
+from typing import Any
+
 
 class ArmikError(ValueError):
     """A problem with what the user asked for; the message names it and how to fix it."""
 
 
-def positive(name: str, value, unit: str = "") -> float:
-    """value as a positive finite float, or ArmikError naming `name` (and its unit, e.g. "s")."""
+def positive(name: str, value: Any, unit: str = "") -> float:
+    """Check that a value is a positive finite number.
+
+    Args:
+        name: what the value is, for the error message.
+        value: anything `float()` takes.
+        unit: its unit (e.g. "s", "m") for the error message, or "".
+
+    Returns:
+        The value as a float, in the caller's unit.
+
+    Raises:
+        ArmikError: naming `name` (and `unit`) if the value is not a positive finite number.
+    """
     try:
         v = float(value)
     except (TypeError, ValueError):

@@ -10,13 +10,14 @@ checks), give a model of the same structure. All segment coefficients come from
 from __future__ import annotations
 
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armik import anthropometry as anth
 
@@ -57,7 +58,7 @@ def build_planar(
     masses: Sequence[float] | None = None,
     height: float = anth.REFERENCE_HEIGHT_M,
     mass: float = anth.REFERENCE_MASS_KG,
-    q_home: Sequence[float] | None = None,
+    q_home: ArrayLike | None = None,
 ) -> mujoco.MjSpec:
     """A planar arm moving in the horizontal plane (all hinges about +z), as an `MjSpec`.
 
@@ -406,4 +407,4 @@ def _add_arm_geoms(bodies: dict[str, Any], L: dict[str, float], s: float, ym: fl
 
 
 # Builders by bundled name: Arm.load(name, **options) calls these.
-BUILDERS = {"planar": build_planar, "human": build_human}
+BUILDERS: dict[str, Callable[..., mujoco.MjSpec]] = {"planar": build_planar, "human": build_human}

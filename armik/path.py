@@ -22,8 +22,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armik.errors import ArmikError, positive
 
@@ -59,10 +61,12 @@ class HandPath:
 
     @property
     def start(self) -> np.ndarray:
+        """The first position (d,) m."""
         return self.position[0]
 
     @property
     def end(self) -> np.ndarray:
+        """The last position (d,) m."""
         return self.position[-1]
 
     @property
@@ -74,8 +78,16 @@ class HandPath:
         return len(self.time)
 
 
-def min_jerk(tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Minimum-jerk timing s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its derivatives ds/dτ, d²s/dτ² (τ in [0, 1])."""
+def min_jerk(tau: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum-jerk timing s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its derivatives.
+
+    Args:
+        tau: normalised time τ = t / T (dimensionless), a number or an array; clipped to [0, 1].
+
+    Returns:
+        (s, ds/dτ, d²s/dτ²), each shaped like `tau`: the fraction of the way covered (0 to 1)
+        and its first two derivatives with respect to τ.
+    """
     t = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
     t2 = t * t
     s = t2 * t * (10.0 - 15.0 * t + 6.0 * t2)
@@ -85,7 +97,18 @@ def min_jerk(tau: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def time_grid(duration: float, dt: float) -> np.ndarray:
-    """t = 0, dt, ..., duration (s). Raises ArmikError unless dt divides duration into >= 2 steps."""
+    """The control steps of a movement.
+
+    Args:
+        duration: movement time (s, > 0).
+        dt: step (s, > 0); must divide `duration` into a whole number (>= 2) of steps.
+
+    Returns:
+        t = 0, dt, ..., duration (s), shape (steps + 1,).
+
+    Raises:
+        ArmikError: unless dt divides duration into >= 2 steps.
+    """
     duration, dt = _positive("duration", duration), _positive("dt", dt)
     ratio = duration / dt
     steps = round(ratio)
@@ -95,10 +118,10 @@ def time_grid(duration: float, dt: float) -> np.ndarray:
     return np.arange(steps + 1) * dt
 
 
-def plan_path(start: Sequence[float], target: Sequence[float], duration: float, dt: float,
-              via: Sequence[Sequence[float]] | None = None,
-              via_times: Sequence[float] | None = None) -> HandPath:
-    """The minimum-jerk hand path from `start` to `target` (m) in `duration` seconds, sampled every `dt`.
+def plan_path(start: ArrayLike, target: ArrayLike, duration: float, dt: float,
+              via: Sequence[ArrayLike] | np.ndarray | None = None,
+              via_times: ArrayLike | None = None) -> HandPath:
+    """The minimum-jerk hand path from `start` to `target` in `duration`, sampled every `dt`.
 
     Without via points: the straight line with x(τ) = x0 + D(10τ³ − 15τ⁴ + 6τ⁵) (Flash & Hogan
     1985); velocity and acceleration are zero at both ends, the peak speed is 1.875 |D| / T.
@@ -108,6 +131,21 @@ def plan_path(start: Sequence[float], target: Sequence[float], duration: float, 
     the times that minimise the cost too; proportional times are close for similar legs).
     The path is one smooth movement through the via points (continuous position, velocity,
     acceleration, jerk and snap), at rest only at the two ends.
+
+    Args:
+        start: the hand's start position (2 or 3 values, m).
+        target: the end position (m), as many values as `start`.
+        duration: movement time (s, > 0).
+        dt: sampling step (s); must divide `duration` into a whole number (>= 2) of steps.
+        via: via points (k, d) m, or None.
+        via_times: the times (s) of the via points, or None for the proportional default.
+
+    Returns:
+        The `HandPath` (positions m, velocities m/s, accelerations m/s² at t = 0, dt, ..., duration);
+        kind "min_jerk" without via points, "via" with them.
+
+    Raises:
+        ArmikError: for bad points, times or a dt that does not divide the duration.
     """
     x0, xf = _point("start", start), _point("target", target)
     if xf.shape != x0.shape:
@@ -205,11 +243,22 @@ PathLike = HandPath | np.ndarray | Sequence[Sequence[float]] | Callable[[float],
 def as_path(path: PathLike, duration: float, dt: float, dims: int | None = None) -> HandPath:
     """A user-given hand path on the control grid t = 0, dt, ..., duration.
 
-    path: a `HandPath` on that grid; an array (N, d) of positions (m) at N >= 2 equally spaced
-    times from 0 to `duration` (resampled linearly if N differs from the grid: give it at the
-    control step for smooth accelerations); or a function of time t (s) -> position (m).
     Velocity and acceleration are second-order finite differences of the positions.
-    `dims` checks the number of coordinates. Raises ArmikError for anything else.
+
+    Args:
+        path: a `HandPath` on that grid; an array (N, d) of positions (m) at N >= 2 equally
+            spaced times from 0 to `duration` (resampled linearly if N differs from the grid:
+            give it at the control step for smooth accelerations); or a function of time t (s)
+            -> position (m).
+        duration: movement time (s).
+        dt: control step (s).
+        dims: the number of coordinates d the path must have, or None for any.
+
+    Returns:
+        The `HandPath` (m, m/s, m/s²): `path` itself if it is one, else kind "samples" or "function".
+
+    Raises:
+        ArmikError: for anything else (wrong shape, non-finite positions, another time grid).
     """
     t = time_grid(duration, dt)
     if isinstance(path, HandPath):
@@ -255,11 +304,11 @@ def _check_dims(pos: np.ndarray, dims: int | None) -> None:
         raise ArmikError(f"the path must have {dims} coordinates per point, got {pos.shape[1]}")
 
 
-def _positive(name: str, value) -> float:
+def _positive(name: str, value: Any) -> float:
     return positive(name, value, "s")
 
 
-def _point(name: str, p) -> np.ndarray:
+def _point(name: str, p: ArrayLike) -> np.ndarray:
     try:
         x = np.asarray(p, dtype=float).reshape(-1)
     except (TypeError, ValueError):

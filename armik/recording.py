@@ -314,7 +314,9 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
     q = _array(src, "q", i, (steps, n))
     distance = _array(src, "distance", i, (steps,))
     endpoint = _array(src, "endpoint", i, (steps, 3))
-    target = arm.check_target(getattr(run, "target", None))  # (3,) m; a planar arm's (x, y) too
+    if getattr(run, "target", None) is None:
+        raise ArmikError(f"run {i} ({label}) has no target")
+    target = arm.check_target(run.target)  # (3,) m; a planar arm's (x, y) too
     extra: dict[str, np.ndarray] = {}
     if kind == "ik":
         ticks = np.arange(steps, dtype=np.int64)
@@ -364,7 +366,7 @@ def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> Non
     tmp = Path(tmp_name)
     try:
         rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
-        if not rec.is_enabled():
+        if not rr.is_enabled(rec):
             raise ArmikError("Rerun logging is switched off in this environment (RERUN=off?): "
                              "unset it to write recordings")
         rec.save(tmp, default_blueprint=blueprint)

@@ -250,7 +250,7 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
     qvel[n_move:] = 0.0  # the hold: at rest at the end posture
     err[n_move:] = err[n_move - 1]
     hand = np.vstack([path.position, np.repeat(path.position[-1:], hold_steps, axis=0)])
-    qacc = np.gradient(qvel, dt, axis=0, edge_order=2) if n >= 3 else np.zeros_like(qvel)
+    qacc = np.asarray(np.gradient(qvel, dt, axis=0, edge_order=2)) if n >= 3 else np.zeros_like(qvel)
     time = np.arange(n) * dt
     return JointTrajectory(time, q, qvel, qacc, hand, err)
 
