@@ -36,7 +36,15 @@ class Segment:
     rg: tuple[float, float, float]
 
     def inertia(self, length_m: float, mass_kg: float) -> np.ndarray:
-        """Principal moments about the COM (kg·m²), ordered (sagittal, transverse, longitudinal)."""
+        """The segment's principal moments of inertia about its COM, m·(Rg·L)².
+
+        Args:
+            length_m: the segment's length L (m).
+            mass_kg: its mass m (kg).
+
+        Returns:
+            (3,) kg·m², ordered (sagittal, transverse, longitudinal).
+        """
         return mass_kg * (np.asarray(self.rg) * length_m) ** 2
 
 
@@ -124,7 +132,14 @@ HEAD_LENGTH = 0.130          # chin to vertex (for the head picture only)
 
 
 def shoulder_height(sex: str) -> float:
-    """Height of the glenohumeral joint centre above the floor, as a fraction of body height."""
+    """Height of the glenohumeral joint centre above the floor, standing.
+
+    Args:
+        sex: "male" or "female" (de Leva's upper-arm length).
+
+    Returns:
+        The height as a fraction of body height (dimensionless; × height in m gives m).
+    """
     return ELBOW_HEIGHT + DELEVA_ARM[sex]["upper_arm"].length
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -36,6 +37,19 @@ class Arm:
 
     def __init__(self, model: mujoco.MjModel, site: str = "hand", joints: Sequence[str] | None = None,
                  name: str | None = None):
+        """The chain of `model` from its root to `site`.
+
+        Args:
+            model: a compiled MuJoCo model (lengths in m, angles in rad).
+            site: the endpoint site's name.
+            joints: the hinge and slide joints the IK may move, by name; default all of them on the
+                chain from the root to the site (a ball joint on it is then an error).
+            name: the arm's name (default the model's).
+
+        Raises:
+            ArmikError: for a model with non-finite values, an unknown site or joint, a joint off the
+                chain or of another type, no joint at all, or an empty joint range.
+        """
         for field in ("body_pos", "body_quat", "body_mass", "jnt_pos", "jnt_axis", "jnt_range", "site_pos",
                       "site_quat"):
             if not np.all(np.isfinite(getattr(model, field))):  # MuJoCo compiles NaN with only a warning
@@ -98,14 +112,24 @@ class Arm:
     # --- construction ------------------------------------------------------------------
     @classmethod
     def load(cls, name_or_path: str | Path = "planar", site: str = "hand", joints: Sequence[str] | None = None,
-             **options) -> Arm:
+             **options: Any) -> Arm:
         """Load a bundled arm by name ("planar", "human") or any MJCF file.
 
-        Options for "planar": `lengths` (m) and `ranges` (deg) for an arbitrary chain, or `height`
-        (m) and `mass` (kg) for the human arm of another subject (see `armik.models.build_planar`).
-        Options for "human": `height`, `mass`, `sex`, `side` (see `armik.models.build_human`).
-        For a file: `site` names the endpoint site, `joints` the joints the IK may move (default:
-        the hinge and slide joints on the chain from the root to the site).
+        Args:
+            name_or_path: "planar", "human", or the path of an MJCF file.
+            site: the endpoint site's name.
+            joints: the joints the IK may move (default: the hinge and slide joints on the chain
+                from the root to the site).
+            **options: for "planar", `lengths` (m) and `ranges` (deg) for an arbitrary chain, or
+                `height` (m) and `mass` (kg) for the human arm of another subject (see
+                `armik.models.build_planar`); for "human", `height` (m), `mass` (kg), `sex`, `side`
+                (see `armik.models.build_human`). None for a file.
+
+        Returns:
+            The arm, at its home posture.
+
+        Raises:
+            ArmikError: for an unknown name, a missing or bad file, bad options, or a model `Arm` refuses.
         """
         name = str(name_or_path)
         if name in models.BUNDLED:
@@ -173,32 +197,74 @@ class Arm:
 
     # --- kinematics --------------------------------------------------------------------
     def set_q(self, q: np.ndarray) -> None:
-        """Write q (rad) into `data.qpos` and update the kinematics (positions and frames)."""
+        """Write q into `data.qpos` and update the kinematics (positions and frames), unchecked.
+
+        Args:
+            q: joint angles (n,) rad (m for a slide joint).
+        """
         self.data.qpos[self._qpos_slice] = q
         mujoco.mj_kinematics(self.model, self.data)
 
     def endpoint(self) -> np.ndarray:
-        """The endpoint site's world position (m) for the q last set: a view, copy it to keep it."""
+        """The endpoint site's world position for the q last set.
+
+        Returns:
+            (3,) m: a view into `data`, copy it to keep it.
+        """
         return self.data.site_xpos[self.site_id]
 
     def forward(self, q: ArrayLike) -> np.ndarray:
-        """Endpoint position (3,) in world coordinates (m) for joint angles q (rad)."""
+        """Forward kinematics: where the endpoint is at a posture (which stays set).
+
+        Args:
+            q: joint angles (n,) rad.
+
+        Returns:
+            The endpoint position (3,) m in world coordinates.
+
+        Raises:
+            ArmikError: unless q is n finite numbers.
+        """
         self.set_q(self.check_q(q))
         return self.endpoint().copy()
 
     def site_rotation(self, q: ArrayLike) -> np.ndarray:
-        """The endpoint site's orientation, a 3×3 rotation matrix (world from site)."""
+        """The endpoint site's orientation at a posture (which stays set).
+
+        Args:
+            q: joint angles (n,) rad.
+
+        Returns:
+            A 3×3 rotation matrix (world from site).
+
+        Raises:
+            ArmikError: unless q is n finite numbers.
+        """
         self.set_q(self.check_q(q))
         return self.data.site_xmat[self.site_id].reshape(3, 3).copy()
 
     def jacobian_full(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position and rotation Jacobians (3, n) each at the q last set, from `mj_jacSite`."""
+        """The endpoint's position and rotation Jacobians at the q last set, from `mj_jacSite`.
+
+        Returns:
+            (Jp, Jr), each (3, n) (new arrays): m/rad and rad/rad.
+        """
         mujoco.mj_comPos(self.model, self.data)  # mj_jacSite needs mj_kinematics and mj_comPos
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.site_id)
         return self._jacp[:, self.dof_adr], self._jacr[:, self.dof_adr]
 
     def jacobian(self, q: ArrayLike) -> np.ndarray:
-        """Task Jacobian (task_dims, n) at q (rad): d endpoint / d q in m/rad, from `mj_jacSite`."""
+        """The task Jacobian d endpoint / d q at a posture (which stays set), from `mj_jacSite`.
+
+        Args:
+            q: joint angles (n,) rad.
+
+        Returns:
+            (task_dims, n) m/rad.
+
+        Raises:
+            ArmikError: unless q is n finite numbers.
+        """
         self.set_q(self.check_q(q))
         return self.jacobian_full()[0][: self.task_dims].copy()
 
@@ -240,7 +306,18 @@ class Arm:
         return v
 
     def check_target(self, target: ArrayLike) -> np.ndarray:
-        """A target position as a (3,) array (m). A planar arm also takes (x, y)."""
+        """Check a target position and return it in 3-D.
+
+        Args:
+            target: (x, y, z) m; a planar arm also takes (x, y), in its plane.
+
+        Returns:
+            The target (3,) m.
+
+        Raises:
+            ArmikError: for anything but 3 (or, planar, 2) finite numbers, a target off a planar
+                arm's plane, or one more than `MAX_TARGET_REACHES` reaches away.
+        """
         try:
             t = np.asarray(target, dtype=float).reshape(-1)
         except (TypeError, ValueError):
@@ -263,13 +340,26 @@ class Arm:
         return t
 
     def random_q(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray:
-        """Uniform random postures within the ranges (±π for an unlimited hinge, ±1 m for a slide)."""
+        """Uniform random postures within `sample_bounds`.
+
+        Args:
+            rng: the random generator.
+            size: how many postures, or None for one.
+
+        Returns:
+            (n,) or (size, n) rad (m for slide joints).
+        """
         lo, hi = self.sample_bounds()
         shape = (self.n,) if size is None else (size, self.n)
         return rng.uniform(lo, hi, size=shape)
 
     def sample_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Finite bounds to sample postures from: the ranges, or ±π (hinge) / ±1 m (slide)."""
+        """Finite bounds to sample postures from.
+
+        Returns:
+            (low, high), each (n,): the joint ranges, or ±π rad for an unlimited hinge and ±1 m for
+            an unlimited slide.
+        """
         slide = self.model.jnt_type[self.joint_ids] == _SLIDE
         default = np.where(slide, 1.0, np.pi)
         return (np.where(np.isfinite(self.lower), self.lower, -default),

@@ -97,13 +97,31 @@ class Run:
 # --- task suites -------------------------------------------------------------------------
 
 def suite_rng(seed: int, suite: str) -> np.random.Generator:
-    """The generator of one suite: independent of the other suites and of the order they run in."""
+    """The generator of one suite: independent of the other suites and of the order they run in.
+
+    Args:
+        seed: the comparison's seed.
+        suite: a name in `SUITES`.
+
+    Returns:
+        A new generator seeded by (seed, the suite's index).
+    """
     return np.random.default_rng([seed, SUITES.index(suite)])
 
 
 def bending_joints(arm: Arm) -> np.ndarray:
-    """Mask (n,) of the joints whose motion from q = 0 shortens the arm (elbow, wrist); the others
-    (shoulder rotations, pronation) keep a stretched arm stretched. Needs q = 0 to be stretched."""
+    """The joints whose motion from q = 0 shortens the arm (elbow, wrist); the others (shoulder
+    rotations, pronation) keep a stretched arm stretched.
+
+    Args:
+        arm: an arm stretched at q = 0 (0 within its ranges).
+
+    Returns:
+        A boolean mask (n,): True for a joint that bends the arm (tested ±0.1 rad from 0).
+
+    Raises:
+        ArmikError: if q = 0 is outside the ranges or the arm is not stretched there.
+    """
     lo, hi = arm.sample_bounds()
     if np.any((lo > 0) | (hi < 0)):
         raise ArmikError(f"arm {arm.name!r}: q = 0 is outside the joint ranges, so it has no stretched posture")
@@ -121,7 +139,16 @@ def bending_joints(arm: Arm) -> np.ndarray:
 
 
 def stretched_postures(arm: Arm, rng: np.random.Generator, n: int) -> np.ndarray:
-    """n stretched postures (n, arm.n): the bending joints at 0, the others uniform within range."""
+    """Random stretched postures: the bending joints at 0, the others uniform within range.
+
+    Args:
+        arm: an arm stretched at q = 0.
+        rng: the random generator.
+        n: how many.
+
+    Returns:
+        (n, arm.n) rad.
+    """
     q = arm.random_q(rng, n)
     q[:, bending_joints(arm)] = 0.0
     return q
@@ -140,7 +167,20 @@ def _in_plane(arm: Arm, p: np.ndarray) -> np.ndarray:
 
 
 def make_tasks(arm: Arm, suite: str, n: int = DEFAULT_N, seed: int = 0) -> list[ReachTask]:
-    """The tasks of one suite on `arm` (see the module docstring); [] for `lecture` on another arm."""
+    """The tasks of one suite on `arm` (see the module docstring).
+
+    Args:
+        arm: the arm.
+        suite: a name in `SUITES`.
+        n: tasks per suite (the lecture suite has 1; the stretched one may find fewer).
+        seed: the seed: the same seed gives the same tasks.
+
+    Returns:
+        The tasks (targets m, starts rad); [] for `lecture` on an arm other than the 3-joint planar one.
+
+    Raises:
+        ArmikError: for an unknown suite (or an arm the stretched suites do not apply to).
+    """
     if suite not in SUITES:
         raise ArmikError(f"unknown suite {suite!r}; choose from: {', '.join(SUITES)}")
     rng = suite_rng(seed, suite)
@@ -169,7 +209,17 @@ def make_tasks(arm: Arm, suite: str, n: int = DEFAULT_N, seed: int = 0) -> list[
 
 
 def success(suite: str, arm: Arm, result: IKResult) -> bool:
-    """Whether a solve did what its suite asks (see the module docstring)."""
+    """Whether a solve did what its suite asks (see the module docstring).
+
+    Args:
+        suite: the task's suite.
+        arm: the arm it was solved on.
+        result: the solve.
+
+    Returns:
+        True for success: converged, or for `unreachable`, unreachable within
+        `UNREACHABLE_SLACK_M` (m) of the closest reachable point.
+    """
     if suite == "unreachable":
         closest = (UNREACHABLE_FACTOR - 1.0) * arm.max_reach
         return result.status is Status.UNREACHABLE and result.error <= closest + UNREACHABLE_SLACK_M
@@ -180,7 +230,22 @@ def success(suite: str, arm: Arm, result: IKResult) -> bool:
 
 def run_method(arm: Arm, tasks: Sequence[ReachTask], method: str, tol: float = 1e-4,
                max_iter: int = DEFAULT_MAX_ITER, tick: Callable[[], None] | None = None) -> list[Run]:
-    """Solve every task with `method` (a spec, see `parse_method`), timing each `armik.solve` call."""
+    """Solve every task with one method, timing each `armik.solve` call.
+
+    Args:
+        arm: the arm.
+        tasks: the tasks.
+        method: a method spec (see `parse_method`).
+        tol: the tolerance (m).
+        max_iter: the step budget.
+        tick: called after each solve (a progress bar's update).
+
+    Returns:
+        A `Run` per task: the result and its wall-clock time (s).
+
+    Raises:
+        ArmikError: for a bad method spec.
+    """
     name, numbers = parse_method(method)
     options: dict[str, Any] = dict(numbers)  # method options, passed on through solve's **options
     runs = []
@@ -200,7 +265,19 @@ def _excursion(arm: Arm, q: np.ndarray) -> float:
 
 def summarize(arm: Arm, suite: str, method: str, runs: Sequence[Run],
               reference: Sequence[Run] | None = None) -> dict[str, Any]:
-    """One table row (see `COLUMNS`) from a method's runs; `reference` are mink's runs of the same tasks."""
+    """One table row from a method's runs.
+
+    Args:
+        arm: the arm.
+        suite: the suite.
+        method: the method spec, for the row.
+        runs: the method's runs of the suite's tasks.
+        reference: mink's runs of the same tasks, for the posture difference (deg); `runs` itself
+            for the reference row; None without mink.
+
+    Returns:
+        The row: the values of `COLUMNS` (times in ms, errors in m, angles in deg).
+    """
     res = [r.result for r in runs]
     its = np.array([r.iterations for r in res], dtype=float)
     ms = np.array([1e3 * r.seconds for r in runs])
@@ -229,7 +306,11 @@ def summarize(arm: Arm, suite: str, method: str, runs: Sequence[Run],
 # --- output ------------------------------------------------------------------------------
 
 def versions() -> dict[str, str]:
-    """Versions of Python and the packages the numbers depend on."""
+    """Versions of Python and the packages the numbers depend on.
+
+    Returns:
+        {"python": version, package: version or "not installed", ...}.
+    """
     out = {"python": platform.python_version()}
     for pkg in ("armik", "mujoco", "numpy", "numba", "llvmlite", "mink", "daqp", "qpsolvers", "rerun-sdk", "tqdm"):
         try:
@@ -240,7 +321,11 @@ def versions() -> dict[str, str]:
 
 
 def machine() -> dict[str, Any]:
-    """The machine the times were measured on."""
+    """The machine the times were measured on.
+
+    Returns:
+        Platform, machine, processor, CPU count and the load averages (1, 5, 15 min) now.
+    """
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
     return {"platform": platform.platform(), "machine": platform.machine(),
             "processor": platform.processor() or "unknown", "cpu_count": os.cpu_count(),
@@ -259,7 +344,15 @@ def _atomic_write(path: Path, text: str) -> None:
 
 
 def csv_text(rows: Sequence[dict[str, Any]]) -> str:
-    """The rows as CSV with every column of `COLUMNS` (an undefined value is empty)."""
+    """The rows as CSV.
+
+    Args:
+        rows: `summarize`'s rows.
+
+    Returns:
+        CSV text with a header and every column of `COLUMNS` (an undefined value is empty, floats
+        to 12 significant digits).
+    """
     import io
 
     buf = io.StringIO()
@@ -272,16 +365,32 @@ def csv_text(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def partial_path(path: str | Path) -> Path:
-    """Where an unfinished run keeps its results: `<stem>.partial<suffix>` beside `path`, so that an
-    interrupted or failed run never replaces an existing complete file."""
+    """Where an unfinished run keeps its results, so that an interrupted or failed run never
+    replaces an existing complete file.
+
+    Args:
+        path: the complete file's path.
+
+    Returns:
+        `<stem>.partial<suffix>` beside `path`.
+    """
     path = Path(path)
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
 def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, settings: dict[str, Any],
                   complete: bool) -> tuple[Path, Path]:
-    """Write the CSV and the JSON (settings, versions, machine, rows) beside it, atomically: at `out`
-    when complete (removing the partial files), else at `partial_path(out)`. Returns the paths."""
+    """Write the CSV and the JSON (settings, versions, machine, rows) beside it, atomically.
+
+    Args:
+        rows: the rows so far.
+        out: the CSV's path.
+        settings: the comparison's settings, for the JSON.
+        complete: True to write at `out` (removing the partial files), False at `partial_path(out)`.
+
+    Returns:
+        (CSV path, JSON path) written.
+    """
     final = Path(out)
     csv_path = final if complete else partial_path(final)
     json_path = csv_path.with_suffix(".json")
@@ -307,7 +416,14 @@ _SUITE_DOC = {
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
-    """A fixed-width text table of the rows, for the terminal."""
+    """A fixed-width text table of the rows, for the terminal.
+
+    Args:
+        rows: `summarize`'s rows.
+
+    Returns:
+        The table: a header, a rule and one line per row (times in ms, errors in m, angles in deg).
+    """
     head = ["arm", "suite", "method", "n", "success", "conv/unr/sing/maxit", "iter med/p95", "ms med/p95",
             "err med/max (m)", "viol", "dq° vs mink"]
     lines = []
@@ -328,7 +444,18 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
 # --- the comparison ----------------------------------------------------------------------
 
 def load_arms(names: Sequence[str] | None) -> list[Arm]:
-    """The arms by name; with None, every bundled arm that loads (a missing one is skipped with a note)."""
+    """Load the arms to compare.
+
+    Args:
+        names: bundled names or MJCF paths; None for every bundled arm that loads (a missing one is
+            skipped with a note on stderr).
+
+    Returns:
+        The arms.
+
+    Raises:
+        ArmikError: for a named arm that does not load.
+    """
     if names is not None:
         return [Arm.load(name) for name in names]
     arms = []
@@ -341,8 +468,17 @@ def load_arms(names: Sequence[str] | None) -> list[Arm]:
 
 
 def parse_method(spec: str) -> tuple[str, dict[str, float]]:
-    """A method spec "name" or "name:option=value,option=value" (e.g. "mink:lm_damping=1") as
-    (name, options); ArmikError for an unknown method, option or value."""
+    """Parse a method spec.
+
+    Args:
+        spec: "name" or "name:option=value,option=value" (e.g. "mink:lm_damping=1").
+
+    Returns:
+        (name, options): the method and its options (numbers in the options' units).
+
+    Raises:
+        ArmikError: for an unknown method, option or value.
+    """
     name, _, rest = spec.partition(":")
     if name not in METHODS:
         raise ArmikError(f"unknown method {name!r}; choose from: {', '.join(METHODS)}")
@@ -383,20 +519,31 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     the finished rows are written after every row to `<stem>.partial.csv` (and .json) beside it, and
     to `out` itself only when the run completes, so that an interrupted run never replaces an
     existing table; on Ctrl-C the finished rows stay in the partial files (marked incomplete) and
-    KeyboardInterrupt is raised again. `record` writes a
-    Rerun recording of the first `examples` tasks of each suite (all methods overlaid).
+    KeyboardInterrupt is raised again.
+
+    Args:
+        arms: bundled names or MJCF paths (default: every bundled arm that loads).
+        suites: names in `SUITES`.
+        methods: method specs (see `parse_method`).
+        n: tasks per suite.
+        seed: the suites' seed.
+        out: the CSV to write (the JSON beside it), or None.
+        tol: the tolerance (m).
+        max_iter: the step budget.
+        progress: show a progress bar on stderr.
+        record: a Rerun recording to write of the first `examples` tasks of each suite (all methods
+            overlaid), or None.
+        examples: tasks per suite in the recording.
+
+    Returns:
+        The rows (see `COLUMNS`).
+
+    Raises:
+        ArmikError: for an unknown suite, method or arm, or n < 1, before the work.
     """
     from tqdm import tqdm
 
-    suites = list(dict.fromkeys(suites))
-    for s in suites:
-        if s not in SUITES:
-            raise ArmikError(f"unknown suite {s!r}; choose from: {', '.join(SUITES)}")
-    methods = _order_methods(methods)
-    if not isinstance(n, (int, np.integer)) or n < 1:
-        raise ArmikError(f"n must be a whole number >= 1, got {n!r}")
-    if record is not None:
-        _recorder()  # fail before the work, not after it
+    suites, methods = _check_choices(suites, methods, n, record)
     arm_objs = load_arms(arms)
     if not arm_objs:
         raise ArmikError("no arm to compare")
@@ -428,12 +575,7 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
                     write_outputs(rows, out, settings, complete=False)
     except KeyboardInterrupt:
         bar.close()
-        if out is not None:
-            csv_path, _ = write_outputs(rows, out, settings, complete=False)
-            sys.stderr.write(f"compare: interrupted; {len(rows)} finished row(s) written to {csv_path} "
-                             f"(and .json, marked incomplete); {Path(out).name} was left as it was\n")
-        else:
-            sys.stderr.write(f"compare: interrupted after {len(rows)} finished row(s)\n")
+        _keep_finished(rows, out, settings)
         raise
     bar.close()
     if out is not None:
@@ -443,13 +585,38 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     return rows
 
 
+def _check_choices(suites: Sequence[str], methods: Sequence[str], n: int,
+                   record: str | Path | None) -> tuple[list[str], list[str]]:
+    """The suites and methods, unique and checked (mink's first), after checking n and the recorder."""
+    suites = list(dict.fromkeys(suites))
+    for s in suites:
+        if s not in SUITES:
+            raise ArmikError(f"unknown suite {s!r}; choose from: {', '.join(SUITES)}")
+    ordered = _order_methods(methods)
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise ArmikError(f"n must be a whole number >= 1, got {n!r}")
+    if record is not None:
+        _recorder()  # fail before the work, not after it
+    return suites, ordered
+
+
+def _keep_finished(rows: list[dict[str, Any]], out: str | Path | None, settings: dict[str, Any]) -> None:
+    """On an interrupt: the finished rows into the partial files (with `out`), and a note on stderr."""
+    if out is not None:
+        csv_path, _ = write_outputs(rows, out, settings, complete=False)
+        sys.stderr.write(f"compare: interrupted; {len(rows)} finished row(s) written to {csv_path} "
+                         f"(and .json, marked incomplete); {Path(out).name} was left as it was\n")
+    else:
+        sys.stderr.write(f"compare: interrupted after {len(rows)} finished row(s)\n")
+
+
 def _mink_defaults() -> dict[str, float]:
     from armik.reference import MINK_OPTIONS
 
     return dict(MINK_OPTIONS)
 
 
-def _recorder():
+def _recorder() -> Callable[..., Path]:
     """armik.recording's `record` function, or ArmikError if this checkout does not have it yet."""
     if importlib.util.find_spec("armik.recording") is None:
         raise ArmikError("--record needs the Rerun recording module armik.recording, which this armik does not "
@@ -460,7 +627,16 @@ def _recorder():
 
 
 def write_recording(path: str | Path, runs: dict[str, list[tuple[str, IKResult]]], arms: dict[str, Arm]) -> list[Path]:
-    """One Rerun recording per arm (`path`, or `<stem>_<arm>.rrd` for several arms) overlaying the example runs."""
+    """One Rerun recording per arm overlaying the example runs.
+
+    Args:
+        path: the recording (`<stem>_<arm>.rrd` beside it for each of several arms).
+        runs: (label, result) pairs by arm name.
+        arms: the arms by name.
+
+    Returns:
+        The paths written.
+    """
     record = _recorder()
     path = Path(path)
     written = []
@@ -474,7 +650,14 @@ def write_recording(path: str | Path, runs: dict[str, list[tuple[str, IKResult]]
 # --- command line ------------------------------------------------------------------------
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """The comparison's options (shared by scripts/compare_mink.py and `armik compare`)."""
+    """Add the comparison's options (shared by scripts/compare_mink.py and `armik compare`).
+
+    Args:
+        p: the parser to add them to.
+
+    Returns:
+        `p`.
+    """
     p.add_argument("--arm", nargs="+", default=None, metavar="ARM",
                    help=f"arms to compare: bundled names or MJCF paths (default: {' '.join(ARMS)}, those available)")
     p.add_argument("--suite", nargs="+", default=list(SUITES), choices=SUITES, metavar="SUITE",
@@ -495,7 +678,14 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def run_from_args(args: argparse.Namespace) -> int:
-    """Run the comparison from parsed `add_arguments` options; prints the table. Returns 0."""
+    """Run the comparison from parsed `add_arguments` options and print the table.
+
+    Args:
+        args: the parsed options.
+
+    Returns:
+        The exit code, 0.
+    """
     rows = compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed, out=args.out,
                    tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress, record=args.record)
     print(format_table(rows))
@@ -505,7 +695,14 @@ def run_from_args(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """scripts/compare_mink.py: exit 0 when done, 2 for a usage error, 130 when interrupted."""
+    """scripts/compare_mink.py.
+
+    Args:
+        argv: the arguments (default `sys.argv[1:]`).
+
+    Returns:
+        The exit code: 0 when done, 2 for a usage error, 130 when interrupted.
+    """
     parser = add_arguments(argparse.ArgumentParser(prog="compare_mink", description=__doc__.split("\n")[0]))
     args = parser.parse_args(argv)
     try:

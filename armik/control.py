@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armik.arm import Arm
 from armik.errors import ArmikError
@@ -46,6 +47,15 @@ class Motors:
     """
 
     def __init__(self, arm: Arm, model: mujoco.MjModel):
+        """Find each arm joint's motor.
+
+        Args:
+            arm: the arm.
+            model: the model to simulate (the arm's, or a copy of it).
+
+        Raises:
+            ArmikError: unless each joint has exactly one plain torque motor with a nonzero gain and gear.
+        """
         ids = []
         for name, j in zip(arm.joint_names, arm.joint_ids, strict=True):
             acts = [a for a in range(model.nu)
@@ -78,7 +88,15 @@ class Motors:
         self._slice = _as_slice(self.ids)
 
     def apply(self, data: mujoco.MjData, tau: np.ndarray) -> np.ndarray:
-        """Write the clipped torque into `data.ctrl`; returns the joint torque applied (N·m)."""
+        """Clip joint torques to the motors' limits and write the controls into `data.ctrl`.
+
+        Args:
+            data: the simulation's data.
+            tau: the wanted joint torques (n,) N·m.
+
+        Returns:
+            The joint torques applied (n,) N·m.
+        """
         tau = np.minimum(np.maximum(tau, self.limit_low), self.limit_high)  # np.clip, cheaper
         data.ctrl[self._slice] = tau / self.scale
         return tau
@@ -92,10 +110,16 @@ def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
 
 
 def implicit_damping(model: mujoco.MjModel) -> np.ndarray:
-    """h·B (nv,) N·m·s/rad·s: the joint damping the integrator treats implicitly in one step.
+    """h·B: the joint damping the integrator treats implicitly in one step.
 
     Euler (and RK4, which `mj_step2` runs as Euler) solves (M + h·diag(B)) q̈ = f unless the
     eulerdamp or damper flag is off; implicitfast/implicit put −h·∂f/∂q̇ = h B there too.
+
+    Args:
+        model: the model (its timestep h in s, dof damping B in N·m·s/rad, integrator and flags).
+
+    Returns:
+        h·B (nv,) in N·m·s/rad × s = kg·m² for hinges (zero when the integrator adds none).
     """
     opt = model.opt
     euler_like = opt.integrator in (mujoco.mjtIntegrator.mjINT_EULER, mujoco.mjtIntegrator.mjINT_RK4)
@@ -111,6 +135,14 @@ def gravity_torque_law(model: mujoco.MjModel, data: mujoco.MjData, dof: np.ndarr
     τ_g = −(Σ_b m_b J_b)ᵀ g_vec = −M_total J_comᵀ g_vec, with J_com the Jacobian of the centre of
     mass of the whole model (`mj_jacSubtreeCom` of the world body); needs `mj_comPos` (done by
     `mj_step1`).
+
+    Args:
+        model: the model.
+        data: the data whose current posture the law reads.
+        dof: the dof indices of the joints to give torques for.
+
+    Returns:
+        A function of no arguments returning those joints' gravity torques (len(dof),) N·m now.
     """
     jac = np.zeros((3, model.nv))
     weight = -float(model.body_subtreemass[0]) * model.opt.gravity  # −M_total g_vec (N)
@@ -135,6 +167,18 @@ class ComputedTorque:
     name: str = "computed_torque"
 
     def bind(self, arm: Arm, model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> Law:
+        """The control law for one simulation.
+
+        Args:
+            arm: the arm.
+            model: the simulated model.
+            data: the simulation's data, which `mj_step1` updates before each call of the law.
+            q0: the start posture (n,) rad.
+
+        Returns:
+            law(q, qvel, q_d, qvel_d, qacc_d) -> τ: the joint torques (n,) N·m from the state (rad,
+            rad/s) and the desired state (rad, rad/s, rad/s²).
+        """
         kp, kd = _gains("kp", self.kp, arm.n), _gains("kd", self.kd, arm.n)
         dof = _as_slice(arm.dof_adr)
         hB = implicit_damping(model)
@@ -171,6 +215,18 @@ class JointPD:
     name: str = "pd"
 
     def bind(self, arm: Arm, model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> Law:
+        """The control law for one simulation.
+
+        Args:
+            arm: the arm.
+            model: the simulated model.
+            data: the simulation's data, which `mj_step1` updates before each call of the law.
+            q0: the start posture (n,) rad.
+
+        Returns:
+            law(q, qvel, q_d, qvel_d, qacc_d) -> τ: the joint torques (n,) N·m from the state (rad,
+            rad/s) and the desired state (rad, rad/s, rad/s²).
+        """
         dof = arm.dof_adr
         if self.kp is None or self.kd is None:
             inertia = joint_inertia(arm, model, q0)
@@ -192,6 +248,18 @@ class NoControl:
     name: str = "off"
 
     def bind(self, arm: Arm, model: mujoco.MjModel, data: mujoco.MjData, q0: np.ndarray) -> Law:
+        """The control law for one simulation.
+
+        Args:
+            arm: the arm.
+            model: the simulated model.
+            data: the simulation's data, which `mj_step1` updates before each call of the law.
+            q0: the start posture (n,) rad.
+
+        Returns:
+            law(q, qvel, q_d, qvel_d, qacc_d) -> τ: the joint torques (n,) N·m from the state (rad,
+            rad/s) and the desired state (rad, rad/s, rad/s²).
+        """
         zero = np.zeros(arm.n)
         return lambda q, qvel, q_d, qvel_d, qacc_d: zero
 
@@ -201,7 +269,17 @@ CONTROLLERS: dict[str, type] = {"computed_torque": ComputedTorque, "pd": JointPD
 
 
 def make_controller(controller: str | Controller) -> Controller:
-    """A controller from its name (see `CONTROLLERS`) or as given. Raises ArmikError for an unknown one."""
+    """A controller from its name, or as given.
+
+    Args:
+        controller: a name in `CONTROLLERS` or a controller object (with `bind` and `name`).
+
+    Returns:
+        The controller, with its default gains when given by name.
+
+    Raises:
+        ArmikError: for an unknown name or an object that is not a controller.
+    """
     if isinstance(controller, str):
         if controller not in CONTROLLERS:
             raise ArmikError(f"unknown controller {controller!r}; choose one of: {', '.join(CONTROLLERS)}")
@@ -212,7 +290,16 @@ def make_controller(controller: str | Controller) -> Controller:
 
 
 def joint_inertia(arm: Arm, model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
-    """Diagonal of the joint-space inertia M_ii(q) (kg·m² for hinges, armature included) at posture q."""
+    """Diagonal of the joint-space inertia M_ii(q) at a posture, on data of its own.
+
+    Args:
+        arm: the arm (joints outside it at their values in `arm.data`).
+        model: the model.
+        q: the posture (n,) rad.
+
+    Returns:
+        M_ii (n,) kg·m² for hinges (kg for slides), armature included.
+    """
     data = mujoco.MjData(model)
     data.qpos[:] = arm.data.qpos
     data.qpos[arm.qpos_adr] = q
@@ -222,7 +309,7 @@ def joint_inertia(arm: Arm, model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
     return np.diag(M)[arm.dof_adr].copy()
 
 
-def _gains(name: str, value, n: int) -> np.ndarray:
+def _gains(name: str, value: ArrayLike, n: int) -> np.ndarray:
     try:
         g = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     except (TypeError, ValueError):

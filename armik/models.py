@@ -33,7 +33,17 @@ BUNDLED = {
 
 
 def bundled_path(name: str) -> Path:
-    """Path of a bundled model's MJCF file. Raises ValueError for an unknown name."""
+    """Path of a bundled model's MJCF file.
+
+    Args:
+        name: a key of `BUNDLED` ("planar", "human").
+
+    Returns:
+        The MJCF file's path (in the package, or in the checkout's models/ folder).
+
+    Raises:
+        ValueError: for an unknown name.
+    """
     if name not in BUNDLED:
         raise ValueError(f"unknown model {name!r}; bundled models: {', '.join(sorted(BUNDLED))}")
     return MODELS_DIR / BUNDLED[name]

@@ -16,7 +16,7 @@ import numpy as np
 from armik.errors import ArmikError
 
 
-def _pyplot():
+def _pyplot() -> Any:
     try:
         import matplotlib
 
@@ -36,7 +36,7 @@ def _check_out(path: str | os.PathLike) -> Path:
     return path
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig: Any, path: Path) -> Path:
     tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
     try:
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
@@ -61,7 +61,20 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
               title: str | None = None) -> Path:
     """Joint angles (degrees) and distance to the target (m) against iteration or time, one column per run.
 
-    `runs`: one IKResult/SimResult or a list. Writes `path` (.png/.pdf/.svg) and returns it.
+    Simulated reaches add a row of their joint torques (N·m).
+
+    Args:
+        runs: one IKResult or SimResult, or a list of them.
+        path: the figure to write (.png, .pdf, .svg or .jpg).
+        labels: a title per run (default: their methods).
+        title: a title over the whole figure.
+
+    Returns:
+        `path`, written.
+
+    Raises:
+        ArmikError: without matplotlib, for an empty list, a label count unlike the run count, or a
+            path that cannot be written.
     """
     runs = list(runs) if isinstance(runs, (list, tuple)) else [runs]
     if not runs:
@@ -104,7 +117,18 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
 
 
 def plot_comparison(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> Path:
-    """Success rate and median solve time per method, one panel pair per (arm, suite), from compare's rows."""
+    """Success rate and median solve time per method, one panel pair per (arm, suite), from compare's rows.
+
+    Args:
+        rows: `armik.compare.compare`'s rows (success_rate in 0..1, time_ms_median in ms).
+        path: the figure to write (.png, .pdf, .svg or .jpg).
+
+    Returns:
+        `path`, written.
+
+    Raises:
+        ArmikError: without matplotlib, for no rows, or a path that cannot be written.
+    """
     if not rows:
         raise ArmikError("nothing to plot: no comparison rows")
     path = _check_out(path)

@@ -109,21 +109,29 @@ class _Run:
 
 def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[str] | None = None,
            spawn: bool = False, arm: Arm | Sequence[Arm] | None = None) -> Path:
-    """Record IK solves and simulated reaches in one Rerun `.rrd` file; returns its path.
+    """Record IK solves and simulated reaches in one Rerun `.rrd` file.
 
-    runs    one result or a list of them: `armik.IKResult` (has `history`) and simulated reaches
-            (have `time`), in any mix; each gets a root entity named by its label.
-    path    where to write the file. It is written to a temporary file in the same directory and
-            renamed into place, so that a failure leaves no partial file and an existing file at
-            `path` as it was. None with spawn=True: a temporary file.
-    labels  one per run (letters, digits, `_ . -`; unique; not "target"); default: the method
+    The file is written to a temporary file in the same directory and renamed into place, so that
+    a failure leaves no partial file and an existing file at `path` as it was. Angles are recorded
+    in degrees, distances in m, torques in N·m, against the iteration (IK) or the time (s).
+
+    Args:
+        runs: one result or a list of them: `armik.IKResult` (has `history`) and simulated
+            reaches (have `time`), in any mix; each gets a root entity named by its label.
+        path: where to write the file; None with spawn=True: a temporary file.
+        labels: one per run (letters, digits, `_ . -`; unique; not "target"); default: the method
             name, with `_2`, `_3`, ... appended when repeated.
-    spawn   also open the file in the Rerun viewer (a separate process, listening on 127.0.0.1).
-    arm     the `armik.Arm` the runs come from (one for all, or one per run), for the 3D geometry;
-            default: `Arm.load(run.arm)` for a bundled model name. Pass it for an MJCF file or a
-            bundled model built with options (e.g. `Arm.load("planar", lengths=[1, 1])`).
-    Raises `ArmikError` (nothing written) for an empty list, a run with no steps, labels of the
-    wrong number or form, a missing/mismatched arm, or a path that cannot be written.
+        spawn: also open the file in the Rerun viewer (a separate process, listening on 127.0.0.1).
+        arm: the `armik.Arm` the runs come from (one for all, or one per run), for the 3D
+            geometry; default: `Arm.load(run.arm)` for a bundled model name. Pass it for an MJCF
+            file or a bundled model built with options (e.g. `Arm.load("planar", lengths=[1, 1])`).
+
+    Returns:
+        The path of the file written.
+
+    Raises:
+        ArmikError: (nothing written) for an empty list, a run with no steps or no target, labels
+            of the wrong number or form, a missing/mismatched arm, or a path that cannot be written.
     """
     items = [runs] if _is_run(runs) else _as_list(runs)
     if not items:
@@ -149,8 +157,15 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
 def view(path: str | os.PathLike, wait: bool = False) -> subprocess.Popen:
     """Open a `.rrd` file in the native Rerun viewer (listening on 127.0.0.1 only).
 
-    Returns the viewer process; with wait=True, waits until the viewer is closed.
-    Raises `ArmikError` if there is no such file.
+    Args:
+        path: the recording.
+        wait: wait until the viewer is closed (else it runs on in a session of its own).
+
+    Returns:
+        The viewer process.
+
+    Raises:
+        ArmikError: if there is no such file.
     """
     p = Path(path)
     if not p.is_file():
@@ -165,13 +180,26 @@ def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int,
                timeout: float = 180.0, env: Mapping[str, str] | None = None) -> Path:
     """Open a recording in the real Rerun viewer, headless, and save a screenshot (PNG) to `out`.
 
-    size: the window in logical points (the PNG has pixels_per_point times as many, 2 headless).
     The file is streamed to the viewer on its standard input (`rerun -`), which loads all of it
     into memory before the screenshot is taken; a file named on the command line goes through the
     viewer's catalog, which fetches chunks on demand, and a screenshot can then catch a view half
     drawn. The viewer needs a Vulkan driver (Debian: `mesa-vulkan-drivers`, CPU rendering by
-    llvmpipe) and listens on 127.0.0.1 only. Raises `ArmikError` when it fails or writes no
-    screenshot within `timeout` seconds.
+    llvmpipe) and listens on 127.0.0.1 only.
+
+    Args:
+        path: the recording (.rrd).
+        out: the PNG to write (replaced).
+        size: the window (width, height) in logical points (the PNG has pixels_per_point times as
+            many pixels, 2 headless).
+        timeout: how long the viewer may take (s).
+        env: the viewer's environment (default this process's), e.g. `isolated_viewer_env`.
+
+    Returns:
+        `out`, written.
+
+    Raises:
+        ArmikError: when there is no recording, or the viewer fails or writes no screenshot within
+            `timeout` seconds.
     """
     src, out = Path(path), Path(out)
     if not src.is_file():
@@ -197,6 +225,12 @@ def isolated_viewer_env(directory: str | os.PathLike) -> dict[str, str]:
     The Rerun CLI keeps its analytics settings in the user's config directory: this points the
     XDG directories into `directory` and runs `rerun analytics disable` there, so that tests and
     CI neither send usage data nor touch the user's own settings.
+
+    Args:
+        directory: where the viewer's config, data, cache and runtime directories go (created).
+
+    Returns:
+        A copy of this process's environment with the XDG variables pointing there.
     """
     root = Path(directory)
     env = dict(os.environ)
@@ -421,12 +455,27 @@ def _shade(rgb: Sequence[int], k: int) -> list[int]:
 
 
 def joint_color(joint: int, run: int = 0) -> list[int]:
-    """RGB of joint `joint`'s angle and torque series in the `run`-th run of a recording."""
+    """The colour of a joint's angle and torque series.
+
+    Args:
+        joint: the joint's index in the arm.
+        run: the run's index in the recording (later runs get lighter shades).
+
+    Returns:
+        [r, g, b], 0-255.
+    """
     return _shade(JOINT_COLORS[joint % len(JOINT_COLORS)], run)
 
 
 def run_color(run: int) -> list[int]:
-    """RGB of the `run`-th run's distance, σ_min, manipulability series and endpoint trail."""
+    """The colour of a run's distance, σ_min and manipulability series and endpoint trail.
+
+    Args:
+        run: the run's index in the recording.
+
+    Returns:
+        [r, g, b], 0-255.
+    """
     return list(RUN_COLORS[run % len(RUN_COLORS)])
 
 
@@ -465,8 +514,16 @@ def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: 
 # --- the arm in 3D -------------------------------------------------------------------------
 
 def body_poses(arm: Arm, q: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World positions (T, nb, 3) in m and quaternions (T, nb, 4) as (x, y, z, w) of `bodies` for each
-    row of q (T, n) rad; the arm's other joints keep their values in `arm.data.qpos`."""
+    """The world poses of some bodies over a joint trajectory, on data of their own.
+
+    Args:
+        arm: the arm; its other joints keep their values in `arm.data.qpos`.
+        q: joint angles (T, n) rad, one posture per row.
+        bodies: body ids (nb,).
+
+    Returns:
+        (positions (T, nb, 3) m, quaternions (T, nb, 4) as (x, y, z, w)).
+    """
     m = arm.model
     d = mujoco.MjData(m)
     d.qpos[:] = arm.data.qpos

@@ -84,6 +84,7 @@ class JointTrajectory:
 
     @property
     def dt(self) -> float:
+        """The control step (s)."""
         return float(self.time[1] - self.time[0])
 
 
@@ -157,6 +158,7 @@ class SimResult:
 
     @property
     def hand_speed(self) -> np.ndarray:
+        """Simulated hand speed (N,) m/s."""
         return np.linalg.norm(self.hand_velocity, axis=1)
 
     @property
@@ -186,7 +188,15 @@ class SimResult:
 
 
 def line_deviation(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance (m) of each point (N, 3) from the straight line through a and b (from a, if a = b)."""
+    """Distance of each point from the straight line through a and b.
+
+    Args:
+        points: (N, 3) m.
+        a, b: two points (3,) m on the line; when a = b, the distances are from a.
+
+    Returns:
+        (N,) m.
+    """
     d = b - a
     rel = points - a
     L = float(np.linalg.norm(d))
@@ -199,7 +209,7 @@ def line_deviation(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
 # --- the steps ---------------------------------------------------------------------------
 
 def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dls", hold_steps: int = 0,
-                     velocity_method: str = VELOCITY_METHOD, **ik_options) -> JointTrajectory:
+                     velocity_method: str = VELOCITY_METHOD, **ik_options: Any) -> JointTrajectory:
     """Desired joint states for a hand path (3-D positions): IK at every step, then `hold_steps` rows held.
 
     Each step: q = solve(arm, x(t), q0=guess, method, tol, max_iter,
@@ -216,6 +226,19 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
     one forward-kinematics call instead, and `solve` runs only when it fails: the same q, for
     a fraction of the cost (most steps, thanks to the velocity predictor). Not with an
     `orientation` task, whose test includes the rotation.
+
+    Args:
+        arm: the arm.
+        path: the hand path, 3-D positions (m) on the control grid.
+        q0: the start posture (n,) rad, the first warm start.
+        method: the position IK's method.
+        hold_steps: rows held at the end posture, at rest, after the path.
+        velocity_method: the velocity IK's method.
+        **ik_options: method and `solve` options (tol in m).
+
+    Returns:
+        The `JointTrajectory`: len(path) + hold_steps rows of time (s), q (rad), qvel (rad/s),
+        qacc (rad/s²), hand (m) and the IK's error (m).
     """
     solve_opts = {**STEP_IK_DEFAULTS, **ik_options}
     vel_opts = ({k: v for k, v in ik_options.items() if k in inverses.METHOD_INFO[method].options}
@@ -262,6 +285,19 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
     The physics runs on its own `MjData` (the model's timestep set to the trajectory's dt on a
     copy of the model when they differ); `arm.data` is not touched. One `mj_step1` + control +
     `mj_step2` per row; the last row records the state and torque without stepping on.
+
+    Args:
+        arm: the arm, with a torque motor on each joint.
+        trajectory: the desired joint states, one row per control step (s, rad, rad/s, rad/s²).
+        controller: a name from `armik.control.CONTROLLERS` or a controller object.
+        q0: the start posture (n,) rad, at rest; default the trajectory's first row.
+
+    Returns:
+        The `Tracked` states, one row per trajectory row: q (rad), qvel (rad/s), endpoint (m) and
+        the applied torque (N·m).
+
+    Raises:
+        RuntimeError: if the simulation goes unstable (MuJoCo's bad-state warnings or non-finite states).
     """
     ctrl = control.make_controller(controller)
     dt = trajectory.dt
@@ -480,13 +516,26 @@ class InverseDynamics:
     dynamic: np.ndarray
 
 
-def inverse_dynamics(arm: Arm, q, qvel=None, qacc=None) -> InverseDynamics:
-    """The joint torques (N·m) that produce the motion (q, q̇, q̈), rows over time (N, n) or one (n,).
+def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
+                     qacc: ArrayLike | None = None) -> InverseDynamics:
+    """The joint torques that produce the motion (q, q̇, q̈).
 
     `mj_inverse` per row: τ = M(q) q̈ + c(q, q̇) + g(q) + B q̇ (continuous time: MuJoCo's
     discrete-time correction stays off), with joint-limit constraints disabled (the torque the
-    motors need, not what a limit would carry). qvel, qacc default to zero (a static posture).
-    Joints outside the arm are held at their values in `arm.data` with zero velocity.
+    motors need, not what a limit would carry). Joints outside the arm are held at their values
+    in `arm.data` with zero velocity.
+
+    Args:
+        arm: the arm.
+        q: joint angles (rad), rows over time (N, n) or one posture (n,).
+        qvel: joint velocities (rad/s), shaped like q; default zero (a static posture).
+        qacc: joint accelerations (rad/s²), shaped like q; default zero.
+
+    Returns:
+        The `InverseDynamics`: total, gravity and dynamic torques, each (N, n) N·m.
+
+    Raises:
+        ArmikError: for arrays of the wrong shape or non-finite values.
     """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     qvel = np.zeros_like(q) if qvel is None else np.atleast_2d(np.asarray(qvel, dtype=float))
