@@ -36,7 +36,7 @@ class Arm:
     """
 
     def __init__(self, model: mujoco.MjModel, site: str = "hand", joints: Sequence[str] | None = None,
-                 name: str | None = None):
+                 name: str | None = None) -> None:
         """The chain of `model` from its root to `site`.
 
         Args:

@@ -46,7 +46,7 @@ class Motors:
     the motors can give (ctrlrange and forcerange times gear; ±inf when unlimited).
     """
 
-    def __init__(self, arm: Arm, model: mujoco.MjModel):
+    def __init__(self, arm: Arm, model: mujoco.MjModel) -> None:
         """Find each arm joint's motor.
 
         Args:
@@ -187,7 +187,8 @@ class ComputedTorque:
         bias, passive = data.qfrc_bias, data.qfrc_passive  # views, updated by mj_step1
         mulM, add, sub = mujoco.mj_mulM, np.add, np.subtract
 
-        def law(q, qvel, q_d, qvel_d, qacc_d):
+        def law(q: np.ndarray, qvel: np.ndarray, q_d: np.ndarray, qvel_d: np.ndarray,
+                qacc_d: np.ndarray) -> np.ndarray:
             a = qacc_d + kp * (q_d - q) + kd * (qvel_d - qvel)
             a_full[dof] = a
             mulM(model, data, f, a_full)  # f = M a
@@ -234,7 +235,8 @@ class JointPD:
         kd = _gains("kd", self.kd, arm.n) if self.kd is not None else 2 * self.zeta * self.omega * inertia
         gravity = gravity_torque_law(model, data, dof) if self.gravity_compensation else None
 
-        def law(q, qvel, q_d, qvel_d, qacc_d):
+        def law(q: np.ndarray, qvel: np.ndarray, q_d: np.ndarray, qvel_d: np.ndarray,
+                qacc_d: np.ndarray) -> np.ndarray:
             tau = kp * (q_d - q) + kd * (qvel_d - qvel)
             return tau + gravity() if gravity is not None else tau
 
