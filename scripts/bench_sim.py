@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 
-
 import armik
 from armik import simulate as sim
 
@@ -55,7 +54,7 @@ def main() -> None:
         arm = armik.Arm.load(name)
         target = arm.forward(arm.q_home) + move
 
-        def reach():
+        def reach(arm=arm, target=target):
             return sim.simulate_reach(arm, target, duration=DURATION, dt=DT, hold=0.0)
 
         def reach_solve_every_step():
@@ -69,7 +68,7 @@ def main() -> None:
         traj = sim.joint_trajectory(arm, r.path, arm.q_home)
         n_steps = len(r.time)
 
-        def physics_only():
+        def physics_only(arm=arm, traj=traj):
             return sim.track(arm, traj, "computed_torque")
 
         for label, fn, solves in (

@@ -24,7 +24,7 @@ import armik
 def pinned(arm: armik.Arm, q: np.ndarray, tol: float = 1e-6) -> list[str]:
     """Names of the joints within `tol` rad of a limit (with - for lower, + for upper)."""
     low, high = q <= arm.lower + tol, q >= arm.upper - tol
-    return [("-" if lo else "+") + name for name, lo, hi in zip(arm.joint_names, low, high) if lo or hi]
+    return [("-" if lo else "+") + name for name, lo, hi in zip(arm.joint_names, low, high, strict=True) if lo or hi]
 
 
 def sigma_min(arm: armik.Arm, q: np.ndarray) -> float:

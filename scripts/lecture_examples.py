@@ -30,7 +30,7 @@ EXAMPLES = {
     "singularity": ((0.7, 0.7), "the singularity: (0.7, 0.7) m, out of the stretched arm's reach"),
 }
 # What the README states each method ends with (tests/test_lecture_examples.py holds the two equal).
-EXPECTED = {"reach": {m: "converged" for m in METHODS},
+EXPECTED = {"reach": dict.fromkeys(METHODS, "converged"),
             "singularity": {"pinv": "singular", "truncated": "unreachable", "dls": "unreachable"}}
 
 
@@ -52,7 +52,8 @@ def run(out: Path, plot: bool = True) -> dict[str, dict[str, armik.IKResult]]:
             steps = np.degrees(np.abs(np.diff(r.history.q, axis=0)).max(axis=1)) if r.iterations else np.zeros(1)
             print(f"  {m:<10} {r.status.value:<12} iterations {r.iterations:4d}  distance {r.error:.4g} m  "
                   f"final angles ({', '.join(f'{a:.1f}' for a in np.degrees(r.q))}) deg  "
-                  f"largest step first/last {steps[0]:.2f}/{steps[-1]:.4f} deg  σ_min end {r.history.sigma_min[-1]:.2e}")
+                  f"largest step first/last {steps[0]:.2f}/{steps[-1]:.4f} deg  "
+                  f"σ_min end {r.history.sigma_min[-1]:.2e}")
     return results
 
 

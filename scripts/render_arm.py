@@ -17,12 +17,12 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image, ImageDraw  # noqa: E402
+import mujoco
+import numpy as np
+from PIL import Image, ImageDraw
 
-import armik  # noqa: E402
-from armik import models  # noqa: E402
+import armik
+from armik import models
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_TARGET = (0.45, -0.35, 1.55)  # m: forward, to the right and above the shoulder
