@@ -14,7 +14,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = ROOT / "armik"
 MAX_FUNCTION_LINES = 80
 
 # PENDING: the current violations in the solver files that another change is rewriting (into a new
@@ -36,11 +35,15 @@ PENDING: dict[str, set] = {
         "armik/batch.py::_parallel",
         "armik/bench.py::run",
     },
-    # Files excluded from ruff (tool.ruff.extend-exclude) and from mypy's errors (a tool.mypy
-    # override with ignore_errors) in pyproject.toml; exactly these.
-    "lint_excluded": {
-        "armik/solve.py", "armik/fast.py", "armik/jit.py", "armik/_jit_kernel.py", "armik/inverses.py",
-        "armik/redundancy.py", "armik/batch.py", "armik/reference.py", "armik/bench.py",
+    # Files that pyproject.toml excludes from ruff (tool.ruff.extend-exclude): exactly these.
+    "ruff_excluded": {
+        "armik/solve.py", "armik/fast.py", "armik/jit.py", "armik/batch.py", "armik/reference.py",
+        "armik/bench.py",
+    },
+    # Files whose mypy errors pyproject.toml ignores (a tool.mypy override with ignore_errors): exactly these.
+    "mypy_excluded": {
+        "armik/solve.py", "armik/fast.py", "armik/jit.py", "armik/_jit_kernel.py", "armik/batch.py",
+        "armik/reference.py", "armik/bench.py",
     },
 }
 
@@ -298,11 +301,13 @@ def lint_excluded() -> tuple[set[str], set[str]]:
 
 def test_lint_exclusions_are_the_pending_ones():
     ruff, mypy = lint_excluded()
-    pending = PENDING["lint_excluded"]
-    assert ruff == pending, f"tool.ruff excludes {sorted(ruff ^ pending)} unlike PENDING['lint_excluded']"
-    assert mypy == pending, f"mypy ignores errors in {sorted(mypy ^ pending)} unlike PENDING['lint_excluded']"
-    gone = sorted(p for p in pending if not (ROOT / p).is_file())
-    assert not gone, f"gone: delete them from PENDING['lint_excluded'] and from pyproject.toml: {gone}"
+    for tool, excluded in (("ruff", ruff), ("mypy", mypy)):
+        pending = PENDING[f"{tool}_excluded"]
+        assert excluded == pending, (f"pyproject.toml excludes {sorted(excluded)} from {tool}, "
+                                     f"PENDING['{tool}_excluded'] lists {sorted(pending)}: "
+                                     "no exclusions beyond the pending ones")
+        gone = sorted(p for p in pending if not (ROOT / p).is_file())
+        assert not gone, f"gone: delete them from PENDING['{tool}_excluded'] and from pyproject.toml: {gone}"
 
 
 def _run_tool(module: str, *args: str) -> None:
