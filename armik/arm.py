@@ -5,9 +5,11 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from armik import models
 from armik.errors import ArmikError
@@ -40,10 +42,25 @@ class Arm:
     source: tuple | None = None
 
     def __init__(self, model: mujoco.MjModel, site: str = "hand", joints: Sequence[str] | None = None,
-                 name: str | None = None):
-        for field in ("body_pos", "body_quat", "body_mass", "jnt_pos", "jnt_axis", "jnt_range", "site_pos", "site_quat"):
+                 name: str | None = None) -> None:
+        """The chain of `model` from its root to `site`.
+
+        Args:
+            model: a compiled MuJoCo model (lengths in m, angles in rad).
+            site: the endpoint site's name.
+            joints: the hinge and slide joints the IK may move, by name; default all of them on the
+                chain from the root to the site (a ball joint on it is then an error).
+            name: the arm's name (default the model's).
+
+        Raises:
+            ArmikError: for a model with non-finite values, an unknown site or joint, a joint off the
+                chain or of another type, no joint at all, or an empty joint range.
+        """
+        for field in ("body_pos", "body_quat", "body_mass", "jnt_pos", "jnt_axis", "jnt_range", "site_pos",
+                      "site_quat"):
             if not np.all(np.isfinite(getattr(model, field))):  # MuJoCo compiles NaN with only a warning
-                raise ArmikError(f"the model has a non-finite value in {field.replace('_', ' ')} (NaN or inf in the MJCF)")
+                raise ArmikError(f"the model has a non-finite value in {field.replace('_', ' ')} "
+                                 "(NaN or inf in the MJCF)")
         self.model = model
         self.data = mujoco.MjData(model)
         self.name = name or model.names[: model.names.find(b"\0")].decode() or "arm"
@@ -101,14 +118,24 @@ class Arm:
     # --- construction ------------------------------------------------------------------
     @classmethod
     def load(cls, name_or_path: str | Path = "planar", site: str = "hand", joints: Sequence[str] | None = None,
-             **options) -> "Arm":
+             **options: Any) -> Arm:
         """Load a bundled arm by name ("planar", "human") or any MJCF file.
 
-        Options for "planar": `lengths` (m) and `ranges` (deg) for an arbitrary chain, or `height`
-        (m) and `mass` (kg) for the human arm of another subject (see `armik.models.build_planar`).
-        Options for "human": `height`, `mass`, `sex`, `side` (see `armik.models.build_human`).
-        For a file: `site` names the endpoint site, `joints` the joints the IK may move (default:
-        the hinge and slide joints on the chain from the root to the site).
+        Args:
+            name_or_path: "planar", "human", or the path of an MJCF file.
+            site: the endpoint site's name.
+            joints: the joints the IK may move (default: the hinge and slide joints on the chain
+                from the root to the site).
+            **options: for "planar", `lengths` (m) and `ranges` (deg) for an arbitrary chain, or
+                `height` (m) and `mass` (kg) for the human arm of another subject (see
+                `armik.models.build_planar`); for "human", `height` (m), `mass` (kg), `sex`, `side`
+                (see `armik.models.build_human`). None for a file.
+
+        Returns:
+            The arm, at its home posture.
+
+        Raises:
+            ArmikError: for an unknown name, a missing or bad file, bad options, or a model `Arm` refuses.
         """
         name = str(name_or_path)
         if name in models.BUNDLED:
@@ -155,7 +182,7 @@ class Arm:
         while body > 0:
             bodies.append(body)
             body = int(m.body_parentid[body])
-        joints = []
+        joints: list[int] = []
         for b in reversed(bodies):
             joints.extend(range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]))
         return joints
@@ -187,61 +214,127 @@ class Arm:
 
     # --- kinematics --------------------------------------------------------------------
     def set_q(self, q: np.ndarray) -> None:
-        """Write q (rad) into `data.qpos` and update the kinematics (positions and frames)."""
+        """Write q into `data.qpos` and update the kinematics (positions and frames), unchecked.
+
+        Args:
+            q: joint angles (n,) rad (m for a slide joint).
+        """
         self.data.qpos[self._qpos_slice] = q
         mujoco.mj_kinematics(self.model, self.data)
 
     def endpoint(self) -> np.ndarray:
-        """The endpoint site's world position (m) for the q last set: a view, copy it to keep it."""
+        """The endpoint site's world position for the q last set.
+
+        Returns:
+            (3,) m: a view into `data`, copy it to keep it.
+        """
         return self.data.site_xpos[self.site_id]
 
-    def forward(self, q: Sequence[float]) -> np.ndarray:
-        """Endpoint position (3,) in world coordinates (m) for joint angles q (rad)."""
+    def forward(self, q: ArrayLike) -> np.ndarray:
+        """Forward kinematics: where the endpoint is at a posture (which stays set).
+
+        Args:
+            q: joint angles (n,) rad.
+
+        Returns:
+            The endpoint position (3,) m in world coordinates.
+
+        Raises:
+            ArmikError: unless q is n finite numbers.
+        """
         self.set_q(self.check_q(q))
         return self.endpoint().copy()
 
-    def site_rotation(self, q: Sequence[float]) -> np.ndarray:
-        """The endpoint site's orientation, a 3×3 rotation matrix (world from site)."""
+    def site_rotation(self, q: ArrayLike) -> np.ndarray:
+        """The endpoint site's orientation at a posture (which stays set).
+
+        Args:
+            q: joint angles (n,) rad.
+
+        Returns:
+            A 3×3 rotation matrix (world from site).
+
+        Raises:
+            ArmikError: unless q is n finite numbers.
+        """
         self.set_q(self.check_q(q))
         return self.data.site_xmat[self.site_id].reshape(3, 3).copy()
 
     def jacobian_full(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position and rotation Jacobians (3, n) each at the q last set, from `mj_jacSite`."""
+        """The endpoint's position and rotation Jacobians at the q last set, from `mj_jacSite`.
+
+        Returns:
+            (Jp, Jr), each (3, n) (new arrays): m/rad and rad/rad.
+        """
         mujoco.mj_comPos(self.model, self.data)  # mj_jacSite needs mj_kinematics and mj_comPos
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.site_id)
         return self._jacp[:, self.dof_adr], self._jacr[:, self.dof_adr]
 
-    def jacobian(self, q: Sequence[float]) -> np.ndarray:
-        """Task Jacobian (task_dims, n) at q (rad): d endpoint / d q in m/rad, from `mj_jacSite`."""
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
+        """The task Jacobian d endpoint / d q at a posture (which stays set), from `mj_jacSite`.
+
+        Args:
+            q: joint angles (n,) rad.
+
+        Returns:
+            (task_dims, n) m/rad.
+
+        Raises:
+            ArmikError: unless q is n finite numbers.
+        """
         self.set_q(self.check_q(q))
         return self.jacobian_full()[0][: self.task_dims].copy()
 
     # --- input checking ----------------------------------------------------------------
-    def check_q(self, q: Sequence[float] | None, name: str = "q", within_limits: bool = False) -> np.ndarray:
-        """q as a float array of length n; raises ArmikError if it is not that (or out of range)."""
+    def check_q(self, q: ArrayLike | None, name: str = "q", within_limits: bool = False) -> np.ndarray:
+        """Check joint angles and return them as a float array.
+
+        Args:
+            q: n joint angles (rad; m for a slide joint), or None for `q_home`.
+            name: what to call q in an error message.
+            within_limits: also require q within the joint ranges (to 1e-9 rad of rounding slack,
+                clipped onto them).
+
+        Returns:
+            q as an (n,) float array (rad).
+
+        Raises:
+            ArmikError: if q is not n finite numbers (or is outside the ranges, when asked).
+        """
         if q is None:
             return self.q_home.copy()
         try:
-            q = np.asarray(q, dtype=float).reshape(-1)
+            v = np.asarray(q, dtype=float).reshape(-1)
         except (TypeError, ValueError):
             raise ArmikError(f"{name} must be {self.n} numbers (rad), got {q!r}") from None
-        if q.shape != (self.n,):
+        if v.shape != (self.n,):
             raise ArmikError(f"{name} must have {self.n} values (one per joint: {', '.join(self.joint_names)}), "
-                             f"got {q.size}")
-        if not np.all(np.isfinite(q)):
-            raise ArmikError(f"{name} must be finite, got {q}")
+                             f"got {v.size}")
+        if not np.all(np.isfinite(v)):
+            raise ArmikError(f"{name} must be finite, got {v}")
         if within_limits:
-            out = (q < self.lower - 1e-9) | (q > self.upper + 1e-9)
+            out = (v < self.lower - 1e-9) | (v > self.upper + 1e-9)
             if np.any(out):
-                bad = ", ".join(f"{self.joint_names[i]}={np.degrees(q[i]):.2f} deg (range "
+                bad = ", ".join(f"{self.joint_names[i]}={np.degrees(v[i]):.2f} deg (range "
                                 f"{np.degrees(self.lower[i]):.1f}..{np.degrees(self.upper[i]):.1f})"
                                 for i in np.flatnonzero(out))
                 raise ArmikError(f"{name} is outside the joint ranges: {bad}")
-            q = np.clip(q, self.lower, self.upper)  # within the rounding slack: onto the range
-        return q
+            v = np.clip(v, self.lower, self.upper)  # within the rounding slack: onto the range
+        return v
 
-    def check_target(self, target: Sequence[float]) -> np.ndarray:
-        """A target position as a (3,) array (m). A planar arm also takes (x, y)."""
+    def check_target(self, target: ArrayLike) -> np.ndarray:
+        """Check a target position and return it in 3-D.
+
+        Args:
+            target: (x, y, z) m; a planar arm also takes (x, y), in its plane.
+
+        Returns:
+            The target (3,) m.
+
+        Raises:
+            ArmikError: for anything but 3 (or, planar, 2) finite numbers, a target off a planar
+                arm's plane, or one more than `MAX_TARGET_REACHES` reaches away.
+        """
         try:
             t = np.asarray(target, dtype=float).reshape(-1)
         except (TypeError, ValueError):
@@ -256,26 +349,42 @@ class Arm:
         far = float(np.max(np.abs(t - self.base)))  # (no overflow for huge coordinates)
         if far > MAX_TARGET_REACHES * max(self.max_reach, 1.0):
             raise ArmikError(f"target is {far:.3g} m from the shoulder, more than {MAX_TARGET_REACHES:.0e} times the "
-                             f"arm's reach ({self.max_reach:.3g} m, at least 1 m counted): give a target in metres near the arm")
+                             f"arm's reach ({self.max_reach:.3g} m, at least 1 m counted): give a target in metres "
+                             "near the arm")
         if self.task_dims == 2 and abs(t[2] - self.plane_z) > 1e-9:
             raise ArmikError(f"this planar arm reaches in the plane z = {self.plane_z:g} m; got z = {t[2]:g} "
                              "(give (x, y) only)")
         return t
 
     def random_q(self, rng: np.random.Generator, size: int | None = None) -> np.ndarray:
-        """Uniform random postures within the ranges (±π for an unlimited hinge, ±1 m for a slide)."""
+        """Uniform random postures within `sample_bounds`.
+
+        Args:
+            rng: the random generator.
+            size: how many postures, or None for one.
+
+        Returns:
+            (n,) or (size, n) rad (m for slide joints).
+        """
         lo, hi = self.sample_bounds()
         shape = (self.n,) if size is None else (size, self.n)
         return rng.uniform(lo, hi, size=shape)
 
     def sample_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Finite bounds to sample postures from: the ranges, or ±π (hinge) / ±1 m (slide)."""
+        """Finite bounds to sample postures from.
+
+        Returns:
+            (low, high), each (n,): the joint ranges, or ±π rad for an unlimited hinge and ±1 m for
+            an unlimited slide.
+        """
         slide = self.model.jnt_type[self.joint_ids] == _SLIDE
         default = np.where(slide, 1.0, np.pi)
-        return np.where(np.isfinite(self.lower), self.lower, -default), np.where(np.isfinite(self.upper), self.upper, default)
+        return (np.where(np.isfinite(self.lower), self.lower, -default),
+                np.where(np.isfinite(self.upper), self.upper, default))
 
     def __repr__(self) -> str:
-        return f"Arm({self.name!r}, joints={list(self.joint_names)}, site={self.site!r}, max_reach={self.max_reach:.3f} m)"
+        return (f"Arm({self.name!r}, joints={list(self.joint_names)}, site={self.site!r}, "
+                f"max_reach={self.max_reach:.3f} m)")
 
 
 def _jname(model: mujoco.MjModel, j: int) -> str:
