@@ -167,7 +167,7 @@ class Arm:
         return cls._from_file(path, site, joints, path.stem)
 
     @classmethod
-    def _from_file(cls, path: Path, site: str, joints: Sequence[str] | None, name: str) -> "Arm":
+    def _from_file(cls, path: Path, site: str, joints: Sequence[str] | None, name: str) -> Arm:
         arm = cls(_compile_file(path), site=site, joints=joints, name=name)
         try:
             arm.source = ("mjcf", path.read_text(encoding="utf-8"))

@@ -55,10 +55,10 @@ import mujoco
 import numpy as np
 
 from armik.arm import Arm
-from armik.errors import ArmikError
-from armik.ik.methods import METHOD_INFO
 from armik.compare import machine, versions  # one definition for both reports
+from armik.errors import ArmikError
 from armik.ik import compiled
+from armik.ik.methods import METHOD_INFO
 from armik.ik.solve import solve
 
 ARMS: tuple[str, ...] = ("planar", "human")
@@ -393,7 +393,7 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
         raise ArmikError(f"unknown method(s) {', '.join(bad)}; choose from: {', '.join([*METHOD_INFO, 'mink'])}")
     out_path = Path(out) if out is not None else None
     figures: dict[str, Any] = {
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "machine": machine(), "versions": versions(), "settings": settings,
         "path": "compiled", "path_note": "",
         "finished": [], "complete": False, "interrupted": False,
@@ -537,7 +537,7 @@ def format_table(f: dict[str, Any]) -> str:
         lines += [f"{r['n']:>8}{r['cores']:>6}{r['loop_us_per_iter']:>11.2f}{r['one_us_per_iter']:>15.2f}"
                   f"{r['one_over_loop']:>14.2f}{r['all_over_one']:>13.2f}"
                   f"{'/'.join(format(x, '.2f') for x in r['all_over_one_range']):>12}{r['rounds']:>7}"
-                  f"{str(r['identical']):>10}{r['capacity']:>9.2f}" for r in f["solve_many"]]
+                  f"{r['identical']!s:>10}{r['capacity']:>9.2f}" for r in f["solve_many"]]
         lines.append("(ratios: medians over rounds timed side by side; capacity: the cores a CPU-bound loop got "
                      "in parallel processes just after, the speedup's ceiling here)")
     if f["interrupted"]:

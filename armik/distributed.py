@@ -12,9 +12,7 @@ The batch is cut into chunks of consecutive targets; each chunk is one task,
 `armik.solve` on an arm rebuilt from the payload. Every solve is independent of the others (its
 restarts are seeded by its own `seed`), so the results equal, bit for bit, those of a serial loop
 of `armik.solve` in the caller, provided the workers run the same versions of armik, MuJoCo,
-numpy (and numba, for the compiled path) as the caller. (The caller's `armik.jit.ENABLED` is
-passed on; whether the kernel can load is each worker's own: a worker with numba where the
-caller has none, or ARMIK_JIT=0 only in the caller, runs the compiled path, equal to rounding.)
+numpy (and numba, for the compiled path) as the caller.
 
 The payload (`arm_payload`): what a worker needs to rebuild the arm exactly, and a content hash
 (`payload["key"]`) of it. The model travels as the smallest exact description there is, checked
@@ -29,7 +27,7 @@ once in the caller by compiling it and comparing the result, byte for byte, with
 Then the site, the joints, the name, the values of the joints the IK does not move
 (`arm.data.qpos`; the IK's own are zeroed, as every solve sets them, so that the key stays the
 same from one batch to the next), the arm's `lower`, `upper` and `q_home` (as the caller has them,
-changed or not), and the caller's choice of the compiled path (`armik.jit.ENABLED`, outside the key).
+changed or not).
 
 Shipping: with a Dask executor (`client.get_executor()`, or a `distributed.Client` itself) the
 payload is scattered to every worker once per batch (`client.scatter(..., broadcast=True)`) and
@@ -67,7 +65,8 @@ import numpy as np
 from armik import models
 from armik.arm import Arm
 from armik.errors import ArmikError
-from armik.solve import IKResult, solve
+from armik.ik.result import IKResult
+from armik.ik.solve import solve
 
 PAYLOAD_FORMAT = 1
 """The payload's layout; a worker refuses a payload of another format (a different armik)."""
@@ -77,7 +76,7 @@ CHUNK_LIMITS = (8, 500)
 
 _CACHE_SIZE = 32  # arms a worker process keeps: (payload key, thread) pairs, least recently used dropped
 
-__all__ = ["arm_payload", "rebuild_arm", "solve_on_executor", "default_chunk", "rebuilds", "PAYLOAD_FORMAT"]
+__all__ = ["PAYLOAD_FORMAT", "arm_payload", "default_chunk", "rebuild_arm", "rebuilds", "solve_on_executor"]
 
 
 # --- the payload (in the caller) ---------------------------------------------------------
@@ -85,7 +84,7 @@ __all__ = ["arm_payload", "rebuild_arm", "solve_on_executor", "default_chunk", "
 def arm_payload(arm: Arm) -> dict[str, Any]:
     """What a worker needs to rebuild `arm` exactly (see the module docstring), as a dict:
     format, model (a source tuple), site, joint_names, name, qpos, lower, upper, q_home, key (a
-    sha256 hex digest of all of those) and jit (the caller's `armik.jit.ENABLED`, or None)."""
+    sha256 hex digest of all of those)."""
     model_bytes = pickle.dumps(arm.model)
     qpos = np.array(arm.data.qpos, dtype=float)  # a copy
     qpos[arm.qpos_adr] = 0.0  # the IK's own joints, which every solve sets
@@ -101,8 +100,6 @@ def arm_payload(arm: Arm) -> dict[str, Any]:
         "q_home": np.array(arm.q_home, dtype=float),
     }
     payload["key"] = _digest(payload)
-    jit = sys.modules.get("armik.jit")  # (armik.solve imports it)
-    payload["jit"] = None if jit is None else getattr(jit, "ENABLED", None)
     return payload
 
 
@@ -196,19 +193,8 @@ def _solve_chunk(payload: dict[str, Any], targets: np.ndarray, q0: Sequence | No
                  options: dict[str, Any]) -> list[IKResult]:
     """The task: solve each target of the chunk on the payload's arm (in a worker)."""
     arm = rebuild_arm(payload)
-    _use_jit(payload.get("jit"))
     starts = [None] * len(targets) if q0 is None else q0
-    return [solve(arm, t, q0=q, method=method, **options) for t, q in zip(targets, starts)]
-
-
-def _use_jit(enabled: bool | None) -> None:
-    """The caller's choice of the compiled path (a spawned worker starts with the default)."""
-    if enabled is None:
-        return
-    from armik import jit
-
-    if hasattr(jit, "ENABLED") and jit.ENABLED != enabled:
-        jit.ENABLED = enabled
+    return [solve(arm, t, q0=q, method=method, **options) for t, q in zip(targets, starts, strict=True)]
 
 
 # --- the batch (in the caller) -----------------------------------------------------------

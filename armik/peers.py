@@ -173,8 +173,9 @@ def solve_rtb(ets: Any, Tep: np.ndarray, q0: np.ndarray, tol: float = RTB_TOL, i
     """Run the C++ `ets.ik_LM` once on the 4×4 pose Tep from q0 (joint_limits=True) and time it.
 
     roboticstoolbox-python 1.5 returns an IKSolution (attributes q, success, iterations, searches,
-    residual; since 1.5 it no longer unpacks as a tuple); before 1.4.2 a bare tuple: both are read. `seed` seeds C's rand() first (the random restarts),
-    outside the timed call. Only the ik_LM call is timed (its Python wrapper included, ~15 µs).
+    residual; since 1.5 it no longer unpacks as a tuple); before 1.4.2 a bare tuple: both are read.
+    `seed` seeds C's rand() first (the random restarts), outside the timed call. Only the ik_LM call
+    is timed (its Python wrapper included, ~15 µs).
     """
     T = np.ascontiguousarray(getattr(Tep, "A", Tep), dtype=float)
     if T.shape != (4, 4):
@@ -245,7 +246,7 @@ def bench_pose_armik(n: int = 50, seed: int = 0, methods: tuple[str, ...] = ("dl
     """armik.solve on the first n targets of the same suite (same seed, same q_home start), per
     method: success (our check, as for rtb), converged (armik's status), median_us, p95_us,
     iterations median. `options` go to armik.solve."""
-    from armik.solve import solve
+    from armik.ik.solve import solve
 
     arm = arm if arm is not None else panda_arm()
     suite = rtb_pose_suite(n, seed, arm)

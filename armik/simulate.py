@@ -38,13 +38,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from armik import control
-from armik.ik.methods import METHOD_INFO
 from armik.arm import Arm
 from armik.errors import ArmikError, positive
-from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
+from armik.ik.methods import METHOD_INFO
 from armik.ik.options import method_options
 from armik.ik.result import IKResult, Status
 from armik.ik.solve import solve, velocity_ik
+from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
 
 HOLD_S = 0.3
 """Default settling hold after the movement (s)."""

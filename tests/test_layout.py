@@ -20,32 +20,7 @@ MAX_FUNCTION_LINES = 80
 # armik/ik/ subpackage). This allowlist is for that rewrite in progress only and must end empty:
 # nothing may be added to it. Each check below fails on a violation that is not listed here, and
 # also on an entry that no longer happens (delete the entry then).
-PENDING: dict[str, set] = {
-    # Import cycles, each the set of modules of one strongly connected component of the graph.
-    "cycles": {
-        frozenset({"armik.solve", "armik.fast", "armik.jit", "armik._jit_kernel", "armik.reference"}),
-    },
-    # Functions over MAX_FUNCTION_LINES, as "path::qualified name".
-    "long_functions": {
-        "armik/solve.py::solve",
-        "armik/fast.py::solve_position",
-        "armik/jit.py::solve_position",
-        "armik/_jit_kernel.py::kernel",
-        "armik/reference.py::solve_mink",
-        "armik/batch.py::_parallel",
-        "armik/bench.py::run",
-    },
-    # Files that pyproject.toml excludes from ruff (tool.ruff.extend-exclude): exactly these.
-    "ruff_excluded": {
-        "armik/solve.py", "armik/fast.py", "armik/jit.py", "armik/batch.py", "armik/reference.py",
-        "armik/bench.py",
-    },
-    # Files whose mypy errors pyproject.toml ignores (a tool.mypy override with ignore_errors): exactly these.
-    "mypy_excluded": {
-        "armik/solve.py", "armik/fast.py", "armik/jit.py", "armik/_jit_kernel.py", "armik/batch.py",
-        "armik/reference.py", "armik/bench.py",
-    },
-}
+PENDING: dict[str, set] = {"cycles": set(), "long_functions": set(), "ruff_excluded": set(), "mypy_excluded": set()}
 
 
 # --- the modules -----------------------------------------------------------------------------

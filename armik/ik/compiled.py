@@ -29,8 +29,7 @@ from numba.extending import intrinsic
 
 from armik.arm import Arm
 from armik.ik import rules
-from armik.ik.methods import METHOD_INFO
-from armik.ik.methods import dispatch
+from armik.ik.methods import METHOD_INFO, dispatch
 from armik.ik.methods.linalg import svd
 from armik.ik.options import F, I, Options
 from armik.ik.redundancy import FD_STEP, limits_direction, null_step_compiled
@@ -571,15 +570,14 @@ def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjD
     return solve_chunk(W, Iv, T, Q0)
 
 
-_SAID = False
+_SAID: list[bool] = []
 
 
 def _say_when_compiling() -> None:
     """Tell the user, once, on stderr, when the first solve is about to compile the loop."""
-    global _SAID
     if _SAID:
         return
-    _SAID = True
+    _SAID.append(True)
     here = os.path.dirname(os.path.abspath(__file__))
     cached = glob.glob(os.path.join(here, "__pycache__", "compiled.solve_chunk-*.nbi"))
     if not cached and not solve_chunk.signatures:

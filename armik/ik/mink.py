@@ -42,7 +42,6 @@ last iterate, which for an unreachable target may be worse than the best one it 
 
 from __future__ import annotations
 
-import inspect
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -54,8 +53,16 @@ import numpy as np
 from armik.arm import Arm
 from armik.errors import ArmikError
 from armik.ik import rules
-from armik.ik.options import (DEFAULT_MAX_ITER, ORIENTATION_WEIGHT, STALL_QTOL, STALL_RTOL, STALL_WINDOW, as_quat,
-                              nonneg, whole)
+from armik.ik.options import (
+    DEFAULT_MAX_ITER,
+    ORIENTATION_WEIGHT,
+    STALL_QTOL,
+    STALL_RTOL,
+    STALL_WINDOW,
+    as_quat,
+    nonneg,
+    whole,
+)
 from armik.ik.reference import Task
 from armik.ik.result import STATUSES, History, IKResult, Status, make_result, row_width
 
@@ -98,8 +105,8 @@ def mink_setup(arm: Arm) -> _MinkArm:
     cached = _CACHE.get(arm)
     if cached is None:
         m = arm.model
-        other = sorted(set(range(m.nv)) - set(int(d) for d in arm.dof_adr))
-        arm_joints = set(int(j) for j in arm.joint_ids)
+        other = sorted(set(range(m.nv)) - {int(d) for d in arm.dof_adr})
+        arm_joints = {int(j) for j in arm.joint_ids}
         frozen_limited = np.array([j for j in range(m.njnt) if j not in arm_joints and m.jnt_limited[j]
                                    and m.jnt_type[j] in _HINGE_SLIDE], dtype=int)
         cached = _MinkArm(configuration=mink.Configuration(m), limit=mink.ConfigurationLimit(m),

@@ -105,7 +105,7 @@ def null_step_compiled(J, m, free, d, A, y, out):
         for j in range(n):
             out[j] = df[j] - out[j]
         return
-    U, s, Vt = svd(J, m, free)  # J_f⁺J_f = Σ_{σᵢ > rcond·σ_max} vᵢvᵢᵀ
+    _, s, Vt = svd(J, m, free)  # J_f⁺J_f = Σ_{σᵢ > rcond·σ_max} vᵢvᵢᵀ
     out[:] = df
     for i in range(s.size):
         if s[i] > PINV_RCOND * s[0]:

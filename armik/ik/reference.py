@@ -86,6 +86,9 @@ class Loop:
         self.rows: list[np.ndarray] = []
         self.iterations, self.attempt, self.best, self.best_row, self.last_merit = 0, 0, math.inf, 0, math.inf
 
+    def clip(self, q: np.ndarray) -> np.ndarray:
+        return np.clip(q, self.lo, self.hi)
+
     def done(self, pos: float, rot: float) -> bool:
         return pos <= self.opts.tol and (self.opts.quat is None or rot <= self.opts.orientation_tol)
 
@@ -120,7 +123,7 @@ class Loop:
         settled = False
         if self.opts.secondary_code:
             d = redundancy.objective_direction(self.opts.secondary or "", q, self.arm.lower, self.arm.upper,
-                                               self.posture, lambda qq: self.arm.jacobian(np.clip(qq, self.lo, self.hi)))
+                                               self.posture, lambda qq: self.arm.jacobian(self.clip(qq)))
             if self.opts.secondary == "manipulability":
                 self.arm.set_q(q)  # the finite differences moved the arm
             dq_null = self.opts.secondary_weight * redundancy.null_space_step(J * free, d * free)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 """The compiled functions: cached on disk, GIL released, and float division as numpy's (x/0 is ±inf or

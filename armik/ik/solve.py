@@ -57,7 +57,7 @@ def checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
         return arm.q_home.copy()
     q = _floats(q0)
     if q is not None and len(q) == arm.n and all(map(math.isfinite, q)):
-        if not limits or all(a <= v <= b for v, a, b in zip(q, arm.lower.tolist(), arm.upper.tolist())):
+        if not limits or all(a <= v <= b for v, a, b in zip(q, arm.lower.tolist(), arm.upper.tolist(), strict=True)):
             return np.array(q)
     return arm.check_q(q0, "q0", within_limits=limits)
 
@@ -65,10 +65,11 @@ def checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
 def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float = 1e-4, max_iter: int | None = None,
           *, limits: bool = True, restarts: int = 10, seed: int = 0, step_cap: float | None = None,
           clamp: float | None = None, line_search: bool = True, orientation: Any = None,
-          orientation_weight: float = options.ORIENTATION_WEIGHT, orientation_tol: float = 1e-3, secondary: str | None = None,
-          secondary_weight: float = 0.1, secondary_iters: int = 50, posture: Any = None,
+          orientation_weight: float = options.ORIENTATION_WEIGHT, orientation_tol: float = 1e-3,
+          secondary: str | None = None, secondary_weight: float = 0.1, secondary_iters: int = 50, posture: Any = None,
           singular_tol: float | None = None, stall_window: int = options.STALL_WINDOW,
-          stall_rtol: float = options.STALL_RTOL, stall_qtol: float = options.STALL_QTOL, fast: bool = True, **method_options: Any) -> IKResult:
+          stall_rtol: float = options.STALL_RTOL, stall_qtol: float = options.STALL_QTOL, fast: bool = True,
+          **method_options: Any) -> IKResult:
     """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
 
     Args (angles in radians, lengths in metres):
