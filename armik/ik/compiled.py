@@ -605,7 +605,7 @@ def velocity(arm: Arm, opts: Options, q: np.ndarray, v: np.ndarray) -> np.ndarra
     W, Iv = workspace(arm).blocks(arm, opts)
     Iv[I.VELOCITY] = 1
     try:
-        return solve_chunk(W, Iv, np.concatenate([v, np.zeros(3 - v.size)]).reshape(1, 3), q.reshape(1, -1))[1][0]
+        return solve_chunk(W, Iv, np.concatenate([v, np.zeros(3 - v.size)]).reshape(1, 3), q.reshape(1, -1))[1][0, :arm.n].copy()
     finally:
         Iv[I.VELOCITY] = 0
 

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from armik.ik.methods.linalg import eig_min, gram, jt, svd_filter_step, sym_solve
-from armik.ik.rules import KAPPA_MAX, njit
+from armik.ik.rules import KAPPA_MAX, RANK_EPS, njit
 
 OPTIONS: dict[str, Any] = {"damping_max": 0.1, "epsilon": 0.05}
 STEP_CAP_DEG = 45.0
@@ -33,7 +33,8 @@ def inverse(J: np.ndarray, e: np.ndarray, damping_max: float = 0.1, epsilon: flo
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
     sigma_min = s[-1] if J.shape[0] <= J.shape[1] else 0.0
     lam = chiaverini_damping(sigma_min, damping_max, epsilon)
-    filt = np.divide(s, s**2 + lam**2, out=np.zeros_like(s), where=(s**2 + lam**2) > 0)
+    # (a zero σᵢ contributes nothing, as in the DLS filter form, also at λ = 0)
+    filt = np.divide(s, s**2 + lam**2, out=np.zeros_like(s), where=s > RANK_EPS * (s[0] if s.size else 0.0))
     return Vt.T @ (filt * (U.T @ e))
 
 

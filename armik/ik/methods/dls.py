@@ -22,11 +22,10 @@ DAMPING_OPTION = "damping"  # raised by the reversal guard
 
 def inverse(J: np.ndarray, e: np.ndarray, damping: float = 0.05) -> np.ndarray:
     """Δθ (n,) rad for the task error e (m,) m, J (m, n) m/rad, damping λ m."""
-    m = J.shape[0]
-    try:
-        return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(m), e)
-    except np.linalg.LinAlgError:  # λ = 0 at a singularity: JJᵀ is singular, the filter form is not
+    A = J @ J.T + damping**2 * np.eye(J.shape[0])
+    if not np.linalg.cond(A) < 1e10:  # λ ≈ 0 at a singularity: JJᵀ is (nearly) singular, the filter form is not
         return inverse_svd(J, e, damping)
+    return J.T @ np.linalg.solve(A, e)
 
 
 def inverse_svd(J: np.ndarray, e: np.ndarray, damping: float = 0.05) -> np.ndarray:

@@ -248,7 +248,7 @@ def svd_filter_step(J, m, free, e, filt_kind, p0, p1, dq):
 
     filt_kind: 0 σ⁻¹ for σ > p0·σ_max (svd, p0 = rcond); 1 σ⁻¹ for σ ≥ p0·σ_max and σ > RANK_EPS·σ_max
     (truncated, p0 = threshold); 2 σ/(σ² + p0²) for σ > RANK_EPS·σ_max (dls, p0 = λ); 3 σ/(σ² + λ²)
-    with Chiaverini's λ from σ_min (adaptive_dls, p0 = λ_max, p1 = ε).
+    for σ > RANK_EPS·σ_max with Chiaverini's λ from σ_min (adaptive_dls, p0 = λ_max, p1 = ε).
     """
     U, s, Vt = svd(J, m, free)
     smax = s[0] if s.size else 0.0
@@ -265,6 +265,6 @@ def svd_filter_step(J, m, free, e, filt_kind, p0, p1, dq):
             f[i] = 1.0 / si
         elif filt_kind == 2 and si > RANK_EPS * smax:
             f[i] = si / (si * si + lam * lam)
-        elif filt_kind == 3 and si * si + lam * lam > 0:
+        elif filt_kind == 3 and si > RANK_EPS * smax:
             f[i] = si / (si * si + lam * lam)
     filtered(U, f, Vt, e, m, dq)
