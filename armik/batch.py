@@ -133,7 +133,7 @@ def _check_options(method: str, solve_options: dict[str, Any]) -> options.Option
                 "stall_window": options.STALL_WINDOW, "stall_rtol": options.STALL_RTOL,
                 "stall_qtol": options.STALL_QTOL, "fast": True}
     given = {**defaults, **{k: v for k, v in solve_options.items() if k in SOLVE_KEYWORDS}}
-    return options.check(method, *(given[k] for k in SOLVE_KEYWORDS), unknown)
+    return options.check(method, options=unknown, **given)
 
 
 def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[np.ndarray, np.ndarray | None]:

@@ -163,7 +163,7 @@ def simulate_speed(arm: Arm, repeats: int) -> list[dict[str, Any]]:
         return sim.simulate_reach(arm, target, duration=SIM_DURATION_S, dt=SIM_DT_S, hold=0.0)
 
     def reach_solving_every_step():
-        saved = getattr(sim, "_SKIP_CONVERGED_SOLVES", None)
+        saved: Any = getattr(sim, "_SKIP_CONVERGED_SOLVES", None)
         sim._SKIP_CONVERGED_SOLVES = False
         try:
             return reach()
@@ -307,12 +307,13 @@ def tasks_speed(arm: Arm, n: int, seed: int, repeats: int, tick: Callable[[], No
                 per[rep, i] = time.perf_counter() - t0
                 ok += rep == 0 and r.converged
                 tick()
-        rows.append({"arm": arm.name, "method": method, "task": task, "n": n, "success_rate": ok / n,
-                     "median_us": float(np.median(np.median(per, axis=0))) * 1e6})
+        row: dict[str, Any] = {"arm": arm.name, "method": method, "task": task, "n": n, "success_rate": ok / n,
+                               "median_us": float(np.median(np.median(per, axis=0))) * 1e6}
+        rows.append(row)
     for row in rows:
         mink = next(r for r in rows if r["method"] == "mink" and r["task"] == row["task"])
-        row["mink_over_armik"] = mink["median_us"] / row["median_us"]
-        row["success_vs_mink"] = row["success_rate"] - mink["success_rate"]
+        row["mink_over_armik"] = float(mink["median_us"]) / float(row["median_us"])
+        row["success_vs_mink"] = float(row["success_rate"]) - float(mink["success_rate"])
     return rows
 
 
@@ -330,29 +331,6 @@ def pose_peer_speed(n: int, seed: int) -> list[dict[str, Any]]:
         row["over_rtb"] = row["median_us"] / rows[0]["median_us"]
     return rows
 
-
-def _cpu_s() -> float | None:
-    """CPU seconds so far of this process and of the kept `solve_many` workers (None where /proc
-    does not tell a worker's)."""
-    import resource
-
-    from armik import batch
-
-    me = resource.getrusage(resource.RUSAGE_SELF)
-    workers = [_process_cpu_s(p.pid) for p, _ in batch._WORKERS]
-    return None if None in workers else me.ru_utime + me.ru_stime + sum(workers)
-
-
-def _process_cpu_s(pid: int) -> float | None:
-    """User + system CPU seconds of a live process, from /proc (Linux); None elsewhere."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime in clock ticks
-
-
-# --- the run -----------------------------------------------------------------------------
 
 def _write(path: Path | None, figures: dict[str, Any]) -> None:
     """The figures as JSON: at `path` once complete, at its partial path until then (an interrupted run
@@ -379,7 +357,8 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
     """
     base = {**DEFAULTS, **(QUICK if quick else {})}
     given = {"n": n, "repeats": repeats, "batch": batch, "sim_repeats": sim_repeats, "record_steps": record_steps}
-    settings = {**base, **{k: v for k, v in given.items() if v is not None}, "seed": seed, "quick": quick,
+    settings: dict[str, Any] = {**base, **{k: v for k, v in given.items() if v is not None}, "seed": seed,
+                                "quick": quick,
                 "arms": list(arms), "sections": list(sections), "sim_duration_s": SIM_DURATION_S,
                 "sim_dt_s": SIM_DT_S}
     unknown = sorted(set(sections) - set(SECTIONS))

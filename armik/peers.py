@@ -213,10 +213,9 @@ def bench_pose_peer(n: int = 500, seed: int = 0, tol: float = RTB_TOL, ilimit: i
     repeats = max(1, int(repeats))
     ok, flagged, times, iters, searches, worst_p, worst_r = [], [], [], [], [], 0.0, 0.0
     for i, T in enumerate(suite.T):
-        best = None
-        for _ in range(repeats):
-            r = solve_rtb(ets, T, q0, tol=tol, ilimit=ilimit, slimit=slimit, mask=mask, seed=seed * 100003 + i)
-            best = r if best is None or r.seconds < best.seconds else best
+        tries = [solve_rtb(ets, T, q0, tol=tol, ilimit=ilimit, slimit=slimit, mask=mask, seed=seed * 100003 + i)
+                 for _ in range(repeats)]
+        best = min(tries, key=lambda r: r.seconds)
         good = pose_ok(arm, best.q, T)
         if good:
             pos, rot = pose_error(arm, best.q, T)

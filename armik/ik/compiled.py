@@ -18,6 +18,7 @@ import math
 import os
 import sys
 import weakref
+from typing import Any
 
 import llvmlite.binding
 import mujoco
@@ -50,25 +51,27 @@ LIBMUJOCO = _libmujoco_path()
 ctypes.CDLL(LIBMUJOCO)
 llvmlite.binding.load_library_permanently(LIBMUJOCO)  # its symbols, for the compiled code to link to
 _ptr = types.intp  # pointers as integers: the same registers on x86-64 and arm64
-_kin = types.ExternalFunction("mj_kinematics", types.void(_ptr, _ptr))
-_com = types.ExternalFunction("mj_comPos", types.void(_ptr, _ptr))
-_jac = types.ExternalFunction("mj_jacSite", types.void(_ptr, _ptr, _ptr, _ptr, types.int32))
-_mat2quat = types.ExternalFunction("mju_mat2Quat", types.void(_ptr, _ptr))
-_negquat = types.ExternalFunction("mju_negQuat", types.void(_ptr, _ptr))
-_mulquat = types.ExternalFunction("mju_mulQuat", types.void(_ptr, _ptr, _ptr))
-_quat2vel = types.ExternalFunction("mju_quat2Vel", types.void(_ptr, _ptr, types.float64))
+_kin: Any = types.ExternalFunction("mj_kinematics", types.void(_ptr, _ptr))
+_com: Any = types.ExternalFunction("mj_comPos", types.void(_ptr, _ptr))
+_jac: Any = types.ExternalFunction("mj_jacSite", types.void(_ptr, _ptr, _ptr, _ptr, types.int32))
+_mat2quat: Any = types.ExternalFunction("mju_mat2Quat", types.void(_ptr, _ptr))
+_negquat: Any = types.ExternalFunction("mju_negQuat", types.void(_ptr, _ptr))
+_mulquat: Any = types.ExternalFunction("mju_mulQuat", types.void(_ptr, _ptr, _ptr))
+_quat2vel: Any = types.ExternalFunction("mju_quat2Vel", types.void(_ptr, _ptr, types.float64))
 
 
-@intrinsic
-def _voidptr(typingctx, addr):  # type: ignore[no-untyped-def]
+def _voidptr_typing(typingctx: Any, addr: Any) -> Any:
     """An integer address as a void pointer (for numba.carray)."""
     if not isinstance(addr, types.Integer):
         return None
 
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         return builder.inttoptr(args[0], cgutils.voidptr_t)
 
     return types.voidptr(addr), codegen
+
+
+_voidptr: Any = intrinsic(_voidptr_typing)
 
 
 @njit
@@ -605,7 +608,8 @@ def velocity(arm: Arm, opts: Options, q: np.ndarray, v: np.ndarray) -> np.ndarra
     W, Iv = workspace(arm).blocks(arm, opts)
     Iv[I.VELOCITY] = 1
     try:
-        return solve_chunk(W, Iv, np.concatenate([v, np.zeros(3 - v.size)]).reshape(1, 3), q.reshape(1, -1))[1][0, :arm.n].copy()
+        rows = solve_chunk(W, Iv, np.concatenate([v, np.zeros(3 - v.size)]).reshape(1, 3), q.reshape(1, -1))[1]
+        return rows[0, :arm.n].copy()
     finally:
         Iv[I.VELOCITY] = 0
 
