@@ -112,7 +112,9 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         if opts is None or not opts.fast or METHOD_INFO[method].code is None:
             _serial(arm, T, Q0, method, solve_options, results, on_result, bar)
         else:
-            _threads(arm, opts, T, Q0, k, chunksize or _chunk(n, k), results, on_result, bar)
+            orientation = solve_options.get("orientation")
+            quat = None if orientation is None else options.as_quat(orientation)
+            _threads(arm, opts, quat, T, Q0, k, chunksize or _chunk(n, k), results, on_result, bar)
     except KeyboardInterrupt as exc:
         raise SolveManyInterrupted(results) from exc
     finally:
@@ -250,16 +252,18 @@ def _give_data(arm: Arm, d: mujoco.MjData) -> None:
         _DATAS.setdefault(arm, []).append(d)
 
 
-def _solve_chunk(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _solve_chunk(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray, quat: np.ndarray | None
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """One chunk on a data of its own (the compiled loop releases the GIL)."""
     d = _take_data(arm)
     try:
-        return compiled.run(arm, opts, T, Q0, data=d)
+        return compiled.run(arm, opts, T, Q0, data=d, quat=quat)
     finally:
         _give_data(arm, d)
 
 
-def _threads(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray | None, k: int, size: int,
+def _threads(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.ndarray, Q0: np.ndarray | None,
+             k: int, size: int,
              results: list[IKResult | None], on_result: Callable[[int, IKResult], None] | None, bar: Any) -> None:
     """The chunks on k threads (k = 1: in this thread); results built here as chunks finish."""
     home = arm.q_home[None, :].copy()
@@ -267,13 +271,14 @@ def _threads(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray | No
     starts = [home if Q0 is None else Q0 if len(Q0) == 1 else Q0[a:b] for a, b in spans]
     if k == 1 or len(spans) == 1:
         for (a, b), Q in zip(spans, starts, strict=True):
-            _collect(arm, opts, T, Q0, home, a, _run_span(arm, opts, T, Q, a, b, results), results, on_result, bar)
+            _collect(arm, opts, T, Q0, home, a, _run_span(arm, opts, quat, T, Q, a, b, results), results, on_result,
+                     bar)
         return
     pool = ThreadPoolExecutor(max_workers=k, thread_name_prefix="armik")
     futures: dict[Future, int] = {}
     try:
         for i, ((a, b), Q) in enumerate(zip(spans, starts, strict=True)):
-            futures[pool.submit(_solve_chunk, arm, opts, T[a:b], Q)] = i
+            futures[pool.submit(_solve_chunk, arm, opts, T[a:b], Q, quat)] = i
         pending = set(futures)
         while pending:
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -286,10 +291,10 @@ def _threads(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray | No
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_span(arm: Arm, opts: options.Options, T: np.ndarray, Q: np.ndarray, a: int, b: int,
-              results: list[IKResult | None]) -> tuple[np.ndarray, np.ndarray]:
+def _run_span(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.ndarray, Q: np.ndarray, a: int,
+              b: int, results: list[IKResult | None]) -> tuple[np.ndarray, np.ndarray]:
     try:
-        return _solve_chunk(arm, opts, T[a:b], Q)
+        return _solve_chunk(arm, opts, T[a:b], Q, quat)
     except Exception as exc:
         raise SolveManyFailed(f"the chunk of targets {a} to {b - 1} failed: {type(exc).__name__}: {exc}", results,
                               (a, b)) from exc

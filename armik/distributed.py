@@ -200,7 +200,7 @@ def _solve_chunk(payload: dict[str, Any], targets: np.ndarray, q0: Sequence | No
 # --- the batch (in the caller) -----------------------------------------------------------
 
 class Interrupted(KeyboardInterrupt):
-    """Ctrl-C in `solve_on_executor`, when `armik.batch.SolveManyInterrupted` cannot be had."""
+    """Ctrl-C in `solve_on_executor` called directly (`solve_many` passes its own SolveManyInterrupted)."""
 
     def __init__(self, results: list[IKResult | None]):
         self.results = results
@@ -212,11 +212,7 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _interrupted(results: list[IKResult | None]) -> BaseException:
-    try:
-        from armik.batch import SolveManyInterrupted
-    except (ImportError, AttributeError):
-        return Interrupted(results)
-    return SolveManyInterrupted(results)
+    return Interrupted(results)
 
 
 def solve_on_executor(executor: Executor, arm: Arm, targets, q0=None, method: str = "dls",

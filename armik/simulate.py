@@ -267,7 +267,7 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
         else:
             r = solve(arm, path.position[k], q0=guess, method=method, **solve_opts)
             qk, ek = r.q, r.error
-        v = velocity_ik(arm, qk, path.velocity[k], method=velocity_method, **vel_opts)
+        v = velocity_ik(arm, qk, path.velocity[k][: arm.task_dims], method=velocity_method, **vel_opts)
         pinned = ((qk <= lower) & (v < 0)) | ((qk >= upper) & (v > 0))
         v[pinned] = 0.0
         q[k], qvel[k], err[k] = qk, v, ek

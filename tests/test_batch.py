@@ -104,8 +104,11 @@ def test_on_result_and_progress(planar, capsys):
 def test_interruption_keeps_the_finished_results(planar, workers):
     _, targets = random_reachable(planar, 200, seed=8)
 
-    def stop(i, r):
-        if i == 100 or (workers == 2 and i > 100):
+    seen = []
+
+    def stop(i, r):  # Ctrl-C once 100 results have arrived (in chunks, in the order they finish)
+        seen.append(i)
+        if len(seen) >= 100:
             raise KeyboardInterrupt
 
     with pytest.raises(SolveManyInterrupted) as info:
@@ -121,10 +124,10 @@ def test_a_failing_chunk_is_reported_with_its_range(planar, monkeypatch):
     _, targets = random_reachable(planar, 40, seed=9)
     real = compiled.run
 
-    def failing(arm, opts, T, Q0, data=None):
+    def failing(arm, opts, T, Q0, data=None, quat=None):
         if np.array_equal(T[0], targets[20]):
             raise RuntimeError("boom")
-        return real(arm, opts, T, Q0, data)
+        return real(arm, opts, T, Q0, data, quat)
 
     monkeypatch.setattr(compiled, "run", failing)
     with pytest.raises(SolveManyFailed, match="targets 20 to 29 failed: RuntimeError: boom") as info:

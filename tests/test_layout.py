@@ -179,7 +179,7 @@ def a_cycle(graph: dict[str, set[str]], component: frozenset[str]) -> list[str]:
 
 def test_import_graph_sees_function_level_and_lazy_imports():
     graph = import_graph()
-    assert "armik.solve" in graph["armik.simulate"]  # module level
+    assert "armik.ik.solve" in graph["armik.simulate"]  # module level
     assert "armik.recording" in graph["armik.cli"]  # inside a function
     assert "armik.recording" in graph["armik.bench"]  # `from armik import record`: the lazy loader's module
     assert not any("armik" in targets for targets in graph.values())  # the lazy loader itself is left out

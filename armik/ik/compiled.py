@@ -485,10 +485,20 @@ class Workspace:
         return self.floats, self.ints
 
 
+MAX_RESTART_POSTURES = 100_000
+"""Restart postures drawn at most (a restart costs a unit of the step budget, so min(restarts, max_iter)
+are ever used; beyond this many the table would cost more memory than the solve)."""
+
+
 def restart_table(arm: Arm, seed: int, restarts: int) -> np.ndarray:
     """The postures (restarts, n) rad that the seeded restarts start from, in order: the draws of
     `arm.random_q(np.random.default_rng(seed))`, one per restart (the same in both loops)."""
     return arm.random_q(np.random.default_rng(seed), size=restarts) if restarts else np.zeros((0, arm.n))
+
+
+def restarts_of(opts: Options) -> int:
+    """The restarts a solve can use: each costs a unit of max_iter, and at most MAX_RESTART_POSTURES."""
+    return min(opts.restarts, opts.max_iter, MAX_RESTART_POSTURES)
 
 
 def bounds(arm: Arm, opts: Options) -> tuple[np.ndarray, np.ndarray]:
@@ -512,14 +522,14 @@ def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
     p0, p1, kappa = info.kernel_params(opts.params)
     n = arm.n
     lo, hi = bounds(arm, opts)
-    table = restart_table(arm, opts.seed, opts.restarts)
+    table = restart_table(arm, opts.seed, restarts_of(opts))
     W = np.zeros(F.ARRAYS + 5 * n + table.size + 6 * arm.model.nv + 16)  # then jacp, jacr, scratch
     W[[F.P0, F.P1, F.KAPPA, F.TOL, F.CAP, F.CLAMP, F.BOOST_FLOOR, F.RTOL, F.QTOL, F.OTOL, F.OWEIGHT, F.SWEIGHT,
        F.SINGULAR_TOL, F.MAX_REACH, F.CLOSEST_TOL]] = (
         p0, p1, kappa, opts.tol, opts.cap, clamp_of(arm, opts), 1e-3 * arm.max_reach, opts.stall_rtol,
         opts.stall_qtol, opts.orientation_tol, opts.orientation_weight, opts.secondary_weight, opts.singular_tol,
         arm.max_reach, rules.closest_tolerance(opts.tol, arm.max_reach))
-    W[F.QUAT:F.QUAT + 4] = opts.quat if opts.quat is not None else (1.0, 0.0, 0.0, 0.0)
+    W[F.QUAT:F.QUAT + 4] = (1.0, 0.0, 0.0, 0.0)  # `run` writes a pose target's own
     W[F.BASE:F.BASE + 3] = arm.base
     a = F.ARRAYS
     W[a:a + n], W[a + n:a + 2 * n], W[a + 2 * n:a + 3 * n], W[a + 3 * n:a + 4 * n] = lo, hi, arm.lower, arm.upper
@@ -538,7 +548,7 @@ def kernel_ints(opts: Options, iv: np.ndarray) -> None:
     info = METHOD_INFO[opts.method]
     iv[[I.METHOD, I.MAX_ITER, I.LINE_SEARCH, I.STALL_WINDOW, I.BOOSTABLE, I.RESTARTS, I.HAS_QUAT, I.SECONDARY,
         I.SECONDARY_ITERS]] = (info.code, opts.max_iter, opts.line_search, opts.stall_window,
-                               info.damping_option is not None, opts.restarts, opts.quat is not None,
+                               info.damping_option is not None, restarts_of(opts), opts.pose,
                                opts.secondary_code, opts.secondary_iters)
 
 
@@ -557,20 +567,38 @@ def workspace(arm: Arm, data: mujoco.MjData | None = None) -> Workspace:
     return ws
 
 
-def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjData | None = None
-        ) -> tuple[np.ndarray, np.ndarray]:
+def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjData | None = None,
+        quat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Solve targets T (N, 3) m from Q0 (N or 1, n) rad with the compiled loop.
 
     Args:
         arm: the arm; opts: checked options of a compiled method; data: the MjData to work in
-            (default arm.data; one per thread).
+            (default arm.data; one per thread); quat: the target orientation (w, x, y, z) of a pose task.
     Returns:
         (meta (N, 7): status code, iterations, restarts, first row, rows, error m, rotation error rad;
         the history block of all N solves).
     """
+    if not (T.flags.c_contiguous and Q0.flags.c_contiguous and T.dtype == Q0.dtype == np.float64):
+        T, Q0 = np.ascontiguousarray(T, dtype=np.float64), np.ascontiguousarray(Q0, dtype=np.float64)  # one signature
     W, Iv = workspace(arm, data).blocks(arm, opts)
+    if quat is not None:
+        W[F.QUAT:F.QUAT + 4] = quat
     _say_when_compiling()
-    return solve_chunk(W, Iv, T, Q0)
+    try:
+        return solve_chunk(W, Iv, T, Q0)
+    except SystemError as exc:
+        raise _interrupt_in(exc) from exc
+
+
+def _interrupt_in(exc: BaseException) -> BaseException:
+    """A Ctrl-C that lands while numba boxes a result reaches Python as "SystemError: ... returned a
+    result with an exception set", the KeyboardInterrupt in its causes: raise the interrupt it was."""
+    seen: BaseException | None = exc
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            return KeyboardInterrupt()
+        seen = seen.__cause__ or seen.__context__
+    return exc
 
 
 _SAID: list[bool] = []

@@ -92,7 +92,7 @@ class Options:
     step_cap: float | None
     clamp: float | None
     line_search: bool
-    quat: np.ndarray | None
+    pose: bool  # an orientation target too (its quaternion travels beside the options)
     orientation_weight: float
     orientation_tol: float
     secondary: str | None
@@ -125,7 +125,7 @@ def nonneg(name: str, value: Any, positive: bool = False) -> float:
     if type(value) is float and (value > 0.0 if positive else value >= 0.0) and value != math.inf:
         return value  # the common case, checked cheaply
     if isinstance(value, (bool, np.bool_, complex, np.complexfloating, str, bytes)):
-        raise ArmikError(f"{name} must be a real number, got {value!r}")
+        raise ArmikError(f"{name} must be a number (real, not {type(value).__name__}), got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -189,7 +189,11 @@ def as_quat(orientation: Any) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ArmikError("orientation must be finite")
     if a.shape == (3, 3):
-        if np.abs(a @ a.T - np.eye(3)).max() > 1e-6 or np.linalg.det(a) < 0:
+        r = a.tolist()  # RRᵀ = I and det R = 1, on Python floats (numpy's per-call cost dominates 3×3)
+        gram_off = max(abs(sum(r[i][k] * r[j][k] for k in range(3)) - (i == j)) for i in range(3) for j in range(3))
+        det = (r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+               + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]))
+        if gram_off > 1e-6 or det < 0:
             raise ArmikError("orientation matrix is not a rotation (RRᵀ = I, det R = 1)")
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, a.reshape(-1))
@@ -206,11 +210,13 @@ def check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed
           line_search: Any, orientation: Any, orientation_weight: Any, orientation_tol: Any, secondary: Any,
           secondary_weight: Any, secondary_iters: Any, posture: Any, singular_tol: Any, stall_window: Any,
           stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any]) -> Options:
-    """`solve`'s keywords checked into an Options (cached for hashable keywords without an orientation
-    or posture array). Raises ArmikError naming the first bad one."""
+    """`solve`'s keywords checked into an Options (cached for hashable keywords without a posture array;
+    an orientation counts only as given or not: `as_quat` checks it). Raises ArmikError naming the first
+    bad one."""
     key = None
-    if orientation is None and posture is None:
-        key = (method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation_weight,
+    if posture is None:
+        key = (method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation is None,
+               orientation_weight,
                orientation_tol, secondary, secondary_weight, secondary_iters, singular_tol, stall_window,
                stall_rtol, stall_qtol, fast, *sorted(options.items()))
         try:
@@ -232,21 +238,21 @@ def _check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, see
            secondary_weight: Any, secondary_iters: Any, posture: Any, singular_tol: Any, stall_window: Any,
            stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any]) -> Options:
     params = method_options(method, options)
-    quat = None if orientation is None else as_quat(orientation)
+    pose = orientation is not None
     if max_iter is None:
-        max_iter = DEFAULT_MAX_ITER * (1 if quat is None else 4)
+        max_iter = DEFAULT_MAX_ITER * (4 if pose else 1)
     if secondary is not None and secondary not in redundancy.OBJECTIVES:
         raise ArmikError(f"unknown secondary objective {secondary!r}; choose one of: "
                          f"{', '.join(redundancy.OBJECTIVES)}")
-    if quat is not None and method == "sdls":
+    if pose and method == "sdls":
         params["effectors"] = 2  # position and rotation rows are two "end effectors" for SDLS
     return Options(
         method=method, params=params, tol=nonneg("tol", tol, positive=True),
         max_iter=whole("max_iter", max_iter, 1, MAX_ITER_CEILING), limits=flag("limits", limits),
-        restarts=whole("restarts", restarts, 0, 10**6), seed=whole("seed", seed, 0),
+        restarts=whole("restarts", restarts, 0), seed=whole("seed", seed, 0),
         step_cap=None if step_cap is None else nonneg("step_cap", step_cap, positive=True),
         clamp=None if clamp is None else nonneg("clamp", clamp, positive=True),
-        line_search=flag("line_search", line_search), quat=quat,
+        line_search=flag("line_search", line_search), pose=pose,
         orientation_weight=nonneg("orientation_weight", orientation_weight, positive=True),
         orientation_tol=nonneg("orientation_tol", orientation_tol, positive=True), secondary=secondary,
         secondary_weight=nonneg("secondary_weight", secondary_weight),

@@ -74,9 +74,9 @@ class Loop:
     """One solve in numpy: attempts, restarts and the history rows (see `armik.ik.result.ROW_LAYOUT`)."""
 
     def __init__(self, arm: Arm, target: np.ndarray, opts: Options, lo: np.ndarray, hi: np.ndarray,
-                 posture: np.ndarray, table: np.ndarray, clamp: float):
+                 posture: np.ndarray, table: np.ndarray, clamp: float, quat: np.ndarray | None):
         self.arm, self.opts, self.lo, self.hi, self.posture, self.table = arm, opts, lo, hi, posture, table
-        self.task = Task(arm, target, opts.quat, opts.orientation_weight)
+        self.task = Task(arm, target, quat, opts.orientation_weight)
         self.target, self.clamp = target, clamp
         info = METHOD_INFO[opts.method]
         self.info = info
@@ -90,7 +90,7 @@ class Loop:
         return np.clip(q, self.lo, self.hi)
 
     def done(self, pos: float, rot: float) -> bool:
-        return pos <= self.opts.tol and (self.opts.quat is None or rot <= self.opts.orientation_tol)
+        return pos <= self.opts.tol and (not self.opts.pose or rot <= self.opts.orientation_tol)
 
     def evaluate(self, q: np.ndarray) -> tuple[np.ndarray, float, float, float]:
         self.arm.set_q(q)
@@ -203,7 +203,7 @@ class Loop:
             Jp, e = row[n + 6:].reshape(td, n), self.target[:td] - row[n:n + td]
             at_stationary = self.beyond and rules.stationary(Jp, e, row[:n], self.lo, self.hi)
             decision = rules.after_stall(self.beyond, row[n + 3] - self.floor, opts.tol, at_stationary, self.attempt,
-                                         opts.restarts, self.iterations, opts.max_iter)
+                                         len(self.table), self.iterations, opts.max_iter)
             if decision == rules.UNREACHABLE:
                 status = rules.S_UNREACHABLE
                 break
@@ -225,16 +225,18 @@ class Loop:
 
 
 def solve(arm: Arm, target: np.ndarray, q0: np.ndarray, opts: Options, lo: np.ndarray, hi: np.ndarray,
-          posture: np.ndarray, table: np.ndarray, clamp: float) -> tuple[np.ndarray, np.ndarray]:
+          posture: np.ndarray, table: np.ndarray, clamp: float, quat: np.ndarray | None = None
+          ) -> tuple[np.ndarray, np.ndarray]:
     """Solve one target with the reference loop.
 
     Args:
         arm; target (3,) m; q0 (n,) rad; opts: checked options; lo, hi: clip bounds (rad); posture: the
-        secondary objective's reference (rad); table: restart postures (restarts, n) rad; clamp: m.
+        secondary objective's reference (rad); table: restart postures (restarts, n) rad; clamp: m;
+        quat: the target orientation (w, x, y, z) of a pose task.
     Returns:
         (meta (1, 7) as `armik.ik.compiled.run`'s, the history block (rows, width)).
     """
-    loop = Loop(arm, target, opts, lo, hi, posture, table, clamp)
+    loop = Loop(arm, target, opts, lo, hi, posture, table, clamp, quat)
     status = loop.run(np.array(q0, dtype=float))
     rows = np.array(loop.rows)
     n = arm.n

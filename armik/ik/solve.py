@@ -108,26 +108,28 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
     opts = options.check(method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation,
                          orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, posture,
                          singular_tol, stall_window, stall_rtol, stall_qtol, fast, method_options)
+    quat = None if orientation is None else options.as_quat(orientation)
     target = checked_target(arm, target)
     q0 = checked_q0(arm, q0, opts.limits)
-    meta, rows = run(arm, opts, target, q0)
+    meta, rows = run(arm, opts, target, q0, quat)
     return result(arm, opts, meta[0], rows, target, q0)
 
 
-def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray, quat: np.ndarray | None = None
+        ) -> tuple[np.ndarray, np.ndarray]:
     """(meta, rows) of one checked solve, on the compiled loop where it applies, else the reference."""
     if opts.fast and METHOD_INFO[opts.method].code is not None:
-        return compiled.run(arm, opts, target.reshape(1, 3), q0.reshape(1, -1))
+        return compiled.run(arm, opts, target.reshape(1, 3), q0.reshape(1, -1), quat=quat)
     lo, hi = compiled.bounds(arm, opts)
     return reference.solve(arm, target, q0, opts, lo, hi, compiled.posture_of(arm, opts),
-                           compiled.restart_table(arm, opts.seed, opts.restarts), compiled.clamp_of(arm, opts))
+                           compiled.restart_table(arm, opts.seed, compiled.restarts_of(opts)), compiled.clamp_of(arm, opts), quat)
 
 
 def result(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, target: np.ndarray,
            q0: np.ndarray) -> IKResult:
     """The IKResult of one solve from its meta row and its history rows (its history built on first use)."""
     n = arm.n
-    quat = opts.quat is not None
+    quat = opts.pose
     a, k = int(meta[3]), int(meta[4])
     block = rows[a:a + k]
     return make_result(STATUSES[int(meta[0])], block[k - 1, :n].copy(), float(meta[5]), int(meta[1]), opts.method,

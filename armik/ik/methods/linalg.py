@@ -111,7 +111,7 @@ def _cholesky_solve(A, m, e, shift, kappa, y):
                 big, small = max(big, A[i, i] + shift), min(small, s)
             else:
                 L[i, k] = s / L[k, k]
-    if big > kappa * small * 1e-2:  # a lower bound of the condition number: keep well inside kappa
+    if big > kappa * small:  # max Aᵢᵢ / min pivot: a lower bound of the condition number
         return False
     for i in range(m):  # L z = e, then Lᵀ y = z
         s = e[i]
