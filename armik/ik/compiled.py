@@ -587,18 +587,20 @@ def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjD
     try:
         return solve_chunk(W, Iv, T, Q0)
     except SystemError as exc:
-        raise _interrupt_in(exc) from exc
+        if _interrupted(exc):
+            raise KeyboardInterrupt from exc
+        raise
 
 
-def _interrupt_in(exc: BaseException) -> BaseException:
+def _interrupted(exc: BaseException) -> bool:
     """A Ctrl-C that lands while numba boxes a result reaches Python as "SystemError: ... returned a
-    result with an exception set", the KeyboardInterrupt in its causes: raise the interrupt it was."""
-    seen: BaseException | None = exc
-    while seen is not None:
+    result with an exception set", with the KeyboardInterrupt among its causes."""
+    seen, depth = exc.__cause__ or exc.__context__, 0
+    while seen is not None and depth < 20:
         if isinstance(seen, KeyboardInterrupt):
-            return KeyboardInterrupt()
-        seen = seen.__cause__ or seen.__context__
-    return exc
+            return True
+        seen, depth = seen.__cause__ or seen.__context__, depth + 1
+    return False
 
 
 _SAID: list[bool] = []

@@ -121,8 +121,9 @@ def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray, qua
     if opts.fast and METHOD_INFO[opts.method].code is not None:
         return compiled.run(arm, opts, target.reshape(1, 3), q0.reshape(1, -1), quat=quat)
     lo, hi = compiled.bounds(arm, opts)
-    return reference.solve(arm, target, q0, opts, lo, hi, compiled.posture_of(arm, opts),
-                           compiled.restart_table(arm, opts.seed, compiled.restarts_of(opts)), compiled.clamp_of(arm, opts), quat)
+    table = compiled.restart_table(arm, opts.seed, compiled.restarts_of(opts))
+    return reference.solve(arm, target, q0, opts, lo, hi, compiled.posture_of(arm, opts), table,
+                           compiled.clamp_of(arm, opts), quat)
 
 
 def result(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, target: np.ndarray,
