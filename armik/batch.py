@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from armik.arm import MAX_TARGET_REACHES, Arm
-from armik.errors import ArmikError
+from armik.errors import ArmikError, SolveManyFailed, SolveManyInterrupted
 from armik.ik import compiled, options
 from armik.ik.methods import METHOD_INFO
 from armik.ik.result import IKResult
@@ -48,28 +48,6 @@ SOLVE_KEYWORDS = ("tol", "max_iter", "limits", "restarts", "seed", "step_cap", "
                   "orientation", "orientation_weight", "orientation_tol", "secondary", "secondary_weight",
                   "secondary_iters", "posture", "singular_tol", "stall_window", "stall_rtol", "stall_qtol", "fast")
 """solve's own keywords, in `options.check`'s order (everything else is a method option)."""
-
-
-class SolveManyInterrupted(KeyboardInterrupt):
-    """Ctrl-C during `solve_many`; `results` (input order) holds what finished, None elsewhere."""
-
-    def __init__(self, results: list[IKResult | None]):
-        self.results = results
-        super().__init__(f"solve_many interrupted: {self.completed} of {len(results)} targets solved")
-
-    @property
-    def completed(self) -> int:
-        """How many targets were solved."""
-        return sum(r is not None for r in self.results)
-
-
-class SolveManyFailed(ArmikError):
-    """A chunk of `solve_many` failed; `results` holds what finished (None elsewhere), `span` the
-    (start, stop) indices of the chunk that failed."""
-
-    def __init__(self, message: str, results: list[IKResult | None], span: tuple[int, int]):
-        super().__init__(message)
-        self.results, self.span = results, span
 
 
 def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", workers: int | None = None,

@@ -64,7 +64,7 @@ import numpy as np
 
 from armik import models
 from armik.arm import Arm
-from armik.errors import ArmikError
+from armik.errors import ArmikError, SolveManyInterrupted
 from armik.ik.result import IKResult
 from armik.ik.solve import solve
 
@@ -199,20 +199,8 @@ def _solve_chunk(payload: dict[str, Any], targets: np.ndarray, q0: Sequence | No
 
 # --- the batch (in the caller) -----------------------------------------------------------
 
-class Interrupted(KeyboardInterrupt):
-    """Ctrl-C in `solve_on_executor` called directly (`solve_many` passes its own SolveManyInterrupted)."""
-
-    def __init__(self, results: list[IKResult | None]):
-        self.results = results
-        super().__init__(f"interrupted: {self.completed} of {len(results)} targets solved")
-
-    @property
-    def completed(self) -> int:
-        return sum(r is not None for r in self.results)
-
-
 def _interrupted(results: list[IKResult | None]) -> BaseException:
-    return Interrupted(results)
+    return SolveManyInterrupted(results)
 
 
 def solve_on_executor(executor: Executor, arm: Arm, targets, q0=None, method: str = "dls",

@@ -1,4 +1,5 @@
-"""The one exception type for a user's mistake (bad input, unknown name, missing file), and a check.
+"""The one exception type for a user's mistake (bad input, unknown name, missing file), a check, and the
+exceptions of an interrupted or failed batch (`solve_many`), which keep the finished results.
 
 It subclasses ValueError so that plain `except ValueError` works; the command line turns it
 into one line on stderr and exit code 2.
@@ -32,3 +33,25 @@ def positive(name: str, value: Any, unit: str = "") -> float:
     if not (v > 0 and v != float("inf")):
         raise ArmikError(f"{name} must be positive and finite{' (' + unit + ')' if unit else ''}, got {value!r}")
     return v
+
+
+class SolveManyInterrupted(KeyboardInterrupt):
+    """Ctrl-C during `solve_many`; `results` (input order) holds what finished, None elsewhere."""
+
+    def __init__(self, results: list[Any]):
+        self.results = results
+        super().__init__(f"solve_many interrupted: {self.completed} of {len(results)} targets solved")
+
+    @property
+    def completed(self) -> int:
+        """How many targets were solved."""
+        return sum(r is not None for r in self.results)
+
+
+class SolveManyFailed(ArmikError):
+    """A chunk of `solve_many` failed; `results` holds what finished (None elsewhere), `span` the
+    (start, stop) indices of the chunk that failed."""
+
+    def __init__(self, message: str, results: list[Any], span: tuple[int, int]):
+        super().__init__(message)
+        self.results, self.span = results, span

@@ -38,13 +38,17 @@ def test_every_section_has_its_figures(figures):
     assert modes[0] == "simulate_reach" and all(r["x_real_time"] > 0 for r in f["simulate"])
     assert f["simulate"][0]["steps"] == 501
     assert f["record"][0]["steps"] == 301 and f["record"][0]["steps_per_s"] > 0
-    assert all(r["identical"] and r["speedup"] > 0 for r in f["solve_many"])
-    assert f["solve_many"][-1]["path"] == "python"
+    assert all(r["identical"] and r["one_over_loop"] > 0 and r["all_over_one"] > 0 for r in f["solve_many"])
+    tasks = {(r["method"], r["task"]): r for r in f["tasks"]}
+    assert set(tasks) == set(bench.TASKS) and all(r["mink_over_armik"] > 0 for r in tasks.values())
+    assert tasks[("mink", "pose")]["mink_over_armik"] == 1.0
+    assert f["pose_peer"] or "not run" in f["pose_peer_note"]
 
 
 def test_table_shows_every_section(figures):
     text = bench.format_table(figures[0])
-    for heading in ("Floor", "IK on the same targets", "Simulated reach", "Recording", "solve_many"):
+    for heading in ("Floor", "IK on the same targets", "Tasks on the human arm", "Simulated reach", "Recording",
+                    "solve_many"):
         assert heading in text
     assert "human   dls" in text and "INTERRUPTED" not in text
 

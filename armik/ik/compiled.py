@@ -81,6 +81,12 @@ def _f64(addr, n):
 
 
 @njit
+def _f64_2d(addr, m, n):
+    """A C-ordered (m, n) float64 view at an address (as `_f64`)."""
+    return numba.carray(_voidptr(addr), (m, n), np.float64)
+
+
+@njit
 def _i64(addr, n):
     """An int64 view of n values at an address (as `_f64`)."""
     return numba.carray(_voidptr(addr), (n,), np.int64)
@@ -309,13 +315,24 @@ def _attempt(c, tgt, q0, rows, st):
     W, Iv = c[0], c[1]
     n, td = q0.size, Iv[I.TASK_DIMS]
     m = td + 3 * Iv[I.HAS_QUAT]
-    q, x, e, J = q0.copy(), np.empty(3), np.empty(m), np.empty((m, n))
-    trial = (np.empty(n), np.empty(3), np.empty(m))
-    scratch = (np.empty(m), np.empty((m, m)), np.empty(m), np.empty(n))
-    free, prev = np.ones(n, dtype=np.bool_), np.zeros(n)
     w = Iv[I.STALL_WINDOW]
     size = rules.ring_size(w)
-    merits, steps, revs = np.empty(size), np.zeros(size), np.zeros(size, dtype=np.int64)
+    # One buffer owns the attempt's arrays; the views of it carry no reference count, so passing them
+    # to the helpers costs no atomic increments (numba counts references atomically).
+    buf = np.zeros(4 * n + 6 + 5 * m + m * m + m * n + 2 * size)
+    ints, flags = np.zeros(size, dtype=np.int64), np.ones(n, dtype=np.bool_)
+    a = buf.ctypes.data
+    q, prev, x, e, J = _f64(a, n), _f64(a + 8 * n, n), _f64(a + 16 * n, 3), _f64(a + 8 * (2 * n + 3), m), \
+        _f64_2d(a + 8 * (2 * n + 3 + m), m, n)
+    b = a + 8 * (2 * n + 3 + m + m * n)
+    trial = (_f64(b, n), _f64(b + 8 * n, 3), _f64(b + 8 * (n + 3), m))
+    b += 8 * (n + 3 + m)
+    scratch = (_f64(b, m), _f64_2d(b + 8 * m, m, m), _f64(b + 8 * (m + m * m), m), _f64(b + 8 * (2 * m + m * m), n))
+    b += 8 * (2 * m + m * m + n)
+    merits, steps = _f64(b, size), _f64(b + 8 * size, size)
+    revs = numba.carray(_voidptr(ints.ctypes.data), (size,), np.int64)
+    free = numba.carray(_voidptr(flags.ctypes.data), (n,), np.bool_)
+    q[:] = q0
     floor, beyond = st[5], st[6] != 0.0
     max_iter, cap = Iv[I.MAX_ITER], W[F.CAP]
     merit, pos, rot = _evaluate(c, tgt, q, x, e)
