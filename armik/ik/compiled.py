@@ -311,27 +311,41 @@ def _attempt(c, tgt, q0, rows, st):
 
     st (float64): [0] iterations, [1] attempt, [2] next history row, [3] best merit, [4] best row,
     [5] floor (m, the least error any posture can have), [6] beyond reach (1/0), [7] last merit.
-    Returns (outcome code of `rules`, the history block, possibly grown)."""
-    W, Iv = c[0], c[1]
-    n, td = q0.size, Iv[I.TASK_DIMS]
-    m = td + 3 * Iv[I.HAS_QUAT]
-    w = Iv[I.STALL_WINDOW]
-    size = rules.ring_size(w)
-    # One buffer owns the attempt's arrays; the views of it carry no reference count, so passing them
-    # to the helpers costs no atomic increments (numba counts references atomically).
+    Returns (outcome code of `rules`, the history block, possibly grown).
+
+    One buffer owns the attempt's arrays; the views of it carry no reference count, so passing them
+    to the helpers costs no atomic increments (numba counts references atomically). numba frees an
+    array after its last use, so the buffers are touched once more after the loop: that keeps them
+    alive while their views are in use."""
+    n, td = q0.size, c[1][I.TASK_DIMS]
+    m = td + 3 * c[1][I.HAS_QUAT]
+    size = rules.ring_size(c[1][I.STALL_WINDOW])
     buf = np.zeros(4 * n + 6 + 5 * m + m * m + m * n + 2 * size)
     ints, flags = np.zeros(size, dtype=np.int64), np.ones(n, dtype=np.bool_)
     a = buf.ctypes.data
-    q, prev, x, e, J = _f64(a, n), _f64(a + 8 * n, n), _f64(a + 16 * n, 3), _f64(a + 8 * (2 * n + 3), m), \
-        _f64_2d(a + 8 * (2 * n + 3 + m), m, n)
     b = a + 8 * (2 * n + 3 + m + m * n)
-    trial = (_f64(b, n), _f64(b + 8 * n, 3), _f64(b + 8 * (n + 3), m))
-    b += 8 * (n + 3 + m)
-    scratch = (_f64(b, m), _f64_2d(b + 8 * m, m, m), _f64(b + 8 * (m + m * m), m), _f64(b + 8 * (2 * m + m * m), n))
-    b += 8 * (2 * m + m * m + n)
-    merits, steps = _f64(b, size), _f64(b + 8 * size, size)
-    revs = numba.carray(_voidptr(ints.ctypes.data), (size,), np.int64)
-    free = numba.carray(_voidptr(flags.ctypes.data), (n,), np.bool_)
+    s = b + 8 * (n + 3 + m)
+    r = s + 8 * (2 * m + m * m + n)
+    views = (_f64(a, n), _f64(a + 8 * n, n), _f64(a + 16 * n, 3), _f64(a + 8 * (2 * n + 3), m),
+             _f64_2d(a + 8 * (2 * n + 3 + m), m, n),
+             (_f64(b, n), _f64(b + 8 * n, 3), _f64(b + 8 * (n + 3), m)),
+             (_f64(s, m), _f64_2d(s + 8 * m, m, m), _f64(s + 8 * (m + m * m), m), _f64(s + 8 * (2 * m + m * m), n)),
+             _f64(r, size), _f64(r + 8 * size, size), numba.carray(_voidptr(ints.ctypes.data), (size,), np.int64),
+             numba.carray(_voidptr(flags.ctypes.data), (n,), np.bool_))
+    code, rows = _iterate(c, tgt, q0, rows, st, views)
+    buf[0], ints[0], flags[0] = 0.0, 0, True  # the buffers live until here
+    return code, rows
+
+
+@njit
+def _iterate(c, tgt, q0, rows, st, views):
+    """The loop of `_attempt` on its arrays (views: q, prev, x, e, J, trial, scratch, and the stall
+    test's rings merits, steps, revs; the free-joint mask)."""
+    W, Iv = c[0], c[1]
+    n, td = q0.size, Iv[I.TASK_DIMS]
+    q, prev, x, e, J, trial, scratch, merits, steps, revs, free = views
+    w = Iv[I.STALL_WINDOW]
+    size = merits.size
     q[:] = q0
     floor, beyond = st[5], st[6] != 0.0
     max_iter, cap = Iv[I.MAX_ITER], W[F.CAP]
