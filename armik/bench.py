@@ -324,7 +324,7 @@ def pose_peer_speed(n: int, seed: int) -> list[dict[str, Any]]:
 
     arm = peers.panda_arm()
     rows = [{"peer": "rtb ik_LM", **peers.bench_pose_peer(n=n, seed=seed, arm=arm)}]
-    for method, res in peers.bench_pose_armik(n=n, seed=seed, methods=("dls", "sdls", "adaptive_dls"),
+    for method, res in peers.bench_pose_armik(n=n, seed=seed, methods=("dls", "sdls", "adaptive_dls", "lm"),
                                               arm=arm).items():
         rows.append({"peer": f"armik {method}", **res})
     for row in rows:

@@ -20,6 +20,7 @@ OPTIONS = {
     "dls": [{}, {"damping": 0.0}, {"damping": 1e-6}, {"damping": 1.0}],
     "adaptive_dls": [{}, {"damping_max": 0.0}, {"epsilon": 0.5}],
     "sdls": [{}, {"gamma_max": 0.1}, {"effectors": 2}],
+    "lm": [{}, {"damping_gain": 0.0, "damping_min": 0.0}, {"damping_gain": 10.0}],
 }
 
 

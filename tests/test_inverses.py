@@ -133,3 +133,18 @@ def test_sdls_damps_a_near_singular_direction_more():
 def test_clamp_max_abs():
     np.testing.assert_allclose(inv.clamp_max_abs(np.array([2.0, -4.0]), 1.0), [0.5, -1.0])
     np.testing.assert_allclose(inv.clamp_max_abs(np.array([0.2, -0.4]), 1.0), [0.2, -0.4])
+
+
+def test_lm_is_dls_with_the_error_scaled_damping():
+    """Levenberg–Marquardt (Chan & Lawrence): DLS with λ² = k·½‖e‖² + λ_min²; Gauss–Newton as e → 0."""
+    from armik.ik.methods import lm
+
+    rng = np.random.default_rng(11)
+    for J in jacobians():
+        for scale in (1e-6, 0.05, 0.5):
+            e = scale * rng.normal(size=J.shape[0])
+            lam = np.sqrt(2.0 * 0.5 * (e @ e) + 1e-3**2)
+            np.testing.assert_allclose(lm.inverse(J, e, damping_gain=2.0), inv.dls(J, e, damping=lam), atol=1e-9)
+    J = rng.normal(size=(3, 7))
+    e = 1e-6 * rng.normal(size=3)
+    np.testing.assert_allclose(lm.inverse(J, e, damping_min=0.0), np.linalg.pinv(J) @ e, atol=1e-15)

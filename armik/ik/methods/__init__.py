@@ -8,7 +8,8 @@ Jacobian (rows = task dimensions, columns = joints, m/rad), with SVD J = U S V�
 Sources: Buss (2004), Introduction to inverse kinematics with Jacobian transpose, pseudoinverse and
 damped least squares methods; Wampler (1986), IEEE Trans. SMC 16:93; Nakamura & Hanafusa (1986),
 J. Dyn. Syst. Meas. Control 108:163; Chiaverini (1997), IEEE Trans. Robot. Autom. 13:398; Buss & Kim
-(2005), J. Graphics Tools 10(3):37-49; Laczkó & Tibold, lecture "Solving inverse kinematics for
+(2005), J. Graphics Tools 10(3):37-49; Chan & Lawrence (1988), Proc. IEEE ICRA 752; Sugihara
+(2011), IEEE Trans. Robot. 27:984 (error-scaled damping); Laczkó & Tibold, lecture "Solving inverse kinematics for
 neuromorphic movement control" (two misprints corrected: see `dls` and `pinv`).
 
 Adding a method: write `inverse(J, e, **options)` and call `register(name, inverse, options=...)`;
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from armik.errors import ArmikError
-from armik.ik.methods import adaptive_dls, dls, pinv, sdls, svd, transpose, truncated
+from armik.ik.methods import adaptive_dls, dls, lm, pinv, sdls, svd, transpose, truncated
 
 Inverse = Callable[..., np.ndarray]
 
@@ -44,7 +45,7 @@ class MethodInfo:
     kernel_params: Callable[[dict[str, Any]], tuple[float, float, float]] | None = None
 
 
-COMPILED: tuple[ModuleType, ...] = (transpose, pinv, svd, truncated, dls, adaptive_dls, sdls)
+COMPILED: tuple[ModuleType, ...] = (transpose, pinv, svd, truncated, dls, adaptive_dls, sdls, lm)
 """The compiled methods, in the order of their codes in `dispatch.step`."""
 
 METHOD_INFO: dict[str, MethodInfo] = {

@@ -4,7 +4,7 @@ them by name; a kernel that took the step function as an argument would recompil
 
 from __future__ import annotations
 
-from armik.ik.methods import adaptive_dls, dls, pinv, sdls, svd, transpose, truncated
+from armik.ik.methods import adaptive_dls, dls, lm, pinv, sdls, svd, transpose, truncated
 from armik.ik.rules import inline
 
 
@@ -23,5 +23,7 @@ def step(code, J, m, free, e, p0, p1, kappa, A, y, dq):
         dls.step(J, m, free, e, p0, p1, kappa, A, y, dq)
     elif code == 5:
         adaptive_dls.step(J, m, free, e, p0, p1, kappa, A, y, dq)
-    else:
+    elif code == 6:
         sdls.step(J, m, free, e, p0, p1, kappa, A, y, dq)
+    else:
+        lm.step(J, m, free, e, p0, p1, kappa, A, y, dq)
