@@ -587,8 +587,12 @@ _WORKSPACES: weakref.WeakKeyDictionary[Arm, dict[int, Workspace]] = weakref.Weak
 
 
 def workspace(arm: Arm, data: mujoco.MjData | None = None) -> Workspace:
-    """The Workspace of arm with data (default arm.data)."""
-    data = arm.data if data is None else data
+    """The Workspace of arm with data (default arm.data; that one is kept on the arm: the common case)."""
+    if data is None:
+        ws = arm.__dict__.get("_workspace")
+        if ws is None or ws.data is not arm.data:
+            ws = arm.__dict__["_workspace"] = Workspace(arm, arm.data)
+        return ws
     per_arm = _WORKSPACES.get(arm)
     if per_arm is None:
         per_arm = _WORKSPACES[arm] = {}
@@ -600,7 +604,8 @@ def workspace(arm: Arm, data: mujoco.MjData | None = None) -> Workspace:
 
 def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjData | None = None,
         quat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Solve targets T (N, 3) m from Q0 (N or 1, n) rad with the compiled loop.
+    """Solve targets T (N, 3) m from Q0 (N or 1, n) rad with the compiled loop. T and Q0 must be
+    C-contiguous float64 arrays (other layouts would compile another specialisation of the kernel).
 
     Args:
         arm: the arm; opts: checked options of a compiled method; data: the MjData to work in
@@ -609,8 +614,6 @@ def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjD
         (meta (N, 7): status code, iterations, restarts, first row, rows, error m, rotation error rad;
         the history block of all N solves).
     """
-    if not (T.flags.c_contiguous and Q0.flags.c_contiguous and T.dtype == Q0.dtype == np.float64):
-        T, Q0 = np.ascontiguousarray(T, dtype=np.float64), np.ascontiguousarray(Q0, dtype=np.float64)  # one signature
     W, Iv = workspace(arm, data).blocks(arm, opts)
     if quat is not None:
         W[F.QUAT:F.QUAT + 4] = quat

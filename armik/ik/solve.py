@@ -48,7 +48,7 @@ def checked_target(arm: Arm, target: Any) -> np.ndarray:
             return np.array([t[0], t[1], arm.plane_z])
         if len(t) == 3 and (arm.task_dims == 3 or abs(t[2] - arm.plane_z) <= 1e-9):
             return np.array(t)
-    return arm.check_target(target)  # the general case, and the error messages
+    return np.array(arm.check_target(target), dtype=np.float64)  # the general case (a contiguous copy), and the errors
 
 
 def checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
@@ -59,7 +59,7 @@ def checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
     if q is not None and len(q) == arm.n and all(map(math.isfinite, q)):
         if not limits or all(a <= v <= b for v, a, b in zip(q, arm.lower.tolist(), arm.upper.tolist(), strict=True)):
             return np.array(q)
-    return arm.check_q(q0, "q0", within_limits=limits)
+    return np.array(arm.check_q(q0, "q0", within_limits=limits), dtype=np.float64)  # a contiguous copy
 
 
 def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float = 1e-4, max_iter: int | None = None,
@@ -165,7 +165,7 @@ def velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str = "dls", f
         raise ArmikError("velocity_ik takes the armik methods only: " + ", ".join(METHOD_INFO))
     opts = options.check(method, 1e-4, None, True, 10, 0, None, None, True, None, 0.2, 1e-3, None, 0.1, 50, None,
                          None, 5, 1e-6, 1e-4, fast, method_options)
-    qf = arm.check_q(q, "q")
+    qf = np.array(arm.check_q(q, "q"), dtype=np.float64)
     v = _floats(endpoint_velocity)
     if v is None or len(v) != arm.task_dims or not all(map(math.isfinite, v)):
         v = _checked_velocity(arm, endpoint_velocity)
