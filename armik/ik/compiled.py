@@ -468,7 +468,7 @@ def solve_chunk(W, Iv, T, Q0):
     the history block (rows, width) of all N solves, one after another)."""
     c = _context(W, Iv)
     N, n, td = T.shape[0], Iv[I.N], Iv[I.TASK_DIMS]
-    rows = np.empty((max(16, 8 * N), n + 6 + td * n))
+    rows = np.empty((max(64, 16 * N), n + 6 + td * n))  # grown by doubling if a batch needs more
     meta = np.empty((N, 7))
     if Iv[I.VELOCITY] != 0:  # velocity IK: T holds endpoint velocities, rows[i, :n] the joint velocities
         for i in range(N):
@@ -480,7 +480,7 @@ def solve_chunk(W, Iv, T, Q0):
         status, err, rot, rows = _solve_one(c, T[i], Q0[i if Q0.shape[0] > 1 else 0], rows, st)
         meta[i, 0], meta[i, 1], meta[i, 2] = status, st[0], st[1]
         meta[i, 3], meta[i, 4], meta[i, 5], meta[i, 6] = start, st[2] - start, err, rot
-    return meta, rows[:int(st[2])].copy()
+    return meta, rows  # rows past meta's last (first row + rows) are unused
 
 
 # --- the host side: parameter blocks per arm and thread -------------------------------------------
