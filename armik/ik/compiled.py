@@ -648,7 +648,7 @@ def _say_when_compiling() -> None:
     here = os.path.dirname(os.path.abspath(__file__))
     cached = glob.glob(os.path.join(here, "__pycache__", "compiled.solve_chunk-*.nbi"))
     if not cached and not solve_chunk.signatures:
-        print("armik: compiling the solver for this machine (about 30 s, once; it is cached)", file=sys.stderr,
+        print("armik: compiling the solver for this machine (once, about a minute; numba caches it)", file=sys.stderr,
               flush=True)
 
 
