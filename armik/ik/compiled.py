@@ -8,6 +8,12 @@ from the libmujoco that the `mujoco` package loaded, and called on the model and
 (`MjModel._address`, `MjData._address`). The kernel reads its parameters from two arrays by named
 slot (`armik.ik.options.F`, `I`): numba's dispatcher costs about 0.4 µs per argument, so there are
 four. The history grows as the solve runs (no budget-sized allocation up front).
+
+Developing it: numba's on-disk cache checks only the source file of each function, not of the
+functions it calls, so after changing a helper in another file delete `armik/ik/__pycache__` and
+`armik/ik/methods/__pycache__` (an installed package never changes, so users are not affected).
+Arrays passed between the helpers are views without reference counts (`_f64`): their owner must stay
+alive while they are used, which numba does not see (it frees an array after its last use).
 """
 
 from __future__ import annotations
