@@ -54,8 +54,9 @@ SETTLED = 1e-5
 CONVERGED, MAX_ITER, STALLED, CLOSEST = 0, 1, 2, 3
 # What follows a stall.
 UNREACHABLE, RESTART, GIVE_UP = 0, 1, 2
-# Status codes (armik.ik.result.STATUS_CODES).
-S_CONVERGED, S_UNREACHABLE, S_SINGULAR, S_MAX_ITER = 0, 1, 2, 3
+# Status codes, from their one home (armik.ik.result.Status).
+S_CONVERGED, S_UNREACHABLE, S_SINGULAR, S_MAX_ITER = (Status.CONVERGED.code, Status.UNREACHABLE.code,
+                                                      Status.SINGULAR.code, Status.MAX_ITER.code)
 
 
 @njit
