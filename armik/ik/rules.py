@@ -22,6 +22,8 @@ import math
 
 import numba
 
+from armik.ik.result import Status
+
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 """The compiled functions: cached on disk, GIL released, and float division as numpy's (x/0 is ±inf or
 nan, as in the reference loop, not an exception)."""
