@@ -120,7 +120,7 @@ def tasks(draw, specs=arm_specs, target_kinds=TARGET_KINDS, start_kinds=START_KI
 
 
 def method_options(method: str):
-    """Random valid options of one method (see armik.inverses.METHOD_INFO)."""
+    """Random valid options of one method (see armik.METHOD_INFO)."""
     pos = lambda lo, hi: st.floats(lo, hi)  # noqa: E731
     return {
         "transpose": st.just({}),
@@ -131,6 +131,8 @@ def method_options(method: str):
         "adaptive_dls": st.fixed_dictionaries({}, optional={"damping_max": st.one_of(st.just(0.0), pos(1e-4, 1.0)),
                                                             "epsilon": pos(1e-4, 0.5)}),
         "sdls": st.fixed_dictionaries({}, optional={"gamma_max": pos(0.05, math.pi)}),
+        "lm": st.fixed_dictionaries({}, optional={"damping_gain": st.one_of(st.just(0.0), pos(1e-3, 10.0)),
+                                                  "damping_min": st.one_of(st.just(0.0), pos(1e-6, 0.1))}),
     }[method]
 
 
