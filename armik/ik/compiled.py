@@ -228,7 +228,7 @@ def _objective(c, q, d):
         _evaluate(c, np.zeros(3), q, x, e)  # back at q (kinematics only, as the reference)
 
 
-@njit
+@inline
 def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch):
     """The step before the line search: the method's step on the clamped error with pinned joints
     dropped, plus the null-space step of the secondary objective, capped at `trust` rad.

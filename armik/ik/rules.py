@@ -124,16 +124,18 @@ def stalled(merits, steps, revs, k, w, rtol, qtol, floor):
     merit = merits[(k - 1) % size]
     if k > w:
         old = merits[(k - 1 - w) % size]
-        moved = 0.0
-        for i in range(k - w, k):
-            moved += steps[i % size]
+        moved, i = 0.0, (k - w) % size
+        for _ in range(w):  # (walking the ring: a % per entry costs an integer division)
+            moved += steps[i]
+            i = i + 1 if i + 1 < size else 0
         if old - merit <= rtol * (old - floor) and moved <= qtol:
             return True
     if k > 4 * w:
         old = merits[(k - 1 - 4 * w) % size]
-        nrev = 0
-        for i in range(k - 4 * w, k):
-            nrev += revs[i % size]
+        nrev, i = 0, (k - 4 * w) % size
+        for _ in range(4 * w):
+            nrev += revs[i]
+            i = i + 1 if i + 1 < size else 0
         if old - merit <= 100 * rtol * (old - floor) or (nrev >= 2 and old - merit <= 1e-2 * (old - floor)):
             return True
     return False

@@ -160,52 +160,99 @@ def eig_min(A, m):
 
 
 @njit
+def _columns(J, m, free, wide, k, length, Qt):
+    """The columns of B = J_fᵀ Q (wide) or J_f Q (tall), Q = Qtᵀ the start rotation (k, k), as the k
+    rows of a (k, length) array (contiguous: the Jacobi sweeps run along them)."""
+    Bt = np.zeros((k, length))
+    for p in range(k):
+        for r in range(m):
+            for j in range(free.size):
+                if free[j]:
+                    if wide:
+                        Bt[p, j] += Qt[p, r] * J[r, j]
+                    else:
+                        Bt[p, r] += Qt[p, j] * J[r, j]
+    return Bt
+
+
+@njit
+def is_rotation(Qt, k):
+    """Whether Qt[:k, :k] is orthogonal (to 1e-10): a valid start for `svd_from`."""
+    for a in range(k):
+        for b in range(a, k):
+            d = 0.0
+            for i in range(k):
+                d += Qt[a, i] * Qt[b, i]
+            if abs(d - (1.0 if a == b else 0.0)) > 1e-10:
+                return False
+    return True
+
+
+@njit
+def _rotate(X, p, q, c, sn, length):
+    """Rows p, q of X turned by the plane rotation (c, sn)."""
+    for i in range(length):
+        xp, xq = X[p, i], X[q, i]
+        X[p, i] = c * xp - sn * xq
+        X[q, i] = sn * xp + c * xq
+
+
+@njit
+def _sweeps(Bt, Qt, k, length):
+    """One-sided Jacobi: rotate the rows of Bt (and Qt with them) until they are orthogonal to 1e-15.
+    The squared norms are recomputed each sweep and updated in between (α − tγ, β + tγ: Hestenes's
+    identities), so a pair costs one dot product, not three."""
+    norm2 = np.empty(k)
+    for _ in range(60):
+        for p in range(k):
+            acc = 0.0
+            for i in range(length):
+                acc += Bt[p, i] * Bt[p, i]
+            norm2[p] = acc
+        rotated = False
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                alpha, beta, gamma = norm2[p], norm2[q], 0.0
+                for i in range(length):
+                    gamma += Bt[p, i] * Bt[q, i]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                _rotate(Bt, p, q, c, c * t, length)
+                _rotate(Qt, p, q, c, c * t, k)
+                norm2[p], norm2[q] = max(alpha - t * gamma, 0.0), max(beta + t * gamma, 0.0)
+        if not rotated:
+            return
+
+
+@njit
 def svd(J, m, free):
     """The thin SVD of J_f (m, n; the columns outside `free` zero): (U (m, k), s (k,), Vt (k, n)),
     k = min(m, n), s descending. One-sided Jacobi (Hestenes 1958; Demmel & Veselić 1992): the columns
     of Jᵀ (or of J when it is tall) are rotated until orthogonal; accurate to the last digits for
     these small matrices, and plain loops, which numba compiles in a fraction of LAPACK's time."""
+    k = min(m, free.size)
+    return svd_from(J, m, free, np.eye(k))
+
+
+@njit
+def svd_from(J, m, free, Qt):
+    """`svd` with the Jacobi rotations started from the orthogonal Qt (k, k) and the final ones written
+    back to it: a loop whose J changes a little per step passes the last ones (fewer sweeps; the SVD
+    is the same to rounding)."""
     n = free.size
     wide = m <= n
-    rows, k = (n, m) if wide else (m, n)
-    B = np.zeros((rows, k))  # B = Jᵀ (wide) or J (tall), column by column
-    for r in range(m):
-        for j in range(n):
-            if free[j]:
-                if wide:
-                    B[j, r] = J[r, j]
-                else:
-                    B[r, j] = J[r, j]
-    Q = np.eye(k)
-    for _ in range(60):
-        off = 0.0
-        for p in range(k - 1):
-            for q in range(p + 1, k):
-                alpha, beta, gamma = 0.0, 0.0, 0.0
-                for i in range(rows):
-                    alpha += B[i, p] * B[i, p]
-                    beta += B[i, q] * B[i, q]
-                    gamma += B[i, p] * B[i, q]
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
-                    continue
-                off = max(off, abs(gamma) / math.sqrt(alpha * beta))
-                zeta = (beta - alpha) / (2.0 * gamma)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + t * t)
-                sn = c * t
-                for i in range(rows):
-                    bp, bq = B[i, p], B[i, q]
-                    B[i, p], B[i, q] = c * bp - sn * bq, sn * bp + c * bq
-                for i in range(k):
-                    qp, qq = Q[i, p], Q[i, q]
-                    Q[i, p], Q[i, q] = c * qp - sn * qq, sn * qp + c * qq
-        if off <= 1e-15:
-            break
+    length, k = (n, m) if wide else (m, n)
+    Bt = _columns(J, m, free, wide, k, length, Qt)
+    _sweeps(Bt, Qt, k, length)
     s = np.zeros(k)
     for p in range(k):
         acc = 0.0
-        for i in range(rows):
-            acc += B[i, p] * B[i, p]
+        for i in range(length):
+            acc += Bt[p, i] * Bt[p, i]
         s[p] = math.sqrt(acc)
     order = np.argsort(-s)
     U, Vt, ss = np.zeros((m, k)), np.zeros((k, n)), np.zeros(k)
@@ -213,16 +260,16 @@ def svd(J, m, free):
         p = order[o]
         ss[o] = s[p]
         inv = 1.0 / s[p] if s[p] > 0.0 else 0.0
-        for i in range(rows):  # the normalised column: V's (wide) or U's (tall)
+        for i in range(length):  # the normalised column: V's (wide) or U's (tall)
             if wide:
-                Vt[o, i] = B[i, p] * inv
+                Vt[o, i] = Bt[p, i] * inv
             else:
-                U[i, o] = B[i, p] * inv
-        for i in range(k):  # Q's column: U's (wide) or V's (tall)
+                U[i, o] = Bt[p, i] * inv
+        for i in range(k):  # Qt's row: U's column (wide) or V's (tall)
             if wide:
-                U[i, o] = Q[i, p]
+                U[i, o] = Qt[p, i]
             else:
-                Vt[o, i] = Q[i, p]
+                Vt[o, i] = Qt[p, i]
     return U, ss, Vt
 
 

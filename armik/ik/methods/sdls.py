@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from armik.ik.methods.linalg import clamp_max_abs, svd
+from armik.ik.methods.linalg import clamp_max_abs, is_rotation, svd_from
 from armik.ik.rules import KAPPA_MAX, RANK_EPS, njit
 
 OPTIONS: dict[str, Any] = {"gamma_max": float(np.pi / 4)}
@@ -58,9 +58,14 @@ def _block_norm(x, lo, hi):
 
 @njit
 def step(J, m, free, e, p0, p1, kappa, A, y, dq):
-    """Compiled Δθ on J_f (the SVD from numba's LAPACK); p0 = γ_max, p1 = effectors."""
+    """Compiled Δθ on J_f; p0 = γ_max, p1 = effectors. A carries the SVD's rotations from the last
+    step to the next (a warm start: J changes a little per step); anything else in it, a cold start."""
     n = free.size
-    U, s, Vt = svd(J, m, free)
+    k = min(m, n)
+    Qt = A[:k, :k]
+    if not is_rotation(Qt, k):
+        Qt[:, :] = np.eye(k)
+    U, s, Vt = svd_from(J, m, free, Qt)
     split = m if p1 == 1.0 else m - 3
     rho = np.zeros(n)
     col = np.empty(m)
@@ -68,13 +73,12 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
         if free[j]:
             col[:] = J[:m, j]
             rho[j] = _block_norm(col, 0, split) + (_block_norm(col, split, m) if split < m else 0.0)
-    phi = np.empty(n)
+    phi, u = np.empty(n), np.empty(m)
     dq[:] = 0.0
     for i in range(s.size):
         sigma = s[i]
         if sigma <= RANK_EPS * s[0]:
             continue
-        u = np.empty(m)
         alpha = 0.0
         for r in range(m):
             u[r] = U[r, i]
