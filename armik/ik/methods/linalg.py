@@ -201,7 +201,8 @@ def _rotate(X, p, q, c, sn, length):
 def _sweeps(Bt, Qt, k, length):
     """One-sided Jacobi: rotate the rows of Bt (and Qt with them) until they are orthogonal to 1e-15.
     The squared norms are recomputed each sweep and updated in between (α − tγ, β + tγ: Hestenes's
-    identities), so a pair costs one dot product, not three."""
+    identities), so a pair costs one dot product, not three. Convergence is quadratic: a sweep whose
+    largest cosine was below 1e-8 leaves them below about 1e-16, so no sweep follows it to confirm."""
     norm2 = np.empty(k)
     for _ in range(60):
         for p in range(k):
@@ -209,7 +210,7 @@ def _sweeps(Bt, Qt, k, length):
             for i in range(length):
                 acc += Bt[p, i] * Bt[p, i]
             norm2[p] = acc
-        rotated = False
+        off = 0.0
         for p in range(k - 1):
             for q in range(p + 1, k):
                 alpha, beta, gamma = norm2[p], norm2[q], 0.0
@@ -217,14 +218,14 @@ def _sweeps(Bt, Qt, k, length):
                     gamma += Bt[p, i] * Bt[q, i]
                 if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
                     continue
-                rotated = True
+                off = max(off, abs(gamma) / math.sqrt(alpha * beta))
                 zeta = (beta - alpha) / (2.0 * gamma)
                 t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
                 c = 1.0 / math.sqrt(1.0 + t * t)
                 _rotate(Bt, p, q, c, c * t, length)
                 _rotate(Qt, p, q, c, c * t, k)
                 norm2[p], norm2[q] = max(alpha - t * gamma, 0.0), max(beta + t * gamma, 0.0)
-        if not rotated:
+        if off < 1e-8:
             return
 
 
