@@ -39,7 +39,8 @@ from armik.errors import ArmikError, SolveManyFailed, SolveManyInterrupted
 from armik.ik import compiled, options
 from armik.ik.methods import METHOD_INFO
 from armik.ik.result import IKResult
-from armik.ik.solve import result, solve
+from armik.ik.solve import results as results_of
+from armik.ik.solve import solve
 
 PROGRESS_MIN = 1000
 """With progress=None a bar is shown for batches of at least this many targets (on a terminal)."""
@@ -291,11 +292,11 @@ def _collect(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray | No
              on_result: Callable[[int, IKResult], None] | None, bar: Any) -> None:
     """The IKResults of one chunk (starting at index a) into results."""
     meta, rows = out
-    for j in range(len(meta)):
-        i = a + j
-        q0 = home[0] if Q0 is None else Q0[i if len(Q0) > 1 else 0]
-        results[i] = r = result(arm, opts, meta[j], rows, T[i], q0.copy())
+    b = a + len(meta)
+    starts = home if Q0 is None else Q0 if len(Q0) == 1 else Q0[a:b]
+    for j, r in enumerate(results_of(arm, opts, meta, rows, T[a:b], starts)):
+        results[a + j] = r
         if on_result is not None:
-            on_result(i, r)
+            on_result(a + j, r)
     if bar is not None:
         bar.update(len(meta))

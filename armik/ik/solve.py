@@ -129,13 +129,31 @@ def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray, qua
 def result(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, target: np.ndarray,
            q0: np.ndarray) -> IKResult:
     """The IKResult of one solve from its meta row and its history rows (its history built on first use)."""
-    n = arm.n
-    quat = opts.pose
-    a, k = int(meta[3]), int(meta[4])
-    block = rows[a:a + k]
-    return make_result(STATUSES[int(meta[0])], block[k - 1, :n].copy(), float(meta[5]), int(meta[1]), opts.method,
-                       (History.from_rows, block, n, arm.task_dims, quat), target, q0, opts.tol, int(meta[2]),
-                       float(meta[6]) if quat else None, arm.joint_names, arm.name)
+    return results(arm, opts, meta.reshape(1, -1), rows, target.reshape(1, -1), q0.reshape(1, -1))[0]
+
+
+def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, T: np.ndarray, Q0: np.ndarray
+            ) -> list[IKResult]:
+    """The IKResults of N solves from their meta rows (N, 7) and the history block they index.
+
+    Args:
+        arm, opts: the arm and the solves' options; rows: the history block (`compiled.solve_chunk`);
+        T: (N, 3) targets, m; Q0: (N or 1, n) starts, rad (each result gets its own row of a copy).
+    Returns:
+        The results, their histories built on first use (views of `rows`).
+    """
+    n, td, pose = arm.n, arm.task_dims, opts.pose
+    first, count = meta[:, 3].astype(np.intp), meta[:, 4].astype(np.intp)
+    bounds = (first.tolist(), (first + count).tolist())
+    Q = rows[first + count - 1, :n]  # (fancy indexing: a copy) the returned postures
+    starts = np.repeat(Q0, len(meta), axis=0) if len(Q0) == 1 else Q0.copy()
+    out = []
+    for j, (code, iters, restarts, err, rot) in enumerate(meta[:, [0, 1, 2, 5, 6]].tolist()):
+        a, b = bounds[0][j], bounds[1][j]
+        out.append(make_result(STATUSES[int(code)], Q[j], err, int(iters), opts.method,
+                               (History.from_rows, rows[a:b], n, td, pose), T[j], starts[j], opts.tol,
+                               int(restarts), rot if pose else None, arm.joint_names, arm.name))
+    return out
 
 
 def _not_for_mink(limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any, line_search: Any,
