@@ -19,6 +19,8 @@ def same(a, b):
     return (a.status == b.status and a.iterations == b.iterations and a.restarts == b.restarts
             and a.q.tobytes() == b.q.tobytes() and a.error == b.error and a.tol == b.tol
             and np.array_equal(a.target, b.target) and np.array_equal(a.q0, b.q0)
+            and a.orientation_error == b.orientation_error and a.method == b.method
+            and a.joint_names == b.joint_names and a.arm == b.arm
             and all(_bytes(getattr(ha, f)) == _bytes(getattr(hb, f)) for f in
                     ("q", "endpoint", "distance", "attempt", "sigma_min", "manipulability", "orientation_error",
                      "jacobians")))
