@@ -131,11 +131,11 @@ def result(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, 
     """The IKResult of one solve from its meta row and its history rows (its history built on first use);
     `results` builds a batch's the same way (a test holds them equal)."""
     n, pose = arm.n, opts.pose
-    a, k = int(meta[3]), int(meta[4])
-    block = rows[a:a + k]
-    return make_result(STATUSES[int(meta[0])], block[k - 1, :n].copy(), float(meta[5]), int(meta[1]), opts.method,
-                       (History.from_rows, block, n, arm.task_dims, pose), target, q0, opts.tol, int(meta[2]),
-                       float(meta[6]) if pose else None, arm.joint_names, arm.name)
+    code, iters, restarts, a, k, err, rot = meta.tolist()  # (Python numbers: cheaper than numpy scalars)
+    block = rows[int(a):int(a + k)]
+    return make_result(STATUSES[int(code)], block[-1, :n].copy(), err, int(iters), opts.method,
+                       (History.from_rows, block, n, arm.task_dims, pose), target, q0, opts.tol, int(restarts),
+                       rot if pose else None, arm.joint_names, arm.name)
 
 
 def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, T: np.ndarray, Q0: np.ndarray
