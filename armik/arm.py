@@ -11,7 +11,8 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from armik import models
+from armik import models, myo
+from armik.couplings import Couplings, check_other_equalities, dependent_message, driver_interval
 from armik.errors import ArmikError
 
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
@@ -20,6 +21,15 @@ _OBJ_SITE, _OBJ_JOINT = mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_JOINT
 MAX_TARGET_REACHES = 1e6
 """Targets farther than this many arm reaches from the shoulder are refused: beyond it the distance
 to the target swamps, in double precision, every change the arm can make (no honest status exists)."""
+
+
+def _check_joint_ranges(model: mujoco.MjModel) -> None:
+    """Refuse a hinge or slide joint with an empty or reversed range (MuJoCo compiles it as unlimited)."""
+    for j in range(model.njnt):
+        low, high = model.jnt_range[j]
+        if model.jnt_type[j] in (_HINGE, _SLIDE) and (low != 0.0 or high != 0.0) and low >= high:
+            raise ArmikError(f"joint {_jname(model, j)!r} has an {'empty' if low == high else 'reversed'} range "
+                             f"({low:g} {high:g}, in the model's units rad or m): give low < high, or no range")
 
 
 class Arm:
@@ -69,31 +79,9 @@ class Arm:
         if self.site_id < 0:
             sites = [mujoco.mj_id2name(model, _OBJ_SITE, i) for i in range(model.nsite)]
             raise ArmikError(f"no site {site!r} in the model; sites: {', '.join(map(str, sites)) or '(none)'}")
-        chain = self._chain_joints()
-        if joints is None:
-            for j in chain:
-                if model.jnt_type[j] == _BALL:
-                    raise ArmikError(
-                        f"joint {_jname(model, j)!r} on the chain to site {site!r} is a ball joint; armik moves "
-                        "hinge and slide joints only: pass joints=[...] to choose them (the ball joint then "
-                        "keeps its value)")
-            ids = [j for j in chain if model.jnt_type[j] in (_HINGE, _SLIDE)]  # free joints: held fixed
-        else:
-            ids = []
-            for jn in joints:
-                j = mujoco.mj_name2id(model, _OBJ_JOINT, jn)
-                if j < 0:
-                    raise ArmikError(f"no joint {jn!r} in the model; joints: "
-                                     f"{', '.join(_jname(model, i) for i in range(model.njnt))}")
-                if model.jnt_type[j] not in (_HINGE, _SLIDE):
-                    raise ArmikError(f"joint {jn!r} is not a hinge or slide joint; armik moves only those")
-                if j not in chain:
-                    raise ArmikError(f"joint {jn!r} is not on the chain from the root to site {site!r}, "
-                                     "so it cannot move the endpoint")
-                ids.append(j)
-            ids = [j for j in chain if j in ids]  # root-to-tip order
-        if not ids:
-            raise ArmikError(f"no hinge or slide joint moves site {site!r}")
+        self.couplings = Couplings(model)  # before the joints: a dependent joint is not the IK's to move
+        _check_joint_ranges(model)
+        ids = self._pick_joints(self._chain_joints(), joints)
         self.joint_ids = np.array(ids)
         self.joint_names = tuple(_jname(model, j) for j in ids)
         self.n = len(ids)
@@ -101,70 +89,96 @@ class Arm:
         self.dof_adr = model.jnt_dofadr[self.joint_ids].copy()
         limited = model.jnt_limited[self.joint_ids].astype(bool)
         rng = model.jnt_range[self.joint_ids]
-        if np.any(limited & (rng[:, 0] >= rng[:, 1])):
-            bad = [self.joint_names[i] for i in np.flatnonzero(limited & (rng[:, 0] >= rng[:, 1]))]
-            raise ArmikError(f"joints with an empty range (low >= high): {', '.join(bad)}")
         self.lower = np.where(limited, rng[:, 0], -np.inf)
         self.upper = np.where(limited, rng[:, 1], np.inf)
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         if key >= 0:
             self.data.qpos[:] = model.key_qpos[key]
+        self.couplings.apply(self.data.qpos)
+        self._narrow_to_dependents()
+        check_other_equalities(model, self._moved_joints())
         self.q_home = np.clip(self.data.qpos[self.qpos_adr], self.lower, self.upper)
         self._qpos_slice = _as_slice(self.qpos_adr)
+        self._coupled = len(self.couplings) > 0
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self.base, self.max_reach, self.task_dims = self._geometry()
 
     # --- construction ------------------------------------------------------------------
     @classmethod
-    def load(cls, name_or_path: str | Path = "planar", site: str = "hand", joints: Sequence[str] | None = None,
-             **options: Any) -> Arm:
-        """Load a bundled arm by name ("planar", "human") or any MJCF file.
+    def load(cls, name_or_path: str | Path | mujoco.MjSpec | mujoco.MjModel = "planar", site: str | None = None,
+             joints: Sequence[str] | None = None, **options: Any) -> Arm:
+        """Load a bundled arm by name ("planar", "human"; "myoarm", "myoelbow" with `armik[myo]`), any
+        MJCF file, or a model you hold (a `mujoco.MjSpec` or `mujoco.MjModel`).
 
         Args:
-            name_or_path: "planar", "human", or the path of an MJCF file.
-            site: the endpoint site's name.
-            joints: the joints the IK may move (default: the hinge and slide joints on the chain
-                from the root to the site).
+            name_or_path: a name of `armik.models.BUNDLED` or `armik.myo.MODELS`, the path of an MJCF file, an MjSpec
+                (compiled here) or an MjModel.
+            site: the endpoint site's name (default "hand"; for the myo models their documented site,
+                see `armik.myo`).
+            joints: the joints the IK may move (default: the independent hinge and slide joints that
+                move the site; the myo models' own list).
             **options: for "planar", `lengths` (m) and `ranges` (deg) for an arbitrary chain, or
                 `height` (m) and `mass` (kg) for the human arm of another subject (see
                 `armik.models.build_planar`); for "human", `height` (m), `mass` (kg), `sex`, `side`
-                (see `armik.models.build_human`). None for a file.
+                (see `armik.models.build_human`). None otherwise.
 
         Returns:
             The arm, at its home posture.
 
         Raises:
-            ArmikError: for an unknown name, a missing or bad file, bad options, or a model `Arm` refuses.
+            ArmikError: for an unknown name, a missing or bad file, bad options, a myo model without
+                myo-sim (saying how to install it), or a model `Arm` refuses.
         """
+        if isinstance(name_or_path, (mujoco.MjSpec, mujoco.MjModel)):
+            if options:
+                raise ArmikError(f"options {sorted(options)} apply to bundled models only")
+            return cls._from_model(name_or_path, site or "hand", joints)
         name = str(name_or_path)
+        if name in myo.MODELS:
+            if options:
+                raise ArmikError(f"model {name!r} takes no options")
+            info = myo.MODELS[name]
+            arm = cls(myo.compile_spec(myo.build(name)), site=site or info.site,
+                      joints=info.joints if joints is None else joints, name=name)
+            arm.source = ("builder", name, {})
+            return arm
+        site = site or "hand"
         if name in models.BUNDLED:
             if options:
-                builder = models.BUILDERS.get(name)
-                if builder is None:
-                    raise ArmikError(f"model {name!r} takes no options")
-                try:
-                    spec = builder(**options)
-                except TypeError as exc:
-                    raise ArmikError(f"bad options for model {name!r}: {exc}") from None
-                except ValueError as exc:
-                    raise ArmikError(str(exc)) from None
-                try:
-                    compiled = spec.compile()
-                except ValueError as exc:
-                    raise ArmikError(f"could not build model {name!r}: {' '.join(str(exc).split())}") from None
-                arm = cls(compiled, site=site, joints=joints, name=name)
-                arm.source = ("builder", name, copy.deepcopy(options))
-                return arm
+                return cls._from_builder(name, site, joints, options)
             path = models.bundled_path(name)
             return cls._from_file(path, site, joints, name)
         path = Path(name)
         if options:
             raise ArmikError(f"options {sorted(options)} apply to bundled models only, not to a file")
         if not path.suffix and not path.exists():
-            raise ArmikError(f"unknown model {name!r}; bundled models: {', '.join(models.BUNDLED)}; "
-                             "or give the path of an MJCF file")
+            raise ArmikError(f"unknown model {name!r}; bundled models: {', '.join(models.BUNDLED)}, "
+                             f"with {myo.INSTALL}: {', '.join(myo.MODELS)}; or give the path of an MJCF file")
         return cls._from_file(path, site, joints, path.stem)
+
+    @classmethod
+    def _from_builder(cls, name: str, site: str, joints: Sequence[str] | None, options: dict[str, Any]) -> Arm:
+        builder = models.BUILDERS.get(name)
+        if builder is None:
+            raise ArmikError(f"model {name!r} takes no options")
+        try:
+            spec = builder(**options)
+        except TypeError as exc:
+            raise ArmikError(f"bad options for model {name!r}: {exc}") from None
+        except ValueError as exc:
+            raise ArmikError(str(exc)) from None
+        arm = cls(_compile_spec(spec, f"model {name!r}"), site=site, joints=joints, name=name)
+        arm.source = ("builder", name, copy.deepcopy(options))
+        return arm
+
+    @classmethod
+    def _from_model(cls, model: mujoco.MjSpec | mujoco.MjModel, site: str, joints: Sequence[str] | None) -> Arm:
+        """An arm of a model held in memory. Its `source` stays None: `armik.distributed` ships the
+        pickled MjModel, which is exact (an MjSpec's XML need not load back: myo-sim's does not)."""
+        if isinstance(model, mujoco.MjSpec):
+            model = _compile_spec(model, model.modelname or "the MjSpec")
+        return cls(model, site=site, joints=joints)
 
     @classmethod
     def _from_file(cls, path: Path, site: str, joints: Sequence[str] | None, name: str) -> Arm:
@@ -174,6 +188,70 @@ class Arm:
         except (OSError, UnicodeDecodeError):  # (the text is only a way to rebuild the model elsewhere)
             pass
         return arm
+
+    def _pick_joints(self, chain: list[int], joints: Sequence[str] | None) -> list[int]:
+        """The IK's joints: `joints` checked, or the independent hinge and slide joints that move the site
+        (on the chain, or driving a coupled joint on it), root to tip."""
+        m, site = self.model, self.site
+        movers: list[int] = []  # root to tip; an off-chain driver where its first dependent is
+        for joint in chain:
+            j = joint
+            if j in self.couplings.by_dependent:
+                j = self.couplings.root_driver(j)  # the driver moves the site through the dependent
+                if j in chain:
+                    continue  # placed at its own place on the chain
+            if j >= 0 and j not in movers:
+                movers.append(j)
+        if joints is None:
+            balls = [j for j in movers if m.jnt_type[j] == _BALL]
+            if balls:
+                raise ArmikError(
+                    f"joint {_jname(m, balls[0])!r} on the chain to site {site!r} is a ball joint; armik moves "
+                    "hinge and slide joints only: pass joints=[...] to choose them (the ball joint then "
+                    "keeps its value)")
+            ids = [j for j in movers if m.jnt_type[j] in (_HINGE, _SLIDE)]  # free joints: held fixed
+        else:
+            ids = []
+            for jn in joints:
+                j = mujoco.mj_name2id(m, _OBJ_JOINT, jn)
+                if j < 0:
+                    raise ArmikError(f"no joint {jn!r} in the model; joints: "
+                                     f"{', '.join(_jname(m, i) for i in range(m.njnt))}")
+                if j in self.couplings.by_dependent:
+                    raise ArmikError(dependent_message(self.couplings, j))
+                if m.jnt_type[j] not in (_HINGE, _SLIDE):
+                    raise ArmikError(f"joint {jn!r} is not a hinge or slide joint; armik moves only those")
+                if j not in movers:
+                    raise ArmikError(f"joint {jn!r} is not on the chain from the root to site {site!r}, "
+                                     "so it cannot move the endpoint")
+                ids.append(j)
+            ids = [j for j in movers if j in ids]  # root-to-tip order
+        if not ids:
+            raise ArmikError(f"no hinge or slide joint moves site {site!r}")
+        return ids
+
+    def _moved_joints(self) -> list[int]:
+        """The IK's joints and the dependents they drive (joint ids)."""
+        mine = {int(j) for j in self.joint_ids}
+        return [*mine, *(c.dependent for c in self.couplings.items
+                         if self.couplings.root_driver(c.dependent) in mine)]
+
+    def _narrow_to_dependents(self) -> None:
+        """Narrow each driver's range to the values that keep the joints it drives within their ranges
+        (MuJoCo's limits hold the dependents there too)."""
+        m = self.model
+        index = {int(j): i for i, j in enumerate(self.joint_ids)}
+        for c in self.couplings.items:
+            i = index.get(self.couplings.root_driver(c.dependent), -1)
+            if i < 0 or not m.jnt_limited[c.dependent]:
+                continue
+            low, high = m.jnt_range[c.dependent]
+            span = driver_interval(self.couplings.polynomial_of(c.dependent), float(low), float(high),
+                                   float(self.lower[i]), float(self.upper[i]), float(self.data.qpos[self.qpos_adr[i]]))
+            if span is None:
+                raise ArmikError(f"no value of joint {self.joint_names[i]!r} in its range keeps the joint it drives, "
+                                 f"{_jname(m, c.dependent)!r}, within that joint's range ({low:g}..{high:g})")
+            self.lower[i], self.upper[i] = span
 
     def _chain_joints(self) -> list[int]:
         m = self.model
@@ -188,21 +266,27 @@ class Arm:
         return joints
 
     def _geometry(self) -> tuple[np.ndarray, float, int]:
-        """Base point, reach bound and task dimension, read off the model at q = 0."""
+        """Base point, reach bound and task dimension, read off the model at q = 0. The joints counted
+        are those that move: the IK's and the dependents they drive, on the chain (the distance between
+        consecutive anchors on a chain does not change with the posture)."""
         m, d = self.model, self.data
+        chain = self._chain_joints()
+        moved = set(self._moved_joints())
+        joints = np.array([j for j in chain if j in moved and m.jnt_type[j] in (_HINGE, _SLIDE)], dtype=int)
         q_save = d.qpos.copy()
-        d.qpos[self.qpos_adr] = 0.0
+        self.write_q(d.qpos, np.zeros(self.n))
         mujoco.mj_kinematics(m, d)
-        anchors = d.xanchor[self.joint_ids].copy()
-        axes = d.xaxis[self.joint_ids].copy()
+        anchors = d.xanchor[joints].copy()
+        axes = d.xaxis[joints].copy()
         site = d.site_xpos[self.site_id].copy()
         d.qpos[:] = q_save
         mujoco.mj_kinematics(m, d)
         points = np.vstack([anchors, site])
         reach = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-        slides = m.jnt_type[self.joint_ids] == _SLIDE
+        slides = m.jnt_type[joints] == _SLIDE
         if np.any(slides):  # a slide joint can lengthen the chain by its largest excursion from 0
-            ext = np.maximum(np.abs(self.lower[slides]), np.abs(self.upper[slides]))
+            rng = np.where(m.jnt_limited[joints, None].astype(bool), m.jnt_range[joints], np.inf)[slides]
+            ext = np.max(np.abs(rng), axis=1)
             reach += float(np.sum(np.where(np.isfinite(ext), ext, 0.0)))
             if not np.all(np.isfinite(ext)):
                 reach = np.inf
@@ -220,7 +304,20 @@ class Arm:
             q: joint angles (n,) rad (m for a slide joint).
         """
         self.data.qpos[self._qpos_slice] = q
+        if self._coupled:
+            self.couplings.apply(self.data.qpos)
         mujoco.mj_kinematics(self.model, self.data)
+
+    def write_q(self, qpos: np.ndarray, q: ArrayLike) -> None:
+        """Write a posture into any qpos of this model: the IK's joints, then the joints they drive
+        (the model's joint equalities). Use it wherever a posture goes into an MjData.
+
+        Args:
+            qpos: a qpos array (nq,) of `model` (changed in place).
+            q: joint values (n,) rad (m for a slide joint).
+        """
+        qpos[self._qpos_slice] = q
+        self.couplings.apply(qpos)
 
     def endpoint(self) -> np.ndarray:
         """The endpoint site's world position for the q last set.
@@ -268,6 +365,8 @@ class Arm:
         """
         mujoco.mj_comPos(self.model, self.data)  # mj_jacSite needs mj_kinematics and mj_comPos
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.site_id)
+        if self._coupled:  # a driver's column gains its dependents' (chain rule)
+            self.couplings.chain_rule(self.data.qpos, self._jacp, self._jacr)
         return self._jacp[:, self.dof_adr], self._jacr[:, self.dof_adr]
 
     def jacobian(self, q: ArrayLike) -> np.ndarray:
@@ -402,7 +501,22 @@ def _compile_file(path: Path) -> mujoco.MjModel:
     if not path.is_file():
         raise ArmikError(f"no MJCF file at {path}")
     try:
-        return mujoco.MjModel.from_xml_path(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
         msg = " ".join(str(exc).split())
         raise ArmikError(f"could not load MJCF file {path}: {msg}") from None
+    return _compile_spec(spec, f"MJCF file {path}")
+
+
+def _compile_spec(spec: mujoco.MjSpec, what: str) -> mujoco.MjModel:
+    """Compile a spec, refusing a keyframe whose qpos has the wrong length (MuJoCo pads it silently)."""
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        msg = " ".join(str(exc).split())
+        raise ArmikError(f"could not load {what}: {msg}") from None
+    for key in spec.keys:
+        if len(key.qpos) not in (0, model.nq):
+            raise ArmikError(f"keyframe {key.name or '(unnamed)'!r} of {what} has {len(key.qpos)} qpos values; the "
+                             f"model has nq = {model.nq} (one per joint coordinate)")
+    return model

@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Solve one reach and print the status, iterations, final joint angles "
                                    "(degrees) and the distance to the target.")
     r.add_argument("--arm", default="planar", help="planar, human, or the path of an MJCF file (default: planar)")
-    r.add_argument("--site", default="hand", help="endpoint site of an MJCF file (default: hand)")
+    r.add_argument("--site", default=None, help="endpoint site of an MJCF file (default: hand; a myo model's own)")
     r.add_argument("--target", type=_floats, nargs="+", metavar="M",
                    help="target x y [z] in metres (default: the lecture's (0.5, 0.5) on the planar arm, "
                         "a point in front of the body on the human arm)")

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from armik import anthropometry as anth
+from armik import myo
 
 # The wheel ships the repository's `models/` folder inside the package as armik/mjcf; a source
 # checkout or an editable install finds it beside the package at the repository root.
@@ -417,4 +418,4 @@ def _add_arm_geoms(bodies: dict[str, Any], L: dict[str, float], s: float, ym: fl
 
 
 # Builders by bundled name: Arm.load(name, **options) calls these.
-BUILDERS: dict[str, Callable[..., mujoco.MjSpec]] = {"planar": build_planar, "human": build_human}
+BUILDERS: dict[str, Callable[..., mujoco.MjSpec]] = {"planar": build_planar, "human": build_human, **myo.BUILDERS}

@@ -101,20 +101,22 @@ def _i64(addr, n):
 @njit
 def _context(W, Iv):
     """The arrays every kernel function reads (see `Workspace`): (W, Iv, qpos, site_xpos, site_xmat,
-    qadr, dofs, jacp, jacr, lo, hi, range_lo, range_hi, posture, table, scratch). All are views without a
+    qadr, dofs, jacp, jacr, lo, hi, range_lo, range_hi, posture, table, scratch, the couplings' int and
+    float tables (`armik.couplings.Couplings.int_table`, `float_table`)). All are views without a
     reference count (numba counts references atomically, and a tuple of counted arrays passed to
     every helper cost more than MuJoCo's kinematics); W and Iv, which own them, outlive the call."""
-    n, nv, a = Iv[I.N], Iv[I.NV], F.ARRAYS
+    n, nv, a, nc = Iv[I.N], Iv[I.NV], F.ARRAYS, Iv[I.COUPLINGS]
     nsite = Iv[I.SITE] + 1
     w, iv = W.ctypes.data, Iv.ctypes.data
     qpos = _f64(Iv[I.QPOS], Iv[I.NQ])
     xpos, xmat = _f64(Iv[I.XPOS], 3 * nsite), _f64(Iv[I.XMAT], 9 * nsite)
-    b, t = I.ARRAYS * 8, (W.size - a - 5 * n - 6 * nv - 16)
+    end = W.size - 6 * nv - 16 - 7 * nc  # the couplings' floats, then jacp, jacr, scratch
+    b, t = I.ARRAYS * 8, (end - a - 5 * n)
     return (_f64(w, W.size), _i64(iv, Iv.size), qpos, xpos, xmat, _i64(iv + b, n), _i64(iv + b + 8 * n, n),
             _f64(w + 8 * (W.size - 6 * nv - 16), 3 * nv), _f64(w + 8 * (W.size - 3 * nv - 16), 3 * nv),
             _f64(w + 8 * a, n), _f64(w + 8 * (a + n), n), _f64(w + 8 * (a + 2 * n), n),
             _f64(w + 8 * (a + 3 * n), n), _f64(w + 8 * (a + 4 * n), n), _f64(w + 8 * (a + 5 * n), t),
-            _f64(w + 8 * (W.size - 16), 16))
+            _f64(w + 8 * (W.size - 16), 16), _i64(iv + b + 16 * n, 4 * nc), _f64(w + 8 * end, 7 * nc))
 
 
 @inline
@@ -138,6 +140,8 @@ def _evaluate(c, tgt, q, x, e):
     W, Iv, qpos, xpos, qadr = c[0], c[1], c[2], c[3], c[5]
     for i in range(q.size):
         qpos[qadr[i]] = q[i]
+    if Iv[I.COUPLINGS] > 0:
+        _couple(c)
     _kin(Iv[I.MP], Iv[I.DP])
     td, site = Iv[I.TASK_DIMS], Iv[I.SITE]
     for k in range(3):
@@ -158,6 +162,36 @@ def _evaluate(c, tgt, q, x, e):
     return math.sqrt(s + w * w * r2), pos, math.sqrt(r2)
 
 
+@njit
+def _couple(c):
+    """Set the dependent joints in qpos from their drivers, in the table's order (`Couplings.apply`)."""
+    qpos, ti, tf = c[2], c[16], c[17]
+    for k in range(ti.size // 4):
+        x = qpos[ti[4 * k + 1]] - tf[7 * k + 1] if ti[4 * k + 1] >= 0 else 0.0
+        f = tf[7 * k:]
+        qpos[ti[4 * k]] = f[0] + f[2] + x * (f[3] + x * (f[4] + x * (f[5] + x * f[6])))
+
+
+@njit
+def _chain_rule(c, rows, pose):
+    """Fold the dependents' Jacobian columns into their drivers', last coupling first
+    (`Couplings.chain_rule`), in jacp (the first `rows` rows) and, for a pose, jacr."""
+    qpos, jacp, jacr, ti, tf, nv = c[2], c[7], c[8], c[16], c[17], c[1][I.NV]
+    for k in range(ti.size // 4 - 1, -1, -1):
+        drv = ti[4 * k + 3]
+        if drv < 0:
+            continue
+        dep = ti[4 * k + 2]
+        x = qpos[ti[4 * k + 1]] - tf[7 * k + 1]
+        f = tf[7 * k:]
+        slope = f[3] + x * (2 * f[4] + x * (3 * f[5] + x * 4 * f[6]))
+        for r in range(rows):
+            jacp[r * nv + drv] += slope * jacp[r * nv + dep]
+        if pose:
+            for r in range(3):
+                jacr[r * nv + drv] += slope * jacr[r * nv + dep]
+
+
 @inline
 def _jacobian(c, J):
     """J = the task Jacobian at the posture last evaluated (position rows, then weighted rotation rows)."""
@@ -165,6 +199,8 @@ def _jacobian(c, J):
     _com(Iv[I.MP], Iv[I.DP])
     pose = Iv[I.HAS_QUAT] != 0
     _jac(Iv[I.MP], Iv[I.DP], jacp.ctypes.data, jacr.ctypes.data if pose else 0, Iv[I.SITE])
+    if Iv[I.COUPLINGS] > 0:
+        _chain_rule(c, Iv[I.TASK_DIMS], pose)
     td, nv, w = Iv[I.TASK_DIMS], Iv[I.NV], W[F.OWEIGHT]
     for j in range(dofs.size):
         for r in range(td):
@@ -498,15 +534,16 @@ class Workspace:
 
     def __init__(self, arm: Arm, data: mujoco.MjData):
         self.data = data  # kept alive: the int block holds its addresses
-        n = arm.n
-        self.ints = np.zeros(I.ARRAYS + 2 * n, dtype=np.int64)
+        n, table = arm.n, arm.couplings.int_table()
+        self.ints = np.zeros(I.ARRAYS + 2 * n + table.size, dtype=np.int64)
         iv = self.ints
         iv[I.MP], iv[I.DP] = arm.model._address, data._address
         iv[I.QPOS], iv[I.XPOS], iv[I.XMAT] = data.qpos.ctypes.data, data.site_xpos.ctypes.data, \
             data.site_xmat.ctypes.data
         iv[I.N], iv[I.NV], iv[I.TASK_DIMS], iv[I.SITE], iv[I.NQ] = n, arm.model.nv, arm.task_dims, arm.site_id, \
             arm.model.nq
-        iv[I.ARRAYS:I.ARRAYS + n], iv[I.ARRAYS + n:] = arm.qpos_adr, arm.dof_adr
+        iv[I.ARRAYS:I.ARRAYS + n], iv[I.ARRAYS + n:I.ARRAYS + 2 * n] = arm.qpos_adr, arm.dof_adr
+        iv[I.COUPLINGS], iv[I.ARRAYS + 2 * n:] = len(arm.couplings), table
         self.floats = np.zeros(0)
         self._key: tuple = ()
         self._opts: Options | None = None
@@ -560,7 +597,8 @@ def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
     n = arm.n
     lo, hi = bounds(arm, opts)
     table = restart_table(arm, opts.seed, restarts_of(opts))
-    W = np.zeros(F.ARRAYS + 5 * n + table.size + 6 * arm.model.nv + 16)  # then jacp, jacr, scratch
+    coupled = arm.couplings.float_table()
+    W = np.zeros(F.ARRAYS + 5 * n + table.size + coupled.size + 6 * arm.model.nv + 16)  # then jacp, jacr, scratch
     W[[F.P0, F.P1, F.KAPPA, F.TOL, F.CAP, F.CLAMP, F.BOOST_FLOOR, F.RTOL, F.QTOL, F.OTOL, F.OWEIGHT, F.SWEIGHT,
        F.SINGULAR_TOL, F.MAX_REACH, F.CLOSEST_TOL]] = (
         p0, p1, kappa, opts.tol, opts.cap, clamp_of(arm, opts), 1e-3 * arm.max_reach, opts.stall_rtol,
@@ -572,6 +610,7 @@ def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
     W[a:a + n], W[a + n:a + 2 * n], W[a + 2 * n:a + 3 * n], W[a + 3 * n:a + 4 * n] = lo, hi, arm.lower, arm.upper
     W[a + 4 * n:a + 5 * n] = posture_of(arm, opts)
     W[a + 5 * n:a + 5 * n + table.size] = table.reshape(-1)
+    W[a + 5 * n + table.size:a + 5 * n + table.size + coupled.size] = coupled
     return W
 
 

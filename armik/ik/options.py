@@ -75,7 +75,8 @@ class I(IntEnum):  # noqa: E742 (the kernel's int slots, beside F)
     SECONDARY_ITERS = 17
     NQ = 18
     VELOCITY = 19  # 1: solve_chunk computes joint velocities (velocity IK)
-    ARRAYS = 20  # then qpos addresses (n), dof addresses (n)
+    COUPLINGS = 20  # joint couplings (`armik.couplings`): their int table follows the arrays, floats end W
+    ARRAYS = 21  # then qpos addresses (n), dof addresses (n), the couplings' table (COUPLINGS × 4)
 
 
 @dataclass(frozen=True)
