@@ -304,7 +304,7 @@ def joint_inertia(arm: Arm, model: mujoco.MjModel, q: np.ndarray) -> np.ndarray:
     """
     data = mujoco.MjData(model)
     data.qpos[:] = arm.data.qpos
-    data.qpos[arm.qpos_adr] = q
+    arm.write_q(data.qpos, q)  # with the joints it drives
     mujoco.mj_fwdPosition(model, data)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)

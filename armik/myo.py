@@ -17,6 +17,7 @@ Its `MjSpec.to_xml()` does not load back under MuJoCo 3.17, so armik keeps the s
 from __future__ import annotations
 
 import importlib.util
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -81,7 +82,9 @@ def _quiet_prefix_warning() -> Iterator[None]:
 
     mujoco.set_mju_user_warning(warn)
     try:
-        yield
+        with warnings.catch_warnings():  # the bindings also raise it as a UserWarning on compile
+            warnings.filterwarnings("ignore", message=".*empty prefix.*")
+            yield
     finally:
         mujoco.set_mju_user_warning(previous)
 

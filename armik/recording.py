@@ -529,10 +529,9 @@ def body_poses(arm: Arm, q: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray,
     d.qpos[:] = arm.data.qpos
     pos = np.empty((len(q), len(bodies), 3))
     quat = np.empty((len(q), len(bodies), 4))
-    adr = arm.qpos_adr
     qpos, xpos, xquat = d.qpos, d.xpos, d.xquat
     for t, row in enumerate(q):
-        qpos[adr] = row
+        arm.write_q(qpos, row)  # with the joints it drives (couplings)
         mujoco.mj_kinematics(m, d)
         pos[t] = xpos[bodies]
         quat[t] = xquat[bodies]
@@ -639,7 +638,7 @@ def _eye(runs: list[_Run]) -> rrb.EyeControls3D:
         d.qpos[:] = r.arm.data.qpos
         geoms = [g for gs in _visible_geoms(m).values() for g in gs]
         for row in (r.q[0], r.q[-1]):
-            d.qpos[r.arm.qpos_adr] = row
+            r.arm.write_q(d.qpos, row)
             mujoco.mj_kinematics(m, d)
             rad = m.geom_rbound[geoms, None]
             lo = np.minimum(lo, (d.geom_xpos[geoms] - rad).min(axis=0, initial=np.inf))

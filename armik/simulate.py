@@ -314,7 +314,7 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
     if key >= 0:
         data.qpos[:] = model.key_qpos[key]  # joints outside the arm start at the home key
-    data.qpos[arm.qpos_adr] = q0
+    arm.write_q(data.qpos, q0)  # with the joints it drives (couplings)
     data.qvel[:] = 0.0
     law = ctrl.bind(arm, model, data, q0)
     qa, da = _index(arm.qpos_adr), _index(arm.dof_adr)
@@ -553,10 +553,10 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
     model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
     data = mujoco.MjData(model)
     data.qpos[:] = arm.data.qpos
-    qa, da = arm.qpos_adr, arm.dof_adr
+    da = arm.dof_adr
     total, gravity = np.empty_like(q), np.empty_like(q)
     for k in range(len(q)):
-        data.qpos[qa] = q[k]
+        arm.write_q(data.qpos, q[k])
         data.qvel[:] = 0.0
         data.qacc[:] = 0.0
         mujoco.mj_inverse(model, data)
