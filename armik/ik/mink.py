@@ -6,7 +6,11 @@ One iteration: mink's `solve_ik` builds and solves the quadratic program
     s.t.   0.95 (q_min − q) ≤ Δq ≤ 0.95 (q_max − q)   (ConfigurationLimit: a step closes ≤ 95 % of the gap)
            Δq_j = 0 for every dof not in `arm.joint_names` (DofFreezingTask as an equality constraint)
 
-with daqp (primal tolerance `DAQP_SETTINGS`), and `integrate_inplace` applies Δq = v·dt. The
+with daqp (primal tolerance `DAQP_SETTINGS`), and `integrate_inplace` applies Δq = v·dt. On a model
+with joint couplings (`armik.couplings`) the coupled joints are free in the QP and mink's
+`EqualityConstraintTask` on the coupling equalities is a QP equality (J_eq Δq = −r_eq), so mink moves
+them with their drivers to first order; after each step armik puts them exactly on their polynomials,
+as its own loops do, so both sides solve the same reduced problem. The
 FrameTask on the endpoint site (e_f: the SE(3) error of the site, position cost W_f, orientation
 cost only when an orientation is asked for) is the task; the PostureTask toward `q_home` (cost w_p,
 small) resolves the redundancy; d is the global Levenberg-Marquardt `damping`, μ = `lm_damping`·
@@ -93,7 +97,7 @@ class _MinkArm:
 
     configuration: mink.Configuration
     limit: mink.ConfigurationLimit
-    freeze: list[mink.DofFreezingTask]
+    freeze: list[Any]  # DofFreezingTask and the couplings' EqualityConstraintTask, as QP equalities
     frozen_limited: np.ndarray  # limited hinge and slide joints the IK must not move (joint ids)
 
 
@@ -105,13 +109,17 @@ def mink_setup(arm: Arm) -> _MinkArm:
     cached = _CACHE.get(arm)
     if cached is None:
         m = arm.model
-        other = sorted(set(range(m.nv)) - {int(d) for d in arm.dof_adr})
-        arm_joints = {int(j) for j in arm.joint_ids}
+        coupled = [c.dependent for c in arm.couplings.items]  # moved by the coupling equalities
+        other = sorted(set(range(m.nv)) - {int(d) for d in arm.dof_adr} - {int(m.jnt_dofadr[j]) for j in coupled})
+        arm_joints = {int(j) for j in arm.joint_ids} | set(coupled)
         frozen_limited = np.array([j for j in range(m.njnt) if j not in arm_joints and m.jnt_limited[j]
                                    and m.jnt_type[j] in _HINGE_SLIDE], dtype=int)
+        freeze: list[Any] = [mink.DofFreezingTask(m, dof_indices=other)] if other else []
+        if coupled:  # the same couplings as armik's: mink's own task for MuJoCo equalities, held exactly
+            freeze.append(mink.EqualityConstraintTask(m, cost=1.0,
+                                                      equalities=[c.eq for c in arm.couplings.items]))
         cached = _MinkArm(configuration=mink.Configuration(m), limit=mink.ConfigurationLimit(m),
-                          freeze=[mink.DofFreezingTask(m, dof_indices=other)] if other else [],
-                          frozen_limited=frozen_limited)
+                          freeze=freeze, frozen_limited=frozen_limited)
         _CACHE[arm] = cached
     return cached
 
@@ -212,7 +220,7 @@ class _MinkRun:
         if np.any((held < rng[:, 0]) | (held > rng[:, 1])):
             raise ArmikError("a joint the IK holds fixed is outside its range in arm.data.qpos; mink's "
                              "ConfigurationLimit cannot hold it there")
-        qpos[arm.qpos_adr] = arm.q_home
+        arm.write_q(qpos, arm.q_home)
         self.posture = mink.PostureTask(m, cost=params["posture_cost"])
         self.posture.set_target(qpos)
         self.frame = mink.FrameTask(arm.site, "site", position_cost=params["position_cost"],
@@ -243,13 +251,18 @@ class _MinkRun:
                 mink.SO3.from_matrix(site_xmat.reshape(3, 3)), self.target))
         v = _qp_step(self.cfg, [self.frame, self.posture], self.dt, self.solve_kw)
         self.cfg.integrate_inplace(v, self.dt)
-        return np.clip(self.cfg.data.qpos[self.arm.qpos_adr], self.arm.lower, self.arm.upper)
+        q = np.clip(self.cfg.data.qpos[self.arm.qpos_adr], self.arm.lower, self.arm.upper)
+        if len(self.arm.couplings):  # the QP meets the couplings to first order: put the dependents on them
+            self.qpos[:] = self.cfg.data.qpos
+            self.arm.write_q(self.qpos, q)
+            self.cfg.update(self.qpos)
+        return q
 
     def loop(self, q0: np.ndarray, tol: float, orientation_tol: float, max_iter: int, singular_tol: float
              ) -> tuple[Status, int, np.ndarray]:
         """Steps until converged, out of budget or stalled (armik's rules); (status, iterations, q)."""
         arm = self.arm
-        self.qpos[arm.qpos_adr] = q0
+        arm.write_q(self.qpos, q0)
         self.cfg.update(self.qpos)
         d = float(np.linalg.norm((self.target - arm.base)[: arm.task_dims]))
         beyond, floor = d > arm.max_reach, max(0.0, d - arm.max_reach)
