@@ -510,13 +510,14 @@ def _compile_file(path: Path) -> mujoco.MjModel:
 
 def _compile_spec(spec: mujoco.MjSpec, what: str) -> mujoco.MjModel:
     """Compile a spec, refusing a keyframe whose qpos has the wrong length (MuJoCo pads it silently)."""
+    keys = [(key.name, len(key.qpos)) for key in spec.keys]  # before compiling: it pads them
     try:
         model = spec.compile()
     except ValueError as exc:
         msg = " ".join(str(exc).split())
         raise ArmikError(f"could not load {what}: {msg}") from None
-    for key in spec.keys:
-        if len(key.qpos) not in (0, model.nq):
-            raise ArmikError(f"keyframe {key.name or '(unnamed)'!r} of {what} has {len(key.qpos)} qpos values; the "
+    for name, size in keys:
+        if size not in (0, model.nq):
+            raise ArmikError(f"keyframe {name or '(unnamed)'!r} of {what} has {size} qpos values; the "
                              f"model has nq = {model.nq} (one per joint coordinate)")
     return model

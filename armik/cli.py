@@ -341,7 +341,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_models(args: argparse.Namespace) -> int:
-    """`armik models`: list the bundled arms, their joints, ranges and home (deg), segments (m), reach (m).
+    """`armik models`: list the bundled arms (and MyoSuite's, installed or not), their joints, ranges and
+    home (deg), segments (m), reach (m).
 
     Args:
         args: the parsed command line (no options).
@@ -349,16 +350,20 @@ def cmd_models(args: argparse.Namespace) -> int:
     Returns:
         The exit code, 0.
     """
-    from armik import models
+    from armik import models, myo
 
-    for name in models.BUNDLED:
+    for name in (*models.BUNDLED, *myo.MODELS):
+        if name in myo.MODELS and not myo.installed():
+            print(f"{name}: {myo.MODELS[name].about}; not installed ({myo.INSTALL})")
+            continue
         try:
             arm = Arm.load(name)
         except ArmikError as exc:
             print(f"{name}: not available ({exc})")
             continue
-        print(f"{name}: {models.bundled_path(name).name}, {arm.n} joints, task {arm.task_dims}-D, "
-              f"max reach {arm.max_reach:.3f} m")
+        origin = models.bundled_path(name).name if name in models.BUNDLED else "myo-sim, installed"
+        print(f"{name}: {origin}, {arm.n} joints, task {arm.task_dims}-D, max reach {arm.max_reach:.3f} m"
+              + (f", {len(arm.couplings)} coupled joints" if len(arm.couplings) else ""))
         width = max(len(n) for n in arm.joint_names)
         columns = (arm.joint_names, np.degrees(arm.lower), np.degrees(arm.upper), np.degrees(arm.q_home))
         for jn, lo, hi, h in zip(*columns, strict=True):
