@@ -275,7 +275,7 @@ def test_empty_or_reversed_ranges_are_errors(tmp_path, joint, rng, word):
 def test_a_keyframe_of_the_wrong_length_is_an_error(tmp_path):
     path = tmp_path / "key.xml"
     path.write_text(model_text().replace('qpos="0.2 0.4 0 1.2 0 0 0.1"', 'qpos="0.2 0.4"'))
-    with pytest.raises(ArmikError, match="keyframe 'home' .* has 2 qpos values; the model has nq = 7"):
+    with pytest.raises(ArmikError, match=r"keyframe 'home' .* has 2 qpos values; the model has nq = 7"):
         Arm.load(path)
     with pytest.raises(ArmikError, match="keyframe 'home'"):
         Arm.load(mujoco.MjSpec.from_file(str(path)))
