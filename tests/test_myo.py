@@ -65,30 +65,19 @@ def site_after(arm: Arm, q: np.ndarray) -> np.ndarray:
     return d.site_xpos[arm.site_id].copy()
 
 
-def inside_dependent_ranges(arm: Arm, q: np.ndarray, margin: float = 0.01) -> bool:
-    """Whether every coupled joint is `margin` rad inside its range at q. At a range's edge (MyoArm's
-    phantom shoulder joints all reach theirs at shoulder_elv_r = 0) MuJoCo's soft limit constraint fights
-    the soft equality, and the fingertip drifts up to 12 mm in 0.2 s (measured; see docs/models.md)."""
-    d = mujoco.MjData(arm.model)
-    arm.write_q(d.qpos, q)
-    for c in arm.couplings.items:
-        low, high = arm.model.jnt_range[c.dependent]
-        v = d.qpos[arm.model.jnt_qposadr[c.dependent]]
-        if arm.model.jnt_limited[c.dependent] and not low + margin <= v <= high - margin:
-            return False
-    return True
-
-
 def drift_in_physics(arm: Arm, q: np.ndarray, steps: int = 100) -> float:
     """How far (m) the site moves in `steps` mj_steps with the equalities active, gravity off, muscles
-    off, and every independent joint held by the posture (the 7 arm joints at q, the fingers at
-    theirs): the 11 coupled joints are left to MuJoCo's equality constraints."""
+    and contacts off, and every independent joint held by the posture (the 7 arm joints at q, the fingers
+    at theirs): the 11 coupled joints are left to MuJoCo's equality constraints.
+
+    Muscles off: unexcited muscles still pull with their passive force-length curve (5-13 mm at the
+    fingertip in 0.2 s, measured; the "Muscles" issue). Contacts off: a random posture can put the arm's
+    geoms into the body's, and the contact force then pushes the coupled shoulder joints off the soft
+    equalities (2-21 mm, measured; with contacts off, 0.0 m, at range edges too): the IK does not keep the
+    arm out of the body yet (the "physiological arm" issue). Neither is the couplings' doing."""
     m = copy.copy(arm.model)
     m.opt.gravity[:] = 0.0
-    # Muscle forces off: unexcited muscles still pull with their passive force-length curve, and that pulls
-    # the coupled joints off the soft equality constraints by 5-13 mm at the fingertip in 0.2 s (measured);
-    # with actuation disabled the drift is 0. Muscles are the "Muscles" issue, not the couplings'.
-    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ACTUATION) | int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     d = mujoco.MjData(m)
     d.qpos[:] = arm.data.qpos
     arm.write_q(d.qpos, q)
@@ -105,35 +94,22 @@ def drift_in_physics(arm: Arm, q: np.ndarray, steps: int = 100) -> float:
     return float(np.linalg.norm(d.site_xpos[arm.site_id] - start))
 
 
-# SDLS's per-singular-vector clamps make it crawl on MyoArm: with the default 500 steps 487/500
-# converge (the 13 others run out of budget while still progressing); with 3000 all 13 converge after
-# restarts (measured with seed 2026). The budget is part of what this test states.
-@pytest.mark.parametrize("method, max_iter", [("dls", None), ("sdls", 3000)])
-def test_myoarm_500_targets(myoarm, targets, method, max_iter):
+@pytest.mark.parametrize("method", ["dls", "sdls"])
+def test_myoarm_500_targets(myoarm, targets, method):
     converged, worst_gap, drifts = 0, 0.0, []
     for i, t in enumerate(targets):
-        r = armik.solve(myoarm, t, method=method, max_iter=max_iter)
+        r = armik.solve(myoarm, t, method=method)
         if not r.converged:
             continue
         converged += 1
         worst_gap = max(worst_gap, float(np.linalg.norm(site_after(myoarm, r.q) - t)))
-        if i % 10 == 0 and inside_dependent_ranges(myoarm, r.q):  # physics on every 10th answer
+        if i % 10 == 0:  # physics on every 10th answer
             drifts.append(drift_in_physics(myoarm, r.q))
     print(f"{method}: {converged}/{len(targets)} converged, worst gap {worst_gap:.2e} m, "
           f"largest drift in mj_step {max(drifts):.2e} m")
     assert converged >= 0.99 * len(targets)
     assert worst_gap <= 1e-4
-    assert len(drifts) >= 20 and float(np.median(drifts)) < 1e-3
-    DRIFTS[method] = drifts
-
-
-DRIFTS: dict[str, list[float]] = {}
-
-
-@pytest.mark.xfail(strict=False, reason="open: 1-2 of the ~25 postures inside the ranges drift ~2 mm in mj_step "
-                   "(not yet explained; at a range edge up to 12 mm, see docs/models.md)")
-def test_every_answer_holds_in_mj_step_within_1mm():
-    assert DRIFTS and all(max(d) < 1e-3 for d in DRIFTS.values()), DRIFTS
+    assert len(drifts) >= 40 and max(drifts) < 1e-3
 
 
 def test_reference_and_compiled_agree_on_myoarm(myoarm, targets):

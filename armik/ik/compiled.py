@@ -434,7 +434,8 @@ def _iterate(c, tgt, q0, rows, st, views):
             rows = _keep(rows, st, q, x, pos, rot, merit, J, td)
             merits[k % size], steps[k % size], revs[k % size] = merit, peak, 1 if reversed_ else 0
             k += 1
-            stalled = rules.stalled(merits, steps, revs, k, w, W[F.RTOL], W[F.QTOL], floor)
+            stalled = rules.stalled(merits, steps, revs, k, w, W[F.RTOL], W[F.QTOL], floor, W[F.TOL],
+                                    max_iter - st[0])
         if stalled and polished > 0:
             return rules.CONVERGED, rows
         if stalled and not _done(pos, rot, W, Iv):

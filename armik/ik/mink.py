@@ -46,6 +46,8 @@ last iterate, which for an unreachable target may be worse than the best one it 
 
 from __future__ import annotations
 
+import math
+
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -289,7 +291,8 @@ class _MinkRun:
                 merit, pos, rot = self.record(q)
                 merits[k % size], steps[k % size], revs[k % size] = merit, float(np.max(np.abs(dq))), int(reversed_)
                 k += 1
-                stalled = rules.stalled(merits, steps, revs, k, _STALL_WINDOW, _STALL_RTOL, _STALL_QTOL, 0.0) \
+                stalled = rules.stalled(merits, steps, revs, k, _STALL_WINDOW, _STALL_RTOL, _STALL_QTOL, 0.0, tol,
+                                        math.inf) \
                     and not done()
             if stalled:  # armik's rules, on the last iterate
                 if beyond and pos - floor <= tol:

@@ -183,7 +183,7 @@ class Loop:
                 merits[k % size], steps[k % size], revs[k % size] = merit, peak, int(reversed_)
                 k += 1
             stalled = trial is None or rules.stalled(merits, steps, revs, k, w, opts.stall_rtol, opts.stall_qtol,
-                                                     self.floor)
+                                                     self.floor, opts.tol, opts.max_iter - self.iterations)
             if stalled and polished:
                 return rules.CONVERGED
             if stalled and not self.done(pos, rot):

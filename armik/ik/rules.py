@@ -111,14 +111,17 @@ def guard(reversed_, boostable, boost, trust, peak, cap):
 
 
 @njit
-def stalled(merits, steps, revs, k, w, rtol, qtol, floor):
+def stalled(merits, steps, revs, k, w, rtol, qtol, floor, tol, budget):
     """The stall test on an attempt's k rows so far (ring buffers of `ring_size(w)` entries: error m,
     largest joint step rad, 1 if the step turned back), row i at index i % size.
 
     Progress is measured on the error's excess over `floor`, the least error any posture can have.
     Stalled: over the last w steps the excess fell by less than rtol (relative) and the joints moved
     less than qtol rad in all; or over the last 4w steps by less than 100·rtol; or by less than 1 %
-    while the steps kept turning back (two reversals or more): moving, but going nowhere.
+    while the steps kept turning back (two reversals or more): moving, but going nowhere; or crawling:
+    at the pace of the last 4w steps, the `budget` of steps left would not bring the excess down to
+    `tol` (m) even if the pace held (a first-order method slows down as it closes in, so the real need
+    is larger): a restart does better than spending the budget there (inf: no budget rule).
     """
     size = merits.size
     merit = merits[(k - 1) % size]
@@ -137,6 +140,9 @@ def stalled(merits, steps, revs, k, w, rtol, qtol, floor):
             nrev += revs[i]
             i = i + 1 if i + 1 < size else 0
         if old - merit <= 100 * rtol * (old - floor) or (nrev >= 2 and old - merit <= 1e-2 * (old - floor)):
+            return True
+        excess = merit - floor - tol
+        if excess > 0.0 and (old - merit) * budget < excess * (4 * w):
             return True
     return False
 
