@@ -47,7 +47,6 @@ last iterate, which for an unreachable target may be worse than the best one it 
 from __future__ import annotations
 
 import math
-
 import weakref
 from dataclasses import dataclass
 from typing import Any
