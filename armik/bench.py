@@ -54,6 +54,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from armik import myo
 from armik.arm import Arm
 from armik.compare import machine, versions  # one definition for both reports
 from armik.errors import ArmikError
@@ -62,6 +63,9 @@ from armik.ik.methods import METHOD_INFO
 from armik.ik.solve import solve
 
 ARMS: tuple[str, ...] = ("planar", "human")
+"""The default arms."""
+ARM_CHOICES: tuple[str, ...] = (*ARMS, *myo.MODELS)
+"""Every arm `--arm` takes (MyoSuite's with the `myo` extra)."""
 SECTIONS: tuple[str, ...] = ("floor", "methods", "tasks", "pose_peer", "simulate", "record", "solve_many")
 MOVES = {"planar": (0.15, 0.10, 0.0), "human": (0.10, 0.10, 0.10)}  # the simulated reach: hand at q_home + this (m)
 DEFAULTS = {"n": 500, "seed": 0, "repeats": 3, "sim_repeats": 7, "record_steps": 10001, "batch": 10000}
@@ -407,7 +411,10 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
                 figures["methods"].extend(rows)
                 _done(figures, f"methods:{name}", out_path)
         for name, arm in loaded.items():
-            if "simulate" in sections:
+            if "simulate" in sections and name not in MOVES:
+                figures.setdefault("simulate_note", []).append(
+                    f"{name}: not simulated (a muscle-driven model: simulate_reach drives torque motors)")
+            elif "simulate" in sections:
                 with bar(total=1, desc=f"{name} simulate") as b:
                     figures["simulate"].extend(simulate_speed(arm, settings["sim_repeats"]))
                     b.update(1)
@@ -538,13 +545,15 @@ def _task_lines(f: dict[str, Any]) -> list[str]:
                   for r in f["pose_peer"]]
     elif f.get("pose_peer_note"):
         lines += ["", f"6-D pose peer: {f['pose_peer_note']}"]
+    lines += [f"simulate: {note}" for note in f.get("simulate_note", [])]
     return lines
 
 
 # --- command line ------------------------------------------------------------------------
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    p.add_argument("--arm", action="append", choices=ARMS, help="arm (repeatable; default: planar and human)")
+    p.add_argument("--arm", action="append", choices=ARM_CHOICES,
+                   help="arm (repeatable; default: planar and human; myoarm, myoelbow with armik[myo])")
     p.add_argument("--n", type=int, default=None, help=f"random reachable targets per arm (default {DEFAULTS['n']})")
     p.add_argument("--seed", type=int, default=0, help="seed of the targets (default 0)")
     p.add_argument("--repeats", type=int, default=None, help=f"timed passes per method (default {DEFAULTS['repeats']})")
