@@ -554,9 +554,14 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
                 "mink_options": _mink_defaults() if "mink" in methods else None}
 
     pairs = [(arm, suite) for arm in arm_objs for suite in suites]
-    plan = [(arm, suite, make_tasks(arm, suite, n, seed))
-            for arm, suite in tqdm(pairs, desc="task suites", file=sys.stderr, disable=not progress, leave=False)]
-    plan = [(arm, suite, tasks) for arm, suite, tasks in plan if tasks]
+    skipped: list[str] = []
+    planned = [(arm, suite, _tasks_or_none(arm, suite, n, seed, skipped))
+               for arm, suite in tqdm(pairs, desc="task suites", file=sys.stderr, disable=not progress, leave=False)]
+    plan = [(arm, suite, tasks) for arm, suite, tasks in planned if tasks]
+    if skipped:
+        settings["skipped"] = skipped
+    if not plan:
+        raise ArmikError("no task suite applies: " + "; ".join(skipped))
     rows: list[dict[str, Any]] = []
     examples_runs: dict[str, list[tuple[str, IKResult]]] = {}
     bar = tqdm(total=sum(len(t) for _, _, t in plan) * len(methods), file=sys.stderr, disable=not progress,
@@ -585,6 +590,19 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     if record is not None:
         write_recording(record, examples_runs, {a.name: a for a in arm_objs})
     return rows
+
+
+def _tasks_or_none(arm: Arm, suite: str, n: int, seed: int, skipped: list[str]) -> list[ReachTask] | None:
+    """The suite's tasks, or None (said on stderr, noted in `skipped`) for a suite built on the stretched
+    arm, on an arm that has no stretched posture at q = 0 (e.g. MyoArm: its shoulder's ranges exclude it)."""
+    try:
+        return make_tasks(arm, suite, n, seed)
+    except ArmikError as exc:
+        if not suite.startswith(("unreachable", "stretched")):
+            raise
+        skipped.append(f"{arm.name}/{suite}: {exc}")
+        sys.stderr.write(f"armik compare: skipping {arm.name}/{suite}: {exc}\n")
+        return None
 
 
 def _check_choices(suites: Sequence[str], methods: Sequence[str], n: int,

@@ -143,3 +143,89 @@ def test_distributed_payload_is_the_builder_not_the_pickle(myoarm):
     copy_ = rebuild_arm(payload)
     q = myoarm.random_q(np.random.default_rng(4))
     np.testing.assert_allclose(copy_.forward(q), myoarm.forward(q), atol=1e-15)
+
+
+def site_pose_after(arm: Arm, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(site position m, site rotation matrix) on fresh data, the model's polynomials applied to q."""
+    d = mujoco.MjData(arm.model)
+    d.qpos[:] = arm.data.qpos
+    arm.write_q(d.qpos, q)
+    mujoco.mj_kinematics(arm.model, d)
+    return d.site_xpos[arm.site_id].copy(), d.site_xmat[arm.site_id].reshape(3, 3).copy()
+
+
+@pytest.mark.parametrize("method", armik.METHODS)
+def test_every_method_and_task_on_myoarm(myoarm, method):
+    """Position, 6-D pose and a secondary objective: most converge, and every converged answer is within
+    its tolerances in the model's own kinematics with the couplings applied (measured: transpose 19/20,
+    8/10, 9/10; mink 16/20, 9/10; the others 20/20, 10/10, >= 9/10)."""
+    Q = myoarm.random_q(np.random.default_rng(7), 20)
+    tasks = [({}, q) for q in Q] + [({"orientation": myoarm.site_rotation(q)}, q) for q in Q[:10]]
+    if method != "mink":
+        tasks += [({"secondary": "posture"}, q) for q in Q[:10]]
+    kinds: dict[str, list[bool]] = {}
+    for extra, q in tasks:
+        target = myoarm.forward(q)
+        r = armik.solve(myoarm, target, method=method, **extra)
+        kinds.setdefault(next(iter(extra), "position"), []).append(r.converged)
+        assert np.all(np.isfinite(r.q)) and np.all(r.q >= myoarm.lower) and np.all(r.q <= myoarm.upper)
+        if r.converged:
+            x, R = site_pose_after(myoarm, r.q)
+            assert np.linalg.norm(x - target) <= r.tol * (1 + 1e-9)
+            if "orientation" in extra:
+                cos = np.clip((np.trace(R.T @ extra["orientation"]) - 1) / 2, -1, 1)
+                assert np.arccos(cos) <= 1e-3 * (1 + 1e-6)
+    assert all(np.mean(v) >= 0.7 for v in kinds.values()), {k: np.mean(v) for k, v in kinds.items()}
+
+
+def test_velocity_ik_on_myoarm_follows_the_coupled_kinematics(myoarm):
+    """pinv's joint velocity gives the asked endpoint velocity in the coupled kinematics (central
+    differences of the site, the couplings applied): J_c J_c⁺ v = v for the full-rank 3×7 Jacobian."""
+    q = myoarm.q_home
+    v = np.array([0.1, -0.05, 0.2])
+    qd = armik.velocity_ik(myoarm, q, v, method="pinv")
+    h = 1e-6
+    fd = (site_pose_after(myoarm, q + h * qd)[0] - site_pose_after(myoarm, q - h * qd)[0]) / (2 * h)
+    assert np.allclose(fd, v, atol=1e-7)
+
+
+def test_restarts_are_drawn_within_the_narrowed_ranges(myoarm):
+    from armik.ik.compiled import restart_table
+
+    table = restart_table(myoarm, 3, 200)
+    assert np.all(table >= myoarm.lower) and np.all(table <= myoarm.upper)
+    for q in table[:20]:  # and the coupled joints stay within theirs
+        d = mujoco.MjData(myoarm.model)
+        myoarm.write_q(d.qpos, q)
+        for c in myoarm.couplings.items:
+            low, high = myoarm.model.jnt_range[c.dependent]
+            v = d.qpos[myoarm.model.jnt_qposadr[c.dependent]]
+            assert not myoarm.model.jnt_limited[c.dependent] or low - 1e-12 <= v <= high + 1e-12
+
+
+def test_recording_of_a_myoarm_reach_holds_its_joint_angles(myoarm, tmp_path):
+    from test_record import scalars
+
+    q = myoarm.random_q(np.random.default_rng(3))
+    r = armik.solve(myoarm, myoarm.forward(q))
+    path = tmp_path / "myoarm.rrd"
+    armik.record(r, path, arm=myoarm)
+    for j, name in enumerate(myoarm.joint_names):
+        _, _, values = scalars(path, f"/dls/joints/{name}")
+        assert np.allclose(values, np.degrees(r.history.q[:, j]))
+
+
+@pytest.mark.parametrize("args", [
+    ["reach", "--arm", "myoarm", "--no-record"],
+    ["reach", "--arm", "myoarm", "--method", "sdls", "--out", "myo.rrd"],
+    ["compare", "--arm", "myoarm", "--n", "5", "--methods", "dls", "mink", "--out", "c.csv"],  # stretched: skipped
+    ["bench", "--arm", "myoarm", "--quick", "--sections", "floor", "methods", "--methods", "dls", "mink"],
+])
+def test_cli_on_myoarm(args, tmp_path):
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "armik.cli", *args], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "myoarm" in p.stdout or "elv_angle_r" in p.stdout  # the arm by name, or its joints
