@@ -410,15 +410,8 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
                     row["success_vs_mink"] = row["success_rate"] - mink["success_rate"] if mink else None
                 figures["methods"].extend(rows)
                 _done(figures, f"methods:{name}", out_path)
-        for name, arm in loaded.items():
-            if "simulate" in sections and name not in MOVES:
-                figures.setdefault("simulate_note", []).append(
-                    f"{name}: not simulated (a muscle-driven model: simulate_reach drives torque motors)")
-            elif "simulate" in sections:
-                with bar(total=1, desc=f"{name} simulate") as b:
-                    figures["simulate"].extend(simulate_speed(arm, settings["sim_repeats"]))
-                    b.update(1)
-                _done(figures, f"simulate:{name}", out_path)
+        if "simulate" in sections:
+            _simulate_section(figures, loaded, settings, bar, out_path)
         if "record" in sections and "human" in loaded:
             with bar(total=1, desc="human record") as b:
                 figures["record"].append(record_speed(loaded["human"], settings["record_steps"], 3))
@@ -432,6 +425,20 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
         _write(out_path, figures)
         raise BenchInterrupted(figures) from None
     return figures
+
+
+def _simulate_section(figures: dict[str, Any], loaded: dict[str, Arm], settings: dict[str, Any], bar: Any,
+                      out_path: Path | None) -> None:
+    """Simulated reaches on the torque-driven arms (the others get a note)."""
+    for name, arm in loaded.items():
+        if name not in MOVES:
+            figures.setdefault("simulate_note", []).append(
+                f"{name}: not simulated (a muscle-driven model: simulate_reach drives torque motors)")
+            continue
+        with bar(total=1, desc=f"{name} simulate") as b:
+            figures["simulate"].extend(simulate_speed(arm, settings["sim_repeats"]))
+            b.update(1)
+        _done(figures, f"simulate:{name}", out_path)
 
 
 def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: Sequence[str],
