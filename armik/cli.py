@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import traceback
 from collections.abc import Sequence
@@ -64,13 +65,16 @@ def build_parser() -> argparse.ArgumentParser:
     """
     p = _Parser(prog="armik", description="Human reaching in MuJoCo with readable Jacobian IK.")
     p.add_argument("--verbose", action="store_true", help="show details (tracebacks) on errors")
+    p.add_argument("--version", action="version", version=f"armik {package_version()}",
+                   help="print armik's version and exit")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
     r = sub.add_parser("reach", help="solve one reach (default: the lecture's 2D example)",
                        description="Solve one reach and print the status, iterations, final joint angles "
                                    "(degrees) and the distance to the target.")
     r.add_argument("--arm", default="planar", help="planar, human, or the path of an MJCF file (default: planar)")
-    r.add_argument("--site", default="hand", help="endpoint site of an MJCF file (default: hand)")
+    r.add_argument("--site", default="hand", help="endpoint site, a MuJoCo site of the model (default: hand, "
+                                                  "the bundled arms' fingertip or knuckle)")
     r.add_argument("--target", type=_floats, nargs="+", metavar="M",
                    help="target x y [z] in metres (default: the lecture's (0.5, 0.5) on the planar arm, "
                         "a point in front of the body on the human arm)")
@@ -97,13 +101,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer")
     r.add_argument("--plot", default=None, metavar="PNG",
                    help="also save a figure of the joint angles and the distance (needs armik[plot])")
+    r.add_argument("--csv", default=None, metavar="FILE",
+                   help="also save the run as a table, one row per iteration or time step (needs armik[analysis])")
     r.set_defaults(func=cmd_reach)
 
     m = sub.add_parser("models", help="list the bundled arms: joints, ranges (degrees), segment lengths, reach")
     m.set_defaults(func=cmd_models)
 
-    v = sub.add_parser("view", help="open a recording (.rrd) in the Rerun viewer")
+    v = sub.add_parser("view", help="open a recording (.rrd) in the Rerun viewer, or serve it to a browser (--web)",
+                       description="Open a recording in the native Rerun viewer (needs a display), or with --web "
+                                   "serve it to the Rerun web viewer on 127.0.0.1 and print the address to open "
+                                   "(on a remote machine: ssh -L 9090:127.0.0.1:9090 -L 9876:127.0.0.1:9876 HOST).")
     v.add_argument("file", help="the .rrd file")
+    v.add_argument("--web", action="store_true", help="serve to the web viewer on 127.0.0.1 instead; Ctrl-C stops it")
+    v.add_argument("--port", type=int, default=9090, help="--web: the web viewer's HTTP port (default: 9090; 0: any "
+                                                          "free port)")
+    v.add_argument("--grpc-port", type=int, default=9876, help="--web: the port that serves the recording "
+                                                               "(default: 9876; 0: any free port)")
     v.set_defaults(func=cmd_view)
 
     c = sub.add_parser("compare", help="armik's methods against mink on seeded task suites (table, CSV, JSON)",
@@ -113,6 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_compare_arguments(c)
     c.add_argument("--plot", default=None, metavar="PNG", help="also save a figure of success rate and solve time")
+    c.add_argument("--csv", default=None, metavar="FILE",
+                   help="also save every solve as a table, one row per (arm, suite, method, task) (needs "
+                        "armik[analysis])")
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="speed: per-iteration cost against MuJoCo's floor, against mink, simulation, "
@@ -241,15 +258,11 @@ def cmd_reach(args: argparse.Namespace) -> int:
     Returns:
         The exit code: 0 if the reach converged, else 1.
     """
-    arm = Arm.load(args.arm, site=args.site) if args.arm not in ("planar", "human") else Arm.load(args.arm)
+    arm = Arm.load(args.arm, site=args.site)
     target = np.array(args.target) if args.target else default_target(arm)
     q0 = np.radians(args.q0) if args.q0 else default_q0(arm)
     out = None if args.no_record else _check_output(args.out, "the recording")
-    if args.plot:
-        from armik.plot import _check_out, _pyplot
-
-        _check_out(args.plot)
-        _pyplot()  # a missing matplotlib is a usage error before the work, not after
+    _check_extras(args)  # a missing matplotlib or pandas is a usage error before the work, not after
     kw = {} if args.max_iter is None else {"max_iter": args.max_iter}
     run: IKResult | SimResult
     if args.simulate:
@@ -273,25 +286,95 @@ def cmd_reach(args: argparse.Namespace) -> int:
         from armik.plot import plot_runs
 
         print(f"plot        {plot_runs([run], args.plot)}")
+    if args.csv:
+        print(f"table       {write_csv(run.to_frame(), args.csv)}  ({len(run.to_frame())} rows)")
     return 0 if ok else 1
 
 
-def cmd_view(args: argparse.Namespace) -> int:
-    """`armik view FILE`: open a recording in the Rerun viewer and wait for it to close.
+def _check_extras(args: argparse.Namespace) -> None:
+    """Fail before the work when --plot or --csv cannot be written or their extra is missing."""
+    if getattr(args, "plot", None):
+        from armik.plot import _check_out, _pyplot
+
+        _check_out(args.plot)
+        _pyplot()
+    if getattr(args, "csv", None):
+        from armik.tables import pandas
+
+        _check_output(args.csv, "the table")
+        pandas()
+
+
+def write_csv(df: object, path: str) -> Path:
+    """Write a DataFrame as CSV (no index column) through a temporary file, renamed into place.
 
     Args:
-        args: the parsed command line (`file`: the .rrd).
+        df: a pandas DataFrame.
+        path: the file to write.
 
     Returns:
-        The exit code, 0.
+        The path written.
     """
-    from armik.recording import view
+    p = Path(path)
+    tmp = p.with_name(f".{p.name}.tmp")
+    try:
+        df.to_csv(tmp, index=False)  # type: ignore[attr-defined]
+        os.replace(tmp, p)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return p
 
-    path = Path(args.file)
-    if not path.is_file():
-        raise ArmikError(f"no recording at {path}")
-    view(path, wait=True)
-    return 0
+
+def package_version() -> str:
+    """armik's version: the installed distribution's, else the package's `__version__`.
+
+    Returns:
+        The version string, e.g. "0.1.0".
+    """
+    import importlib.metadata
+
+    import armik
+
+    try:
+        return importlib.metadata.version("armik")
+    except importlib.metadata.PackageNotFoundError:
+        return armik.__version__
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """`armik view FILE`: open a recording in the Rerun viewer and wait for it to close; with --web, serve
+    it to the web viewer on 127.0.0.1 until Ctrl-C (or SIGTERM), then stop the server.
+
+    Args:
+        args: the parsed command line (`file`: the .rrd; `web`, `port`, `grpc_port`).
+
+    Returns:
+        The exit code, 0 (errors, e.g. no display or a viewer that fails, raise ArmikError: exit 2).
+    """
+    from armik.recording import check_recording, stop, view, view_web
+
+    path = check_recording(args.file)
+    if not args.web:
+        view(path, wait=True)
+        return 0
+    web = view_web(path, web_port=args.port, grpc_port=args.grpc_port)
+    proc = web.proc
+    signal.signal(signal.SIGTERM, _interrupt)  # a plain kill stops the server too
+    print(f"serving {path} to the Rerun web viewer on 127.0.0.1 only; open:\n{web.url}\n"
+          f"(from another machine, first: ssh -L {web.web_port}:127.0.0.1:{web.web_port} "
+          f"-L {web.grpc_port}:127.0.0.1:{web.grpc_port} HOST; Ctrl-C stops the server)", flush=True)
+    try:
+        proc.wait()
+    except KeyboardInterrupt:
+        print("stopped the web viewer")
+        return 0
+    finally:
+        stop(proc)
+    raise ArmikError(f"the Rerun web viewer stopped by itself (exit code {proc.returncode})")
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -306,14 +389,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     import armik.compare as compare
 
     _check_output(args.out, "the table")
-    if args.plot:
-        from armik.plot import _check_out, _pyplot
-
-        _check_out(args.plot)
-        _pyplot()
+    _check_extras(args)
+    solves: list[compare.Solve] | None = [] if args.csv else None
     rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
                            out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
-                           record=args.record)
+                           record=args.record, solves=solves)
     print(compare.format_table(rows))
     also = f" and {args.record}" if args.record else ""
     print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}{also}")
@@ -321,6 +401,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         from armik.plot import plot_comparison
 
         print(f"plot: {plot_comparison(rows, args.plot)}")
+    if solves is not None:
+        print(f"every solve: {write_csv(compare.solves_frame(solves), args.csv)} ({len(solves)} rows)")
     return 0
 
 
@@ -403,7 +485,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--verbose")):
+    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--verbose", "--version")):
         argv = ["reach", *argv]
     elif argv == ["--verbose"]:
         argv = ["--verbose", "reach"]

@@ -96,6 +96,17 @@ class Run:
     seconds: float
 
 
+@dataclass(frozen=True)
+class Solve:
+    """One solve of a comparison: where it belongs (arm, suite, method, task index) and its Run."""
+
+    arm: Arm
+    suite: str
+    method: str
+    task: int
+    run: Run
+
+
 # --- task suites -------------------------------------------------------------------------
 
 def suite_rng(seed: int, suite: str) -> np.random.Generator:
@@ -514,7 +525,7 @@ def _order_methods(specs: Sequence[str]) -> list[str]:
 def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, methods: Sequence[str] = METHODS,
             n: int = DEFAULT_N, seed: int = 0, out: str | Path | None = None, tol: float = 1e-4,
             max_iter: int = DEFAULT_MAX_ITER, progress: bool = True, record: str | Path | None = None,
-            examples: int = 1) -> list[dict[str, Any]]:
+            examples: int = 1, solves: list[Solve] | None = None) -> list[dict[str, Any]]:
     """Run every method on every suite of every arm; one row per (arm, suite, method).
 
     mink runs first in each suite so that the others' posture difference can be taken. With `out`
@@ -536,6 +547,7 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
         record: a Rerun recording to write of the first `examples` tasks of each suite (all methods
             overlaid), or None.
         examples: tasks per suite in the recording.
+        solves: a list to append every solve to (a `Solve`; `solves_frame` makes a table of them).
 
     Returns:
         The rows (see `COLUMNS`).
@@ -570,9 +582,7 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
                 if method == "mink" or (reference is None and parse_method(method)[0] == "mink"):
                     reference = runs
                 rows.append(summarize(arm, suite, method, runs, reference))
-                for i, run in enumerate(runs[:examples]):
-                    label = re.sub(r"[^A-Za-z0-9_.\-]", "_", f"{suite}{i}.{method}")
-                    examples_runs.setdefault(arm.name, []).append((label, run.result))
+                _keep(examples_runs, solves, arm, suite, method, runs, examples)
                 if out is not None:
                     write_outputs(rows, out, settings, complete=False)
     except KeyboardInterrupt:
@@ -585,6 +595,50 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     if record is not None:
         write_recording(record, examples_runs, {a.name: a for a in arm_objs})
     return rows
+
+
+def _keep(examples_runs: dict[str, list[tuple[str, IKResult]]], solves: list[Solve] | None, arm: Arm, suite: str,
+          method: str, runs: Sequence[Run], examples: int) -> None:
+    """Keep the first `examples` runs for the recording (labelled) and, with `solves`, every run."""
+    for i, run in enumerate(runs[:examples]):
+        label = re.sub(r"[^A-Za-z0-9_.\-]", "_", f"{suite}{i}.{method}")
+        examples_runs.setdefault(arm.name, []).append((label, run.result))
+    if solves is not None:
+        solves.extend(Solve(arm, suite, method, i, run) for i, run in enumerate(runs))
+
+
+def solves_frame(solves: Sequence[Solve]) -> Any:
+    """Every solve of a comparison as a tidy pandas DataFrame, one row per (arm, suite, method, task).
+
+    Columns: `arm`, `suite`, `method`, `task` (its index in the suite), `status`, `success` (as the
+    suite counts it), `iterations`, `restarts`, `error_m` (final distance, m), `time_ms` (wall-clock,
+    ms), `target_x_m`/`_y_m`/`_z_m` (m), then `<joint>_start_deg` and `<joint>_deg` (the start and
+    the returned posture, degrees; empty for the joints of another arm). Needs pandas.
+
+    Args:
+        solves: what `compare(..., solves=[])` collected.
+
+    Returns:
+        The DataFrame (len(solves) rows).
+
+    Raises:
+        ArmikError: without pandas.
+    """
+    from armik import tables
+
+    pd = tables.pandas()
+    records = []
+    for s in solves:
+        r = s.run.result
+        row: dict[str, Any] = {"arm": s.arm.name, "suite": s.suite, "method": s.method, "task": s.task,
+                               "status": r.status.value, "success": success(s.suite, s.arm, r),
+                               "iterations": r.iterations, "restarts": r.restarts, "error_m": r.error,
+                               "time_ms": 1e3 * s.run.seconds}
+        row.update({f"target_{a}_m": float(v) for a, v in zip("xyz", r.target, strict=False)})
+        row.update(zip(tables.joint_columns(r.joint_names, len(r.q), "_start_deg"), np.degrees(r.q0), strict=True))
+        row.update(zip(tables.joint_columns(r.joint_names, len(r.q), "_deg"), np.degrees(r.q), strict=True))
+        records.append(row)
+    return pd.DataFrame.from_records(records)
 
 
 def _check_choices(suites: Sequence[str], methods: Sequence[str], n: int,

@@ -36,9 +36,14 @@ from __future__ import annotations
 
 import os
 import re
+import signal
+import socket
 import subprocess
 import sys
 import tempfile
+import time
+import urllib.parse
+import urllib.request
 import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -154,26 +159,177 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
     return out
 
 
+def check_recording(path: str | os.PathLike) -> Path:
+    """The path of an existing `.rrd` recording, or ArmikError saying what is wrong with it.
+
+    Args:
+        path: the file to open.
+
+    Returns:
+        `path` as a Path.
+
+    Raises:
+        ArmikError: when the name does not end in .rrd or there is no such file.
+    """
+    p = Path(path)
+    if p.suffix.lower() != ".rrd":
+        raise ArmikError(f"{p} is not a Rerun recording (.rrd); armik writes those with armik reach or armik.record")
+    if not p.is_file():
+        raise ArmikError(f"no recording at {p}")
+    return p
+
+
+def display_missing() -> str | None:
+    """Why the native viewer cannot open a window here (Linux without DISPLAY or WAYLAND_DISPLAY), or None."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "no display here (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+    return None
+
+
 def view(path: str | os.PathLike, wait: bool = False) -> subprocess.Popen:
     """Open a `.rrd` file in the native Rerun viewer (listening on 127.0.0.1 only).
 
     Args:
         path: the recording.
-        wait: wait until the viewer is closed (else it runs on in a session of its own).
+        wait: wait until the viewer is closed (else it runs on in a session of its own, and only a
+            failure within its first second is reported).
 
     Returns:
         The viewer process.
 
     Raises:
-        ArmikError: if there is no such file.
+        ArmikError: if the file is not an existing .rrd, there is no display (then `view_web` or
+            `armik view --web` serves it to a browser instead), or the viewer fails.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ArmikError(f"no recording at {p}")
-    proc = subprocess.Popen(_rerun_cmd("--bind", "127.0.0.1", str(p)), start_new_session=not wait)
-    if wait:
-        proc.wait()
+    p = check_recording(path)
+    why = display_missing()
+    if why:
+        raise ArmikError(f"cannot open the viewer: {why}; serve it to a browser instead: armik view --web {p}")
+    log = tempfile.TemporaryFile(mode="w+")
+    proc = subprocess.Popen(_rerun_cmd("--bind", "127.0.0.1", str(p)), start_new_session=not wait,
+                            stderr=log, stdout=subprocess.DEVNULL)
+    try:
+        proc.wait(timeout=None if wait else 1.0)
+    except subprocess.TimeoutExpired:
+        return proc  # still running: the window is up
+    if proc.returncode != 0:
+        raise ArmikError(f"the Rerun viewer failed (exit code {proc.returncode}): {_last_line(log)}")
     return proc
+
+
+def _last_line(log: Any) -> str:
+    """The last non-empty line of a process's captured output, without colour codes."""
+    log.seek(0)
+    lines = [re.sub(r"\x1b\[[0-9;]*m", "", ln).strip() for ln in log.read().splitlines()]
+    lines = [ln for ln in lines if ln]
+    return lines[-1] if lines else "no message"
+
+
+def web_url(web_port: int, grpc_port: int, host: str = "127.0.0.1") -> str:
+    """The address to open in a browser for `view_web`'s servers.
+
+    Args:
+        web_port: the web viewer's HTTP port.
+        grpc_port: the gRPC server's port, which holds the recording.
+        host: the host name in the URL.
+
+    Returns:
+        `http://<host>:<web_port>/?url=rerun+http://<host>:<grpc_port>/proxy` (the inner URL quoted).
+    """
+    inner = f"rerun+http://{host}:{grpc_port}/proxy"
+    return f"http://{host}:{web_port}/?url={urllib.parse.quote(inner, safe='')}"
+
+
+def free_port() -> int:
+    """A TCP port that is free on 127.0.0.1 now (the OS's pick).
+
+    Returns:
+        The port number.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass(frozen=True)
+class WebViewer:
+    """A running `view_web` server: its process, the URL to open and its two ports on 127.0.0.1."""
+
+    proc: subprocess.Popen
+    url: str
+    web_port: int
+    grpc_port: int
+
+
+def view_web(path: str | os.PathLike, web_port: int = 9090, grpc_port: int = 9876, timeout: float = 60.0,
+             env: Mapping[str, str] | None = None) -> WebViewer:
+    """Serve a recording to the Rerun web viewer, on 127.0.0.1 only, and wait until it answers.
+
+    Runs `rerun --serve-web --bind 127.0.0.1 --web-viewer-port W --port G FILE`: an HTTP server
+    with the web viewer on port W and a gRPC server with the recording on port G, both bound to the
+    loopback address (nothing is reachable from another machine; see the README for ssh -L).
+
+    Args:
+        path: the recording (.rrd).
+        web_port: the web viewer's HTTP port (0: a free one).
+        grpc_port: the recording's gRPC port (0: a free one).
+        timeout: how long the servers may take to answer (s).
+        env: the servers' environment (default this process's), e.g. `isolated_viewer_env`.
+
+    Returns:
+        The `WebViewer`: its process runs in a session of its own; stop it with `stop(viewer.proc)`.
+
+    Raises:
+        ArmikError: for a file that is not an existing .rrd, a port in use, or servers that fail or do
+            not answer within `timeout`.
+    """
+    p = check_recording(path)
+    web_port, grpc_port = web_port or free_port(), grpc_port or free_port()
+    for port in {web_port, grpc_port}:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                raise ArmikError(f"port {port} on 127.0.0.1 is in use; choose others with --port and --grpc-port")
+    log = tempfile.TemporaryFile(mode="w+")
+    cmd = _rerun_cmd("--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port),
+                     "--port", str(grpc_port), str(p))
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, start_new_session=True,
+                            env=None if env is None else dict(env))
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise ArmikError(f"the Rerun web viewer failed (exit code {proc.returncode}): {_last_line(log)}")
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{web_port}/", timeout=2):
+                return WebViewer(proc, web_url(web_port, grpc_port), web_port, grpc_port)
+        except OSError:
+            time.sleep(0.2)
+    stop(proc)
+    raise ArmikError(f"the Rerun web viewer did not answer on 127.0.0.1:{web_port} within {timeout:g} s")
+
+
+def stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """Stop a viewer or server process started here (and its process group), and wait for it.
+
+    Args:
+        proc: the process (`view` or `view_web`'s).
+        timeout: how long to wait after SIGTERM before SIGKILL (s).
+    """
+    if proc.poll() is not None:
+        return
+    try:
+        group = os.getpgid(proc.pid) == proc.pid  # a session of its own: stop its children too
+    except ProcessLookupError:
+        group = False
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig) if group else proc.send_signal(sig)
+        except ProcessLookupError:
+            pass
+        try:
+            proc.wait(timeout=timeout)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int, int] = (1600, 900),

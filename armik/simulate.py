@@ -184,6 +184,37 @@ class SimResult:
         """Largest |torque| per joint (n,) N·m."""
         return np.abs(self.torque).max(axis=0)
 
+    def to_frame(self) -> Any:
+        """The reach as a tidy pandas DataFrame, one row per time step (row k at time k·dt).
+
+        Columns: `arm`, `method`, `controller`, `status` (on every row); `time_s` (s); per joint
+        `<joint>_deg` (simulated angle, degrees), `<joint>_desired_deg` (the IK's), `<joint>_deg_per_s`
+        (simulated velocity, deg/s), `<joint>_torque_Nm` (the applied torque, N·m, from this row to
+        the next); `endpoint_x_m`/`_y_m`/`_z_m` (simulated hand, m), `endpoint_desired_x_m`... (the
+        planned path, m), `distance_m` (hand to target, m), `hand_speed_m_per_s` (m/s) and `moving`
+        (True during the movement, False in the hold). Needs pandas (`pip install "armik[analysis]"`).
+
+        Returns:
+            The DataFrame (len(time) rows).
+
+        Raises:
+            ArmikError: without pandas.
+        """
+        from armik import tables
+
+        n, names = self.q.shape[1], self.joint_names
+        columns: dict[Any, Any] = {
+            "time_s": self.time,
+            tuple(tables.joint_columns(names, n, "_deg")): np.degrees(self.q),
+            tuple(tables.joint_columns(names, n, "_desired_deg")): np.degrees(self.q_desired),
+            tuple(tables.joint_columns(names, n, "_deg_per_s")): np.degrees(self.qvel),
+            tuple(tables.joint_columns(names, n, "_torque_Nm")): self.torque,
+            tuple(tables.vector_columns("endpoint", "m")): self.endpoint,
+            tuple(tables.vector_columns("endpoint_desired", "m")): self.endpoint_desired,
+            "distance_m": self.distance, "hand_speed_m_per_s": self.hand_speed, "moving": self.moving}
+        return tables.frame(columns, constants={"arm": self.arm, "method": self.method,
+                                                "controller": self.controller, "status": self.status.value})
+
     def __repr__(self) -> str:
         return (f"SimResult(status={self.status.value!r}, arm={self.arm!r}, controller={self.controller!r}, "
                 f"final_distance={self.final_distance:.3g} m, peak_speed={self.peak_speed:.3g} m/s, "

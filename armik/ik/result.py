@@ -96,6 +96,35 @@ class History:
             cached = self.__dict__["_sv"] = singular_values(J)
         return cached
 
+    def to_frame(self, joint_names: tuple[str, ...] | list[str] = ()) -> Any:
+        """The history as a tidy pandas DataFrame, one row per posture visited (row 0 = the start).
+
+        Columns: `iteration` (the row), `attempt` (0, then k after the k-th restart), `<joint>_deg`
+        (joint angles, degrees), `endpoint_x_m`/`_y_m`/`_z_m` (m), `distance_m` (m),
+        `sigma_min_m_per_rad` (m/rad), `manipulability`, and `orientation_error_rad` (rad) when the
+        solve had an orientation target. Needs pandas (`pip install "armik[analysis]"`).
+
+        Args:
+            joint_names: a name per joint for the angle columns (default `q0_deg`, `q1_deg`, ...).
+
+        Returns:
+            The DataFrame (len(self) rows).
+
+        Raises:
+            ArmikError: without pandas.
+        """
+        from armik import tables
+
+        n = self.q.shape[1]
+        columns: dict[Any, Any] = {"iteration": np.arange(len(self)), "attempt": self.attempt,
+                                   tuple(tables.joint_columns(joint_names, n, "_deg")): np.degrees(self.q),
+                                   tuple(tables.vector_columns("endpoint", "m")): self.endpoint,
+                                   "distance_m": self.distance, "sigma_min_m_per_rad": self.sigma_min,
+                                   "manipulability": self.manipulability}
+        if self.orientation_error is not None:
+            columns["orientation_error_rad"] = self.orientation_error
+        return tables.frame(columns)
+
     @classmethod
     def from_rows(cls, rows: np.ndarray, n: int, task_dims: int, orientation: bool) -> History:
         """The History whose arrays are views of a (rows, `row_width`) block (see `ROW_LAYOUT`).
@@ -148,6 +177,30 @@ class IKResult:
     def endpoint(self) -> np.ndarray:
         """Final endpoint position (3,) in m."""
         return self.history.endpoint[-1]
+
+    def to_frame(self) -> Any:
+        """The solve as a tidy pandas DataFrame, one row per iteration (row 0 = the start).
+
+        Columns: `arm`, `method`, `status` (the final status, on every row), `target_x_m`/`_y_m`/`_z_m`
+        (m), then `History.to_frame`'s columns with the joint names (`<joint>_deg`, degrees;
+        `distance_m`, m; ...). The last row is the returned posture: its angles are np.degrees(q).
+        Needs pandas (`pip install "armik[analysis]"`).
+
+        Returns:
+            The DataFrame (len(history) rows).
+
+        Raises:
+            ArmikError: without pandas.
+        """
+        df = self.history.to_frame(self.joint_names)
+        target = np.zeros(3)
+        given = np.asarray(self.target, dtype=float).ravel()[:3]
+        target[:len(given)] = given
+        front = {"arm": self.arm, "method": self.method, "status": self.status.value,
+                 **{f"target_{a}_m": float(v) for a, v in zip("xyz", target, strict=True)}}
+        for k, (name, value) in enumerate(front.items()):
+            df.insert(k, name, value)
+        return df
 
     def __repr__(self) -> str:
         deg = ", ".join(f"{v:.1f}" for v in np.degrees(self.q))
