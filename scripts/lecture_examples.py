@@ -7,7 +7,9 @@
    (`singular`); truncated and dls end at the closest point (`unreachable`).
 
 Writes, into --out (default out/lecture): lecture_reach.rrd / .png and lecture_singularity.rrd /
-.png (all three methods overlaid in each recording), and prints each method's status.
+.png (all three methods overlaid in each recording), and prints each method's status. The figures
+need matplotlib (`pip install "armik[plot]"`): without it the recordings are written and it says so.
+If a run fails, the files it wrote are removed again (files that were there before are kept).
 
     python scripts/lecture_examples.py [--out DIR] [--no-plot]
 """
@@ -34,27 +36,61 @@ EXPECTED = {"reach": dict.fromkeys(METHODS, "converged"),
             "singularity": {"pinv": "singular", "truncated": "unreachable", "dls": "unreachable"}}
 
 
+def can_plot() -> bool:
+    """Whether matplotlib (the `plot` extra) is installed."""
+    try:
+        from armik.plot import _pyplot
+
+        _pyplot()
+    except ArmikError:
+        return False
+    return True
+
+
 def run(out: Path, plot: bool = True) -> dict[str, dict[str, armik.IKResult]]:
+    """Solve both examples with each method, record them (and plot them when asked and possible).
+
+    Args:
+        out: the output directory (created).
+        plot: also write the figures; without matplotlib they are skipped with a note.
+
+    Returns:
+        The results by example and method.
+    """
+    if plot and not can_plot():
+        print('plots skipped: they need matplotlib (pip install "armik[plot]"); writing the recordings only')
+        plot = False
     arm = armik.Arm.load("planar")
     out.mkdir(parents=True, exist_ok=True)
+    before = set(out.iterdir())
     results: dict[str, dict[str, armik.IKResult]] = {}
-    for name, (target, title) in EXAMPLES.items():
-        results[name] = {m: armik.solve(arm, target, q0=Q0, method=m) for m in METHODS}
-        runs = list(results[name].values())
-        rrd = armik.record(runs, out / f"lecture_{name}.rrd", arm=arm)
-        print(f"\n{title}\n  recording: {rrd}")
-        if plot:
-            from armik.plot import plot_runs
+    try:
+        for name, (target, title) in EXAMPLES.items():
+            results[name] = {m: armik.solve(arm, target, q0=Q0, method=m) for m in METHODS}
+            runs = list(results[name].values())
+            rrd = armik.record(runs, out / f"lecture_{name}.rrd", arm=arm)
+            print(f"\n{title}\n  recording: {rrd}")
+            if plot:
+                from armik.plot import plot_runs
 
-            png = plot_runs(runs, out / f"lecture_{name}.png", title=title)
-            print(f"  plot:      {png}")
-        for m, r in results[name].items():
-            steps = np.degrees(np.abs(np.diff(r.history.q, axis=0)).max(axis=1)) if r.iterations else np.zeros(1)
-            print(f"  {m:<10} {r.status.value:<12} iterations {r.iterations:4d}  distance {r.error:.4g} m  "
-                  f"final angles ({', '.join(f'{a:.1f}' for a in np.degrees(r.q))}) deg  "
-                  f"largest step first/last {steps[0]:.2f}/{steps[-1]:.4f} deg  "
-                  f"σ_min end {r.history.sigma_min[-1]:.2e}")
+                png = plot_runs(runs, out / f"lecture_{name}.png", title=title)
+                print(f"  plot:      {png}")
+            report(results[name])
+    except BaseException:
+        for path in set(out.iterdir()) - before:  # what this run wrote, not what was there
+            path.unlink(missing_ok=True)
+        raise
     return results
+
+
+def report(by_method: dict[str, armik.IKResult]) -> None:
+    """Print each method's status, iterations, distance, final angles, largest steps and σ_min."""
+    for m, r in by_method.items():
+        steps = np.degrees(np.abs(np.diff(r.history.q, axis=0)).max(axis=1)) if r.iterations else np.zeros(1)
+        print(f"  {m:<10} {r.status.value:<12} iterations {r.iterations:4d}  distance {r.error:.4g} m  "
+              f"final angles ({', '.join(f'{a:.1f}' for a in np.degrees(r.q))}) deg  "
+              f"largest step first/last {steps[0]:.2f}/{steps[-1]:.4f} deg  "
+              f"σ_min end {r.history.sigma_min[-1]:.2e}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -105,7 +105,7 @@ def test_plot_without_matplotlib_says_how_to_install(monkeypatch, capsys, tmp_pa
 
 
 def test_reach_writes_recording_and_plot(tmp_path, capsys):
-    pytest.importorskip("matplotlib")
+    pytest.importorskip("matplotlib", reason='drawing the figure needs matplotlib (pip install "armik[plot]")')
     rrd, png = tmp_path / "r.rrd", tmp_path / "r.png"
     assert main(["reach", "--out", str(rrd), "--plot", str(png)]) == 0
     out = capsys.readouterr().out
@@ -125,3 +125,23 @@ def test_simulated_reach_summary(capsys, tmp_path):
     assert main(["reach", "--simulate", "--duration", "0.8", "--no-record"]) == 0
     out = capsys.readouterr().out
     assert "peak speed" in out and "peak torque" in out and "distance" in out
+
+
+def test_version_prints_the_package_version():
+    import importlib.metadata
+
+    p = run("--version")
+    assert p.returncode == 0
+    try:
+        expected = importlib.metadata.version("armik")
+    except importlib.metadata.PackageNotFoundError:
+        expected = armik.__version__
+    assert p.stdout.strip() == f"armik {expected}"
+
+
+def test_site_is_used_for_bundled_arms(tmp_path, capsys):
+    assert main(["reach", "--arm", "planar", "--site", "hand", "--no-record"]) == 0
+    capsys.readouterr()
+    p = run("reach", "--arm", "human", "--site", "elbow", "--no-record")
+    assert p.returncode == 2 and "no site 'elbow'" in p.stderr and "sites: hand" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1

@@ -346,7 +346,7 @@ def test_extreme_options_give_finite_honest_results(planar, method, case):
             opts[damping] = 0.0
     elif case == "lambda1e6":
         if not damping:
-            pytest.skip("no damping option")
+            pytest.skip(f"{method} takes no damping λ (only dls and adaptive_dls do), so a huge λ does not apply to it")
         opts[damping] = 1e6
     elif case == "max_iter1":
         opts["max_iter"] = 1

@@ -47,3 +47,38 @@ def test_singularity_example_shows_the_lecture_point(tmp_path):
         assert steps[-1] < 1e-2 * steps[0], method
         assert res.history.sigma_min[-1] < 0.1 * res.history.sigma_min[0], method
         assert res.error > 0.2  # never found: the target is 0.99 m away, the reach 0.77 m
+
+
+def test_without_matplotlib_it_writes_the_recordings_and_says_so(tmp_path, monkeypatch, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # a plain install: no [plot] extra
+    mod = load_script()
+    assert mod.main(["--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert 'they need matplotlib (pip install "armik[plot]")' in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lecture_reach.rrd", "lecture_singularity.rrd"]
+
+
+def test_a_failure_removes_what_it_wrote_and_keeps_what_was_there(tmp_path, monkeypatch):
+    import pytest
+
+    import armik
+
+    mod = load_script()
+    (tmp_path / "notes.txt").write_text("mine")
+    calls = []
+
+    def record_then_fail(runs, path, **kw):  # the second example's recording fails
+        calls.append(path)
+        if path.name == "lecture_singularity.rrd":
+            raise armik.ArmikError("disk full")
+        return real(runs, path, **kw)
+
+    real = armik.record
+    monkeypatch.setattr(mod.armik, "record", record_then_fail)
+    assert mod.main(["--out", str(tmp_path), "--no-plot"]) == 2
+    assert calls and [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+    with pytest.raises(armik.ArmikError):
+        mod.run(tmp_path, plot=False)
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
