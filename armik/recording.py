@@ -34,6 +34,8 @@ array is a simulated reach (`armik.simulate.SimResult`: `time` s, `q` rad, `endp
 
 from __future__ import annotations
 
+import colorsys
+import math
 import os
 import re
 import signal
@@ -60,16 +62,24 @@ from armik.errors import ArmikError
 
 APP_ID = "armik"
 
-# Series colours (RGB). Joint k of the first run gets JOINT_COLORS[k]; later runs get the same hue,
-# lighter (`_shade`), so that one joint's traces from two solvers sit side by side. Runs (distance,
-# trail) get RUN_COLORS. Saturated colours that the viewer's own dark-grey UI does not use.
+# Series colours (RGB). A recording of one run gives its joints distinct hues, JOINT_COLORS[j]. When
+# runs overlay, each run gets a hue of its own (RUN_HUES[k]) and its joints shades of that hue, from
+# dark to light (`joint_color`), so that a run reads as one colour and the legend's names ("shoulder
+# (dls)") say which joint a trace is; its distance, σ_min and trail get the hue at full saturation
+# (`run_color`). Saturated colours that the viewer's own dark-grey UI does not use.
 JOINT_COLORS: tuple[tuple[int, int, int], ...] = (
     (230, 57, 70), (42, 185, 120), (70, 120, 245), (250, 160, 40), (160, 90, 230), (0, 200, 220),
     (240, 90, 180), (180, 200, 40), (150, 110, 80), (200, 200, 200),
 )
-RUN_COLORS: tuple[tuple[int, int, int], ...] = (
-    (255, 220, 50), (0, 190, 250), (255, 110, 200), (120, 230, 90), (255, 140, 70), (200, 160, 255),
-)
+RUN_HUES: tuple[float, ...] = (0.58, 0.08, 0.33, 0.83, 0.0, 0.5)  # blue, orange, green, magenta, red, teal
+RUN_COLORS: tuple[tuple[int, int, int], ...] = tuple(
+    tuple(round(255 * c) for c in colorsys.hls_to_rgb(h, 0.5, 1.0)) for h in RUN_HUES)  # type: ignore[misc]
+LEGEND_ROOM = 0.35
+"""Each time series view shows its time axis this fraction beyond the data's end: the legend sits there
+(top right), over no data."""
+Y_MARGIN = 0.04
+"""Each time series view's fixed value range (`value_range`) is widened by this fraction on both sides,
+so that the labels at its ends are drawn."""
 TARGET_COLOR = (255, 80, 0)
 
 _LABEL_OK = re.compile(r"[A-Za-z0-9_.\-]+")
@@ -333,7 +343,7 @@ def stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
 
 
 def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int, int] = (1600, 900),
-               timeout: float = 180.0, env: Mapping[str, str] | None = None) -> Path:
+               timeout: float = 180.0, env: Mapping[str, str] | None = None, notices: bool = False) -> Path:
     """Open a recording in the real Rerun viewer, headless, and save a screenshot (PNG) to `out`.
 
     The file is streamed to the viewer on its standard input (`rerun -`), which loads all of it
@@ -349,6 +359,9 @@ def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int,
             many pixels, 2 headless).
         timeout: how long the viewer may take (s).
         env: the viewer's environment (default this process's), e.g. `isolated_viewer_env`.
+        notices: keep the viewer's notices ("Software rasterizer detected", the graphics adapter,
+            "Headless viewer running"), which it shows over the top right of the window; by default its
+            log is limited to errors (RUST_LOG=error), which keeps them out of the picture.
 
     Returns:
         `out`, written.
@@ -363,15 +376,20 @@ def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int,
     out.unlink(missing_ok=True)
     cmd = _rerun_cmd("--headless", "--new", "--bind", "127.0.0.1", "--hide-welcome-screen",
                      "--window-size", f"{size[0]}x{size[1]}", "--screenshot-to", str(out.resolve()), "-")
-    try:
-        with src.open("rb") as stdin:
-            done = subprocess.run(cmd, stdin=stdin, capture_output=True, text=True, timeout=timeout,
-                                  env=None if env is None else dict(env), check=False)  # checked below
-    except subprocess.TimeoutExpired:
-        raise ArmikError(f"the Rerun viewer took more than {timeout:g} s to take a screenshot") from None
-    if done.returncode != 0 or not out.is_file():
-        tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-5:])
-        raise ArmikError(f"the Rerun viewer failed (exit code {done.returncode}) and wrote no screenshot: {tail}")
+    run_env = dict(os.environ if env is None else env)
+    if not notices:
+        run_env["RUST_LOG"] = "error"
+    with src.open("rb") as stdin:  # a session of its own: a timeout stops the viewer binary too, not only `python -m`
+        proc = subprocess.Popen(cmd, stdin=stdin, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=run_env, start_new_session=True)
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            stop(proc)
+            raise ArmikError(f"the Rerun viewer took more than {timeout:g} s to take a screenshot") from None
+    if proc.returncode != 0 or not out.is_file():
+        tail = "\n".join((stderr or stdout).strip().splitlines()[-5:])
+        raise ArmikError(f"the Rerun viewer failed (exit code {proc.returncode}) and wrote no screenshot: {tail}")
     return out
 
 
@@ -605,22 +623,31 @@ def _scale(runs: list[_Run]) -> float:
 
 
 def _shade(rgb: Sequence[int], k: int) -> list[int]:
-    """The k-th run's variant of a colour: lighter for every later run."""
+    """The k-th variant of a colour: lighter for every later k (the desired trail of a simulation)."""
     f = min(0.6, 0.3 * k)
     return [round(c + (255 - c) * f) for c in rgb]
 
 
-def joint_color(joint: int, run: int = 0) -> list[int]:
+def joint_color(joint: int, run: int = 0, joints: int = 1, overlaid: bool = False) -> list[int]:
     """The colour of a joint's angle and torque series.
 
     Args:
         joint: the joint's index in the arm.
-        run: the run's index in the recording (later runs get lighter shades).
+        run: the run's index in the recording.
+        joints: the run's number of joints (for the shades of an overlaid run).
+        overlaid: whether several runs share the views: then every joint of run k is a shade of the
+            run's hue (dark to light by joint), else each joint has a hue of its own.
 
     Returns:
         [r, g, b], 0-255.
     """
-    return _shade(JOINT_COLORS[joint % len(JOINT_COLORS)], run)
+    if not overlaid:
+        return list(JOINT_COLORS[joint % len(JOINT_COLORS)])
+    hue = RUN_HUES[run % len(RUN_HUES)]
+    light = 0.55 + 0.30 * joint / max(joints - 1, 1)  # lighter than the run colour (0.5): a line's blended
+    # edges, darker, are not taken for another series' colour
+    sat = 0.9 if joint % 2 == 0 else 0.65  # neighbours differ in saturation too
+    return [round(255 * c) for c in colorsys.hls_to_rgb(hue, light, sat)]
 
 
 def run_color(run: int) -> list[int]:
@@ -630,7 +657,7 @@ def run_color(run: int) -> list[int]:
         run: the run's index in the recording.
 
     Returns:
-        [r, g, b], 0-255.
+        [r, g, b], 0-255: the run's hue at full saturation.
     """
     return list(RUN_COLORS[run % len(RUN_COLORS)])
 
@@ -645,7 +672,7 @@ def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: 
     lb, idx = run.label, run.index()
     degrees = np.degrees(run.q)
     for j, jn in enumerate(run.joint_names):
-        color = joint_color(j, k)
+        color = joint_color(j, k, len(run.joint_names), several)
         name = f"{jn} ({lb})" if several else jn
         part = rr.escape_entity_path_part(jn)
         _series(rec, f"{lb}/joints/{part}", idx, degrees[:, j], name, color)
@@ -761,26 +788,133 @@ def _geom_archetype(m: mujoco.MjModel, g: int) -> Any:
 
 # --- the default blueprint -----------------------------------------------------------------
 
+JOINT_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("shoulder", ("shoulder",)), ("elbow and forearm", ("elbow", "forearm")), ("wrist", ("wrist",)))
+"""Torque views, one per group of joints (by the joint name's first word); other joints get a view each."""
+
+
+def joint_groups(names: Sequence[str]) -> list[tuple[str, list[int]]]:
+    """The joints grouped for the torque views: shoulder, elbow and forearm, wrist, then any other.
+
+    Args:
+        names: the joint names.
+
+    Returns:
+        (title, joint indices) per non-empty group, in the arm's order.
+    """
+    groups: dict[str, list[int]] = {}
+    for j, name in enumerate(names):
+        word = name.split("_")[0]
+        title = next((t for t, words in JOINT_GROUPS if word in words), name)
+        groups.setdefault(title, []).append(j)
+    return list(groups.items())
+
+
+def value_range(arrays: Sequence[np.ndarray]) -> tuple[float, float]:
+    """A view's fixed value range: from a multiple of a power of ten below the data to one above it,
+    at least two of those steps apart, then widened by `Y_MARGIN`.
+
+    The viewer labels a value axis at powers of ten only (…, 0.1, 1, 10, …), at the finest step whose
+    grid lines are about 20 points apart or more; an automatic range that spans just over one such step
+    (torques from −3.3 to 8.8 N·m: one label, "0") cannot be read. A range from k·10ᵐ to (k + K)·10ᵐ with
+    2 ≤ K ≤ 11 has K + 1 ≥ 3 labels when the view is at least 11 × 20 points high (as in the default
+    layout at the viewer's default window size).
+
+    Args:
+        arrays: the values shown in the view (any shapes, one unit).
+
+    Returns:
+        (low, high) with low < high.
+    """
+    finite = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
+    finite = finite[np.isfinite(finite)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    if hi - lo < 1e-9 * max(abs(lo), abs(hi), 1e-300):  # a constant (or nearly): a decade around it
+        lo, hi = lo - (0.1 * abs(lo) or 1.0), hi + (0.1 * abs(hi) or 1.0)
+    step = 10.0 ** math.floor(math.log10(hi - lo))
+    low, high = math.floor(lo / step) * step, math.ceil(hi / step) * step
+    if round((high - low) / step) < 2:  # one step: add the next one on the side nearer the data
+        low, high = (low - step, high) if lo - low < high - hi else (low, high + step)
+    pad = Y_MARGIN * (high - low)
+    return low - pad, high + pad
+
+
+def _time_axis(runs: list[_Run], timeline: str) -> rrb.TimeAxis | None:
+    """The x axis of a view over runs: from 0 to `LEGEND_ROOM` beyond the last step, unlinked (None when
+    none of the runs is on the shown timeline)."""
+    ends = [r.ticks[-1] for r in runs if r.timeline == timeline]
+    if not ends:
+        return None
+    boundary = rr.TimeRangeBoundary.absolute
+    if timeline == "iteration":
+        end = int(max(ends))
+        start_b, end_b = boundary(seq=0), boundary(seq=max(end + 2, math.ceil(end * (1 + LEGEND_ROOM))))
+    else:
+        seconds = float(max(ends) / np.timedelta64(1, "s"))
+        start_b, end_b = boundary(seconds=0.0), boundary(seconds=seconds * (1 + LEGEND_ROOM))
+    return rrb.TimeAxis(link=rrb.components.LinkAxis.Independent, view_range=rr.TimeRange(start=start_b, end=end_b),
+                        zoom_lock=False)
+
+
+def _series_view(name: str, contents: list[str], values: list[np.ndarray], runs: list[_Run],
+                 timeline: str) -> rrb.TimeSeriesView:
+    """A time series view with a fixed value range around `values`, the legend top right in the room
+    the time axis leaves beyond the data, and every series named in it."""
+    lo, hi = value_range(values)
+    kw: dict[str, Any] = {}
+    axis = _time_axis(runs, timeline)
+    if axis is not None:
+        kw["axis_x"] = axis
+    return rrb.TimeSeriesView(name=name, origin="/", contents=contents,
+                              axis_y=rrb.ScalarAxis(range=(lo, hi), zoom_lock=False),
+                              plot_legend=rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=True),
+                              **kw)
+
+
+def _torque_views(runs: list[_Run], timeline: str) -> list[rrb.View]:
+    """One torque view per joint group (`joint_groups` of the first simulated run's joints)."""
+    sims = [r for r in runs if "torque" in r.extra]
+    views: list[rrb.View] = []
+    for title, idx in joint_groups(sims[0].joint_names):
+        names = [sims[0].joint_names[j] for j in idx]
+        contents, values = [], []
+        for r in sims:
+            for j, jn in enumerate(r.joint_names):
+                if jn in names:
+                    contents.append(f"/{r.label}/torque/{rr.escape_entity_path_part(jn)}")
+                    values.append(r.extra["torque"][:, j])
+        views.append(_series_view(f"Torque, {title} (N·m)", contents, values, sims, timeline))
+    return views
+
+
 def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
-    """Joint angles, distance (and torques, σ_min, manipulability, status) as time series; the arm in 3D."""
+    """Joint angles, distance (and torques per joint group, σ_min, manipulability, status) as time series,
+    each with a fixed value range and its legend beyond the data's end; the arm in 3D."""
     labels = [r.label for r in runs]
-    angles = rrb.TimeSeriesView(name="Joint angles (deg)", origin="/", contents=[f"/{lb}/joints/**" for lb in labels])
-    dist = rrb.TimeSeriesView(name="Distance to target (m)", origin="/", contents=[f"/{lb}/distance" for lb in labels])
+    timeline = runs[0].timeline
+    angles = _series_view("Joint angles (deg)", [f"/{lb}/joints/**" for lb in labels],
+                          [np.degrees(r.q) for r in runs], runs, timeline)
+    dist = _series_view("Distance to target (m)", [f"/{lb}/distance" for lb in labels],
+                        [np.zeros(1), *(r.distance for r in runs)], runs, timeline)
     more: list[rrb.View] = []
-    sims = [r.label for r in runs if "torque" in r.extra]
-    if sims:
-        more.append(rrb.TimeSeriesView(name="Torque (N·m)", origin="/", contents=[f"/{lb}/torque/**" for lb in sims]))
     for key, title in (("sigma_min", "σ_min (m/rad)"), ("manipulability", "Manipulability"),
                        ("orientation_error", "Orientation error (rad)")):
-        have = [r.label for r in runs if key in r.extra]
+        have = [r for r in runs if key in r.extra]
         if have:
-            more.append(rrb.TimeSeriesView(name=title, origin="/", contents=[f"/{lb}/{key}" for lb in have]))
+            more.append(_series_view(title, [f"/{r.label}/{key}" for r in have], [r.extra[key] for r in have],
+                                     have, timeline))
     more.append(rrb.TextLogView(name="Status", origin="/", contents=[f"/{lb}/status" for lb in labels]))
-    plots = rrb.Vertical(angles, dist, rrb.Tabs(*more), row_shares=[3, 2, 2])
     contents = ["/target", *(f"/{lb}/arm/**" for lb in labels), *(f"/{lb}/endpoint/**" for lb in labels)]
     space = rrb.Spatial3DView(name="Arm", origin="/", contents=contents, eye_controls=_eye(runs))
-    timeline = runs[0].timeline
-    return rrb.Blueprint(rrb.Horizontal(plots, space, column_shares=[3, 2]),
+    layout: rrb.Container
+    if any("torque" in r.extra for r in runs):  # the torque views in a row of their own, the full width
+        plots = rrb.Vertical(angles, rrb.Horizontal(dist, rrb.Tabs(*more), column_shares=[3, 2]), row_shares=[3, 2])
+        layout = rrb.Vertical(rrb.Horizontal(plots, space, column_shares=[3, 2]),
+                              rrb.Horizontal(*_torque_views(runs, timeline)), row_shares=[3, 2])
+    else:
+        plots = rrb.Vertical(angles, dist, rrb.Tabs(*more), row_shares=[3, 2, 2])
+        layout = rrb.Horizontal(plots, space, column_shares=[3, 2])
+    return rrb.Blueprint(layout,
                          rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
                          rrb.TimePanel(state="collapsed", timeline=timeline))
 

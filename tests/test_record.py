@@ -230,7 +230,9 @@ def test_blueprint_is_in_the_file(tmp_path, ik_runs, sim_run):
     assert views["Arm"] == "3D"
     assert "Torque (N·m)" not in views and "σ_min (m/rad)" in views
     views = blueprint_views(record([ik_runs[0], sim_run], tmp_path / "mix.rrd"))
-    assert views["Torque (N·m)"] == "TimeSeries"
+    assert {name for name in views if name.startswith("Torque")} == {
+        "Torque, shoulder (N·m)", "Torque, elbow and forearm (N·m)", "Torque, wrist (N·m)"}
+    assert all(views[name] == "TimeSeries" for name in views if name.startswith("Torque"))
 
 
 def test_runs_overlay_in_the_same_views(tmp_path, ik_runs):
@@ -249,7 +251,7 @@ def test_runs_overlay_in_the_same_views(tmp_path, ik_runs):
     colors = [static_component(path, f"/{lb}/joints/elbow", "SeriesLines:colors")[0] for lb in ("dls", "sdls")]
     assert colors[0] != colors[1]
     for k, packed in enumerate(colors):  # 0xRRGGBBAA: the colours the viewer test looks for
-        r, g, b = rec_mod.joint_color(1, k)
+        r, g, b = rec_mod.joint_color(1, k, 3, overlaid=True)
         assert packed == (r << 24) | (g << 16) | (b << 8) | 0xFF
 
 
@@ -495,10 +497,16 @@ def test_spawn_opens_the_viewer_on_loopback(tmp_path, ik_runs, monkeypatch):
     calls = []
 
     class FakePopen:
+        returncode = None
+
         def __init__(self, cmd, **kw):
             calls.append(cmd)
 
+        def wait(self, timeout=None):
+            raise rec_mod.subprocess.TimeoutExpired("rerun", timeout)  # the viewer keeps running
+
     monkeypatch.setattr(rec_mod.subprocess, "Popen", FakePopen)
+    monkeypatch.setenv("DISPLAY", ":0")  # as on a desktop
     path = record(ik_runs[0], tmp_path / "v.rrd", spawn=True)
     assert calls and calls[0][-1] == str(path)
     assert calls[0][calls[0].index("--bind") + 1] == "127.0.0.1"

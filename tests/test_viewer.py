@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes.util
 import glob
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -62,7 +63,7 @@ def test_viewer_shows_the_angle_traces(tmp_path, viewer_env, planar):
 
     for k, run in enumerate(runs):
         for j, jn in enumerate(run.joint_names):
-            color = joint_color(j, k)
+            color = joint_color(j, k, len(run.joint_names), overlaid=True)
             everywhere = matches(img, color)
             inside = everywhere[angles]
             xs = np.flatnonzero(inside.any(axis=0))
@@ -72,3 +73,38 @@ def test_viewer_shows_the_angle_traces(tmp_path, viewer_env, planar):
     for k in range(len(runs)):
         inside = matches(img, run_color(k))[dist]
         assert inside.sum() >= 100, f"distance trace {k}: {inside.sum()} pixels in the distance plot"
+
+
+NOTICE_GREY = (33, 33, 33)  # the fill of the viewer's notices ("Software rasterizer detected", ...)
+
+
+def notice_fraction(img: np.ndarray) -> float:
+    """The share of the top right corner (where the viewer stacks its notices) in the notices' fill colour."""
+    H, W, _ = img.shape
+    corner = img[int(0.04 * H):int(0.3 * H), int(0.79 * W):]
+    return float(matches(corner, NOTICE_GREY, tol=6).mean())
+
+
+def test_simulated_human_reach_shows_each_torque_view_with_its_traces(tmp_path, viewer_env):
+    sim = armik.simulate_reach(armik.Arm.load("human"), target=(0.51, -0.23, 1.45), duration=0.8)
+    png = screenshot(record(sim, tmp_path / "human.rrd"), tmp_path / "human.png", env=viewer_env)
+    img = np.asarray(PIL.open(png).convert("RGB")).astype(int)
+    H, W, _ = img.shape
+    # The default layout with torques: angles, distance and the arm on top (3/5 of the height), then one
+    # torque view per joint group across the full width (shoulder, elbow and forearm, wrist).
+    torque_row = (slice(int(0.64 * H), int(0.95 * H)), slice(0, W))
+    for j, jn in enumerate(sim.joint_names):
+        if np.ptp(sim.torque[:, j]) == 0 and abs(sim.torque[0, j]) < 1e-9:
+            continue  # a trace on the zero line may hide under the grid
+        inside = matches(img, joint_color(j))[torque_row]
+        assert inside.sum() >= 200, f"{jn}: {inside.sum()} pixels of its colour in the torque views"
+    assert notice_fraction(img) < 0.1, "the viewer's notices are over the picture"
+
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+@pytest.mark.parametrize("name", ["recording_lecture.png", "recording_human_reach.png"])
+def test_docs_pictures_carry_no_viewer_notices(name):
+    img = np.asarray(PIL.open(DOCS / name).convert("RGB")).astype(int)
+    assert notice_fraction(img) < 0.1  # with the notices: 0.6-0.8
