@@ -116,8 +116,66 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
         plt.close(fig)
 
 
+SUITE_COLORS = {"reachable": "tab:blue", "unreachable": "tab:red", "stretched": "tab:purple", "lecture": "tab:green"}
+"""The colour of each task suite in the comparison figure."""
+PAGE_WIDTH_IN = 10.0
+"""The comparison figure's width (inches; 1100 px at the saved 110 dpi): a landscape page."""
+
+
+def comparison_figure(rows: Sequence[dict[str, Any]]) -> Any:
+    """The comparison as a figure: per arm, success rate (linear, 0 to 1) and median solve time (log) per
+    method, the suites side by side in their colours.
+
+    A success of 0 is written as "0" at the bar's foot (a zero bar is otherwise invisible); times are
+    dots, not bars, as a bar on a log axis starts at an arbitrary floor.
+
+    Args:
+        rows: `armik.compare.compare`'s rows (success_rate in 0..1, time_ms_median in ms).
+
+    Returns:
+        The matplotlib figure, PAGE_WIDTH_IN wide, one row of two panels per arm.
+
+    Raises:
+        ArmikError: without matplotlib, or for no rows.
+    """
+    if not rows:
+        raise ArmikError("nothing to plot: no comparison rows")
+    plt = _pyplot()
+    arms = list(dict.fromkeys(r["arm"] for r in rows))
+    suites = list(dict.fromkeys(r["suite"] for r in rows))
+    fig, axes = plt.subplots(len(arms), 2, figsize=(PAGE_WIDTH_IN, 3.0 * len(arms) + 0.8), squeeze=False,
+                             gridspec_kw={"width_ratios": [3, 2]})
+    width = 0.8 / len(suites)
+    for a, arm in enumerate(arms):
+        methods = list(dict.fromkeys(r["method"] for r in rows if r["arm"] == arm))
+        succ, speed = axes[a, 0], axes[a, 1]
+        for k, suite in enumerate(suites):
+            sel = {r["method"]: r for r in rows if r["arm"] == arm and r["suite"] == suite}
+            xs = [i + (k - (len(suites) - 1) / 2) * width for i, m in enumerate(methods) if m in sel]
+            rates = [float(sel[m]["success_rate"]) for m in methods if m in sel]
+            times = [float(sel[m]["time_ms_median"]) for m in methods if m in sel]
+            color = SUITE_COLORS.get(suite, f"C{k}")
+            succ.bar(xs, rates, width=width, color=color, label=suite)
+            for x, v in zip(xs, rates, strict=True):
+                if v == 0:
+                    succ.text(x, 0.01, "0", ha="center", va="bottom", fontsize=7, color=color, fontweight="bold")
+            speed.plot(xs, times, "o", color=color, markersize=4, label=suite)
+        for ax in (succ, speed):
+            ax.set_xticks(range(len(methods)), methods, rotation=45, ha="right", fontsize=8)
+            ax.grid(alpha=0.3, axis="y")
+        succ.set_ylim(0, 1.05)
+        succ.set_ylabel(f"{arm}: success rate (0-1)")
+        speed.set_yscale("log")
+        speed.set_ylabel(f"{arm}: median solve (ms, log)")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, ncols=len(suites), loc="upper center", fontsize=8, frameon=False,
+               title="task suite", title_fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.5 / fig.get_size_inches()[1]))
+    return fig
+
+
 def plot_comparison(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> Path:
-    """Success rate and median solve time per method, one panel pair per (arm, suite), from compare's rows.
+    """Save `comparison_figure` of compare's rows: per arm, success rate and median solve time per method.
 
     Args:
         rows: `armik.compare.compare`'s rows (success_rate in 0..1, time_ms_median in ms).
@@ -133,23 +191,7 @@ def plot_comparison(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> 
         raise ArmikError("nothing to plot: no comparison rows")
     path = _check_out(path)
     plt = _pyplot()
-    groups = list(dict.fromkeys((r["arm"], r["suite"]) for r in rows))
-    fig, axes = plt.subplots(2, len(groups), figsize=(3.6 * len(groups) + 1, 6), squeeze=False)
-    for k, (arm, suite) in enumerate(groups):
-        sel = [r for r in rows if r["arm"] == arm and r["suite"] == suite]
-        names = [r["method"] for r in sel]
-        colours = ["tab:orange" if n.startswith("mink") else "tab:blue" for n in names]
-        axes[0, k].bar(names, [float(r["success_rate"]) for r in sel], color=colours)
-        axes[0, k].set_ylim(0, 1.05)
-        axes[0, k].set_title(f"{arm} / {suite}")
-        axes[1, k].bar(names, [float(r["time_ms_median"]) for r in sel], color=colours)
-        axes[1, k].set_yscale("log")
-        for ax in axes[:, k]:
-            ax.tick_params(axis="x", rotation=60, labelsize=8)
-            ax.grid(alpha=0.3, axis="y")
-    axes[0, 0].set_ylabel("success rate")
-    axes[1, 0].set_ylabel("median solve time (ms)")
-    fig.tight_layout()
+    fig = comparison_figure(rows)
     try:
         return _save(fig, path)
     finally:
