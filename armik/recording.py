@@ -50,7 +50,7 @@ import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import mujoco
 import numpy as np
@@ -148,12 +148,7 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
         ArmikError: (nothing written) for an empty list, a run with no steps or no target, labels
             of the wrong number or form, a missing/mismatched arm, or a path that cannot be written.
     """
-    items = [runs] if _is_run(runs) else _as_list(runs)
-    if not items:
-        raise ArmikError("record needs at least one run (an IK result or a simulated reach); got an empty list")
-    arms = _arms_for(items, arm)
-    names = _labels(items, labels)
-    prepared = [_prepare(run, i, names[i], arms[i]) for i, run in enumerate(items)]
+    prepared = _prepare_all(runs, labels, arm)
     if path is None:
         if not spawn:
             raise ArmikError("record needs a path to write to, or spawn=True to open the viewer")
@@ -167,6 +162,49 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
     if spawn:
         view(out)
     return out
+
+
+def _prepare_all(runs: Any, labels: Sequence[str] | None, arm: Arm | Sequence[Arm] | None) -> list[_Run]:
+    """The runs checked and reduced to what is recorded (see `record` for the arguments)."""
+    items = [runs] if _is_run(runs) else _as_list(runs)
+    if not items:
+        raise ArmikError("record needs at least one run (an IK result or a simulated reach); got an empty list")
+    arms = _arms_for(items, arm)
+    names = _labels(items, labels)
+    return [_prepare(run, i, names[i], arms[i]) for i, run in enumerate(items)]
+
+
+def show(runs: Any, labels: Sequence[str] | None = None, arm: Arm | Sequence[Arm] | None = None,
+         width: int | Literal["auto"] = "auto", height: int | Literal["auto"] = 560) -> None:
+    """Show runs in the Rerun viewer inline, in a Jupyter notebook cell (the `rerun-notebook` widget).
+
+    The same recording as `record` writes (entities, layout, colours), sent to the notebook's viewer
+    instead of a file; it appears when the cell has run.
+
+    Args:
+        runs: one result or a list of them (see `record`).
+        labels: one per run (see `record`).
+        arm: the arm(s) the runs come from (see `record`).
+        width: the viewer's width in pixels, or "auto" (the cell's width).
+        height: its height in pixels.
+
+    Raises:
+        ArmikError: for the runs `record` refuses, or without rerun-notebook
+            (`pip install "armik[notebooks]"`).
+    """
+    prepared = _prepare_all(runs, labels, arm)
+    try:
+        from rerun.notebook import Viewer
+    except ImportError:
+        raise ArmikError('the inline viewer needs rerun-notebook: pip install "armik[notebooks]"') from None
+    rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+    try:
+        viewer = Viewer(width=width, height=height, recording=rec, blueprint=_blueprint(prepared))
+    except Exception as exc:  # rerun raises its own error class when the widget package is missing
+        raise ArmikError(f'the inline viewer needs rerun-notebook: pip install "armik[notebooks]" ({exc})') from None
+    _send(rec, prepared)
+    rec.flush()
+    viewer.display()
 
 
 def check_recording(path: str | os.PathLike) -> Path:
