@@ -1,4 +1,5 @@
-"""The README's commands run as written: the quick start matches CI, every example command works."""
+"""The README's commands run as written: the quick start matches CI, every example command exits 0, the
+README stays short (at most 200 lines) and every relative link in it and in docs/ resolves."""
 
 import importlib.util
 import re
@@ -43,10 +44,11 @@ def test_example_command_runs(command, tmp_path):
         argv = [sys.executable, str(ROOT / argv[1]), *argv[2:]]
     else:
         pytest.fail(f"README example {command!r} is neither an armik nor a python command")
-    if "view" in argv:
-        pytest.skip("armik view opens a window")
+    assert "view" not in argv[3:4], "an `armik view` example would wait for its window: keep it out of the blocks"
+    # A path of this repository (examples/my_arm.xml) is given absolute: the command runs in an empty directory.
+    argv = [str(ROOT / a) if "/" in a and (ROOT / a).exists() else a for a in argv]
     p = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert p.returncode in (0, 1), p.stderr  # 1: a reach that ended unconverged, as documented
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr
     assert "Traceback" not in p.stderr
 
 
@@ -63,3 +65,45 @@ def test_python_tour_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
     assert (tmp_path / "compare.rrd").is_file()
+
+
+MAX_README_LINES = 200
+
+
+def test_readme_is_short():
+    n = len(README.splitlines())
+    assert n <= MAX_README_LINES, f"README.md has {n} lines; move detail to docs/ (at most {MAX_README_LINES})"
+
+
+def anchors(markdown: str) -> set[str]:
+    """GitHub's anchors of a Markdown file's headings: lower case, punctuation dropped, spaces to dashes."""
+    out = set()
+    for title in re.findall(r"^#+ (.+)$", markdown, flags=re.M):
+        slug = re.sub(r"[^\w\- ]", "", title.strip().lower()).replace(" ", "-")
+        out.add(slug)
+    return out
+
+
+DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+@pytest.mark.parametrize("doc", DOCUMENTS, ids=[d.relative_to(ROOT).as_posix() for d in DOCUMENTS])
+def test_relative_links_resolve(doc):
+    text = doc.read_text()
+    links = re.findall(r"\]\(([^)\s]+)\)", text)
+    assert links or doc.name != "README.md"
+    for link in links:
+        if re.match(r"[a-z]+:", link):  # http:, https:, mailto: are not checked here
+            continue
+        target, _, anchor = link.partition("#")
+        path = (doc.parent / target).resolve() if target else doc
+        assert path.exists(), f"{doc.name}: the link {link!r} points to nothing"
+        assert ROOT in path.parents or path == ROOT, f"{doc.name}: {link!r} leaves the repository"
+        if anchor and path.suffix == ".md":
+            assert anchor in anchors(path.read_text()), f"{doc.name}: no heading #{anchor} in {path.name}"
+
+
+def test_docs_are_linked_from_the_readme():
+    for doc in DOCUMENTS[1:]:
+        assert f"docs/{doc.name}" in README or any(doc.name in d.read_text() for d in DOCUMENTS if d != doc), \
+            f"docs/{doc.name} is linked from nowhere"
