@@ -108,17 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     m = sub.add_parser("models", help="list the bundled arms: joints, ranges (degrees), segment lengths, reach")
     m.set_defaults(func=cmd_models)
 
-    v = sub.add_parser("view", help="open a recording (.rrd) in the Rerun viewer, or serve it to a browser (--web)",
-                       description="Open a recording in the native Rerun viewer (needs a display), or with --web "
-                                   "serve it to the Rerun web viewer on 127.0.0.1 and print the address to open "
-                                   "(on a remote machine: ssh -L 9090:127.0.0.1:9090 -L 9876:127.0.0.1:9876 HOST).")
-    v.add_argument("file", help="the .rrd file")
-    v.add_argument("--web", action="store_true", help="serve to the web viewer on 127.0.0.1 instead; Ctrl-C stops it")
-    v.add_argument("--port", type=int, default=9090, help="--web: the web viewer's HTTP port (default: 9090; 0: any "
-                                                          "free port)")
-    v.add_argument("--grpc-port", type=int, default=9876, help="--web: the port that serves the recording "
-                                                               "(default: 9876; 0: any free port)")
-    v.set_defaults(func=cmd_view)
+    v = _add_view_parser(sub)
 
     c = sub.add_parser("compare", help="armik's methods against mink on seeded task suites (table, CSV, JSON)",
                        description="Run every armik method and mink on the same seeded task suites and print a "
@@ -140,6 +130,22 @@ def build_parser() -> argparse.ArgumentParser:
     for sp in (r, m, v, c, b):
         sp.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS, help="show details on errors")
     return p
+
+
+def _add_view_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """The `armik view` sub-command's parser."""
+    v = sub.add_parser("view", help="open a recording (.rrd) in the Rerun viewer, or serve it to a browser (--web)",
+                       description="Open a recording in the native Rerun viewer (needs a display), or with --web "
+                                   "serve it to the Rerun web viewer on 127.0.0.1 and print the address to open "
+                                   "(on a remote machine: ssh -L 9090:127.0.0.1:9090 -L 9876:127.0.0.1:9876 HOST).")
+    v.add_argument("file", help="the .rrd file")
+    v.add_argument("--web", action="store_true", help="serve to the web viewer on 127.0.0.1 instead; Ctrl-C stops it")
+    v.add_argument("--port", type=int, default=9090, help="--web: the web viewer's HTTP port (default: 9090; 0: any "
+                                                          "free port)")
+    v.add_argument("--grpc-port", type=int, default=9876, help="--web: the port that serves the recording "
+                                                               "(default: 9876; 0: any free port)")
+    v.set_defaults(func=cmd_view)
+    return v
 
 
 def _add_bench_arguments(b: argparse.ArgumentParser) -> None:

@@ -150,3 +150,13 @@ def test_view_web_refuses_a_port_in_use(rrd, viewer_env):
                            timeout=60, env=viewer_env)
     assert p.returncode == 2
     assert f"port {busy} on 127.0.0.1 is in use" in one_line_error(p)
+
+
+def test_reach_spawn_without_a_display_says_so_and_keeps_the_recording(tmp_path, viewer_env):
+    env = {k: v for k, v in viewer_env.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    out = tmp_path / "r.rrd"
+    p = subprocess.run(armik_cmd("reach", "--spawn", "--out", str(out)), capture_output=True, text=True, timeout=120,
+                       env=env)
+    assert p.returncode == 2
+    assert "no display" in one_line_error(p) and f"armik view --web {out}" in p.stderr
+    assert out.is_file()  # the recording was written before the viewer was asked for
