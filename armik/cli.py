@@ -102,7 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", default=None, metavar="PNG",
                    help="also save a figure of the joint angles and the distance (needs armik[plot])")
     r.add_argument("--csv", default=None, metavar="FILE",
-                   help="also save the run as a table, one row per iteration or time step (needs armik[analysis])")
+                   help="also save the run as a CSV table, one row per iteration or time step (units in the column "
+                        "names)")
     r.set_defaults(func=cmd_reach)
 
     m = sub.add_parser("models", help="list the bundled arms: joints, ranges (degrees), segment lengths, reach")
@@ -118,8 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_compare_arguments(c)
     c.add_argument("--plot", default=None, metavar="PNG", help="also save a figure of success rate and solve time")
     c.add_argument("--csv", default=None, metavar="FILE",
-                   help="also save every solve as a table, one row per (arm, suite, method, task) (needs "
-                        "armik[analysis])")
+                   help="also save every solve as a CSV table, one row per (arm, suite, method, task)")
     c.set_defaults(func=cmd_compare)
 
     b = sub.add_parser("bench", help="speed: per-iteration cost against MuJoCo's floor, against mink, simulation, "
@@ -268,7 +268,7 @@ def cmd_reach(args: argparse.Namespace) -> int:
     target = np.array(args.target) if args.target else default_target(arm)
     q0 = np.radians(args.q0) if args.q0 else default_q0(arm)
     out = None if args.no_record else _check_output(args.out, "the recording")
-    _check_extras(args)  # a missing matplotlib or pandas is a usage error before the work, not after
+    _check_extras(args)  # a missing matplotlib or an unwritable file is a usage error before the work
     kw = {} if args.max_iter is None else {"max_iter": args.max_iter}
     run: IKResult | SimResult
     if args.simulate:
@@ -293,42 +293,22 @@ def cmd_reach(args: argparse.Namespace) -> int:
 
         print(f"plot        {plot_runs([run], args.plot)}")
     if args.csv:
-        print(f"table       {write_csv(run.to_frame(), args.csv)}  ({len(run.to_frame())} rows)")
+        from armik.tables import write_columns
+
+        columns = run.to_columns()
+        print(f"table       {write_columns(columns, args.csv)}  ({len(columns['status'])} rows)")
     return 0 if ok else 1
 
 
 def _check_extras(args: argparse.Namespace) -> None:
-    """Fail before the work when --plot or --csv cannot be written or their extra is missing."""
+    """Fail before the work when --plot or --csv cannot be written, or --plot has no matplotlib."""
     if getattr(args, "plot", None):
         from armik.plot import _check_out, _pyplot
 
         _check_out(args.plot)
         _pyplot()
     if getattr(args, "csv", None):
-        from armik.tables import pandas
-
         _check_output(args.csv, "the table")
-        pandas()
-
-
-def write_csv(df: object, path: str) -> Path:
-    """Write a DataFrame as CSV (no index column) through a temporary file, renamed into place.
-
-    Args:
-        df: a pandas DataFrame.
-        path: the file to write.
-
-    Returns:
-        The path written.
-    """
-    p = Path(path)
-    tmp = p.with_name(f".{p.name}.tmp")
-    try:
-        df.to_csv(tmp, index=False)  # type: ignore[attr-defined]
-        os.replace(tmp, p)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return p
 
 
 def package_version() -> str:
@@ -408,7 +388,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
         print(f"plot: {plot_comparison(rows, args.plot)}")
     if solves is not None:
-        print(f"every solve: {write_csv(compare.solves_frame(solves), args.csv)} ({len(solves)} rows)")
+        from armik.tables import write_rows
+
+        print(f"every solve: {write_rows(compare.solves_rows(solves), args.csv)} ({len(solves)} rows)")
     return 0
 
 

@@ -607,13 +607,38 @@ def _keep(examples_runs: dict[str, list[tuple[str, IKResult]]], solves: list[Sol
         solves.extend(Solve(arm, suite, method, i, run) for i, run in enumerate(runs))
 
 
-def solves_frame(solves: Sequence[Solve]) -> Any:
-    """Every solve of a comparison as a tidy pandas DataFrame, one row per (arm, suite, method, task).
+def solves_rows(solves: Sequence[Solve]) -> list[dict[str, Any]]:
+    """Every solve of a comparison as a row (a dict), one per (arm, suite, method, task).
 
     Columns: `arm`, `suite`, `method`, `task` (its index in the suite), `status`, `success` (as the
     suite counts it), `iterations`, `restarts`, `error_m` (final distance, m), `time_ms` (wall-clock,
     ms), `target_x_m`/`_y_m`/`_z_m` (m), then `<joint>_start_deg` and `<joint>_deg` (the start and
-    the returned posture, degrees; empty for the joints of another arm). Needs pandas.
+    the returned posture, degrees; missing for the joints of another arm).
+
+    Args:
+        solves: what `compare(..., solves=[])` collected.
+
+    Returns:
+        The rows, in the order of `solves`.
+    """
+    from armik import tables
+
+    records = []
+    for s in solves:
+        r = s.run.result
+        row: dict[str, Any] = {"arm": s.arm.name, "suite": s.suite, "method": s.method, "task": s.task,
+                               "status": r.status.value, "success": success(s.suite, s.arm, r),
+                               "iterations": r.iterations, "restarts": r.restarts, "error_m": r.error,
+                               "time_ms": 1e3 * s.run.seconds}
+        row.update({f"target_{a}_m": float(v) for a, v in zip("xyz", r.target, strict=False)})
+        row.update(zip(tables.joint_columns(r.joint_names, len(r.q), "_start_deg"), np.degrees(r.q0), strict=True))
+        row.update(zip(tables.joint_columns(r.joint_names, len(r.q), "_deg"), np.degrees(r.q), strict=True))
+        records.append(row)
+    return records
+
+
+def solves_frame(solves: Sequence[Solve]) -> Any:
+    """`solves_rows` as a tidy pandas DataFrame (NaN for the joints of another arm). Needs pandas.
 
     Args:
         solves: what `compare(..., solves=[])` collected.
@@ -626,19 +651,7 @@ def solves_frame(solves: Sequence[Solve]) -> Any:
     """
     from armik import tables
 
-    pd = tables.pandas()
-    records = []
-    for s in solves:
-        r = s.run.result
-        row: dict[str, Any] = {"arm": s.arm.name, "suite": s.suite, "method": s.method, "task": s.task,
-                               "status": r.status.value, "success": success(s.suite, s.arm, r),
-                               "iterations": r.iterations, "restarts": r.restarts, "error_m": r.error,
-                               "time_ms": 1e3 * s.run.seconds}
-        row.update({f"target_{a}_m": float(v) for a, v in zip("xyz", r.target, strict=False)})
-        row.update(zip(tables.joint_columns(r.joint_names, len(r.q), "_start_deg"), np.degrees(r.q0), strict=True))
-        row.update(zip(tables.joint_columns(r.joint_names, len(r.q), "_deg"), np.degrees(r.q), strict=True))
-        records.append(row)
-    return pd.DataFrame.from_records(records)
+    return tables.pandas().DataFrame.from_records(solves_rows(solves))
 
 
 def _check_choices(suites: Sequence[str], methods: Sequence[str], n: int,

@@ -184,21 +184,18 @@ class SimResult:
         """Largest |torque| per joint (n,) N·m."""
         return np.abs(self.torque).max(axis=0)
 
-    def to_frame(self) -> Any:
-        """The reach as a tidy pandas DataFrame, one row per time step (row k at time k·dt).
+    def to_columns(self) -> dict[str, np.ndarray]:
+        """The reach's columns, one array per column, one entry per time step: what `to_frame` tabulates.
 
         Columns: `arm`, `method`, `controller`, `status` (on every row); `time_s` (s); per joint
         `<joint>_deg` (simulated angle, degrees), `<joint>_desired_deg` (the IK's), `<joint>_deg_per_s`
         (simulated velocity, deg/s), `<joint>_torque_Nm` (the applied torque, N·m, from this row to
         the next); `endpoint_x_m`/`_y_m`/`_z_m` (simulated hand, m), `endpoint_desired_x_m`... (the
         planned path, m), `distance_m` (hand to target, m), `hand_speed_m_per_s` (m/s) and `moving`
-        (True during the movement, False in the hold). Needs pandas (`pip install "armik[analysis]"`).
+        (True during the movement, False in the hold).
 
         Returns:
-            The DataFrame (len(time) rows).
-
-        Raises:
-            ArmikError: without pandas.
+            name -> (len(time),) array, in that order.
         """
         from armik import tables
 
@@ -212,8 +209,23 @@ class SimResult:
             tuple(tables.vector_columns("endpoint", "m")): self.endpoint,
             tuple(tables.vector_columns("endpoint_desired", "m")): self.endpoint_desired,
             "distance_m": self.distance, "hand_speed_m_per_s": self.hand_speed, "moving": self.moving}
-        return tables.frame(columns, constants={"arm": self.arm, "method": self.method,
-                                                "controller": self.controller, "status": self.status.value})
+        return tables.flat(columns, constants={"arm": self.arm, "method": self.method,
+                                               "controller": self.controller, "status": self.status.value})
+
+    def to_frame(self) -> Any:
+        """The reach as a tidy pandas DataFrame, one row per time step (row k at time k·dt): `to_columns`.
+
+        Needs pandas (`pip install "armik[analysis]"`).
+
+        Returns:
+            The DataFrame (len(time) rows).
+
+        Raises:
+            ArmikError: without pandas.
+        """
+        from armik import tables
+
+        return tables.frame(self.to_columns())
 
     def __repr__(self) -> str:
         return (f"SimResult(status={self.status.value!r}, arm={self.arm!r}, controller={self.controller!r}, "

@@ -10,13 +10,17 @@ Column names: `<joint>_deg` (joint angle, degrees), `<joint>_deg_per_s`, `<joint
 `time_s`. Angles are converted from the results' radians to degrees; everything else keeps its unit.
 
 pandas is an optional extra: `pip install "armik[analysis]"`. Without it `to_frame` raises
-`ArmikError` naming the extra. This module imports no other armik module (it builds from arrays), so
+`ArmikError` naming the extra; `to_columns` (the same columns as numpy arrays) and the CSV files of
+`armik reach/compare --csv` need no pandas. This module imports no other armik module (it builds from arrays), so
 that the result classes can call it without an import cycle.
 """
 
 from __future__ import annotations
 
+import csv
+import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -70,27 +74,108 @@ def vector_columns(prefix: str, unit: str) -> list[str]:
     return [f"{prefix}_{a}_{unit}" for a in AXES]
 
 
-def frame(columns: Mapping[str, Any], constants: Mapping[str, Any] | None = None) -> Any:
-    """A DataFrame from named columns (arrays of one length; (rows, k) arrays are given as k names).
+def flat(columns: Mapping[Any, Any], constants: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
+    """Named columns, flattened: one (rows,) array per name, constants repeated on every row.
 
     Args:
-        columns: name -> (rows,) array, or a tuple of names -> (rows, k) array.
+        columns: name -> (rows,) array, or a tuple of names -> (rows, k) array (one name per column).
         constants: name -> one value repeated on every row (method, status, ...), placed first.
 
     Returns:
-        The pandas DataFrame, columns in the given order (constants first).
+        name -> (rows,) array, in the given order (constants first).
     """
-    pd = pandas()
-    data: dict[str, Any] = {}
-    rows = None
+    data: dict[str, np.ndarray] = {}
+    rows = 0
     for key, values in columns.items():
         a = np.asarray(values)
-        rows = len(a) if rows is None else rows
+        rows = len(a)
         if isinstance(key, tuple):
             for j, name in enumerate(key):
                 data[name] = a[:, j]
         else:
             data[key] = a
-    out: dict[str, Any] = {k: [v] * (rows or 0) for k, v in (constants or {}).items()}
-    out.update(data)
-    return pd.DataFrame(out)
+    return {**repeated(constants or {}, rows), **data}
+
+
+def repeated(constants: Mapping[str, Any], rows: int) -> dict[str, np.ndarray]:
+    """Constant columns: each value repeated on `rows` rows.
+
+    Args:
+        constants: name -> one value (a string, number or bool).
+        rows: the number of rows.
+
+    Returns:
+        name -> (rows,) array (strings as an object array).
+    """
+    return {k: np.full(rows, v, dtype=object if isinstance(v, str) else None) for k, v in constants.items()}
+
+
+def frame(table: Mapping[str, np.ndarray]) -> Any:
+    """A pandas DataFrame of flat columns (`flat`'s output).
+
+    Args:
+        table: name -> (rows,) array.
+
+    Returns:
+        The DataFrame, columns in the given order.
+
+    Raises:
+        ArmikError: without pandas.
+    """
+    return pandas().DataFrame(dict(table))
+
+
+def _cell(v: Any) -> Any:
+    """A value as `DataFrame.to_csv` writes it: floats in full (repr), None as an empty field."""
+    if v is None:
+        return ""
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def write_rows(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike) -> Path:
+    """Write rows (dicts) as a CSV file with a header, through a temporary file renamed into place.
+
+    The columns are the union of the rows' keys in first-seen order; a key a row lacks is an empty
+    field. No pandas needed: `pandas.read_csv` reads the file back to the DataFrame `to_frame` gives.
+
+    Args:
+        rows: the rows.
+        path: the file to write.
+
+    Returns:
+        The path written.
+    """
+    p = Path(path)
+    names = list(dict.fromkeys(k for r in rows for k in r))
+    tmp = p.with_name(f".{p.name}.tmp")
+    try:
+        with tmp.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(names)
+            for r in rows:
+                w.writerow([_cell(r.get(k)) for k in names])
+        os.replace(tmp, p)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return p
+
+
+def write_columns(table: Mapping[str, np.ndarray], path: str | os.PathLike) -> Path:
+    """Write flat columns (`flat`'s output: one row per index) as a CSV file; see `write_rows`.
+
+    Args:
+        table: name -> (rows,) array.
+        path: the file to write.
+
+    Returns:
+        The path written.
+    """
+    names = list(table)
+    n = len(next(iter(table.values()))) if table else 0
+    return write_rows([{k: table[k][i] for k in names} for i in range(n)], path)

@@ -131,11 +131,23 @@ def test_compare_csv_has_every_solve(tmp_path):
     assert compare.solves_frame([]).empty
 
 
-def test_without_pandas_the_error_names_the_extra(planar, monkeypatch, tmp_path, capsys):
-    monkeypatch.setitem(sys.modules, "pandas", None)  # import pandas now fails
+def test_without_pandas_the_error_names_the_extra_and_csv_still_works(planar, monkeypatch, tmp_path, capsys):
     r = armik.solve(planar, (0.5, 0.5), q0=Q0)
+    expected = r.to_frame()
+    monkeypatch.setitem(sys.modules, "pandas", None)  # import pandas now fails
     with pytest.raises(armik.ArmikError, match=r'armik\[analysis\]'):
         r.to_frame()
-    assert main(["reach", "--no-record", "--csv", str(tmp_path / "r.csv")]) == 2
-    assert 'pip install "armik[analysis]"' in capsys.readouterr().err
-    assert not (tmp_path / "r.csv").exists()
+    columns = r.to_columns()  # the same columns as numpy arrays, no pandas needed
+    assert list(columns) == list(expected.columns)
+    assert main(["reach", "--no-record", "--csv", str(tmp_path / "r.csv")]) == 0
+    monkeypatch.undo()
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "r.csv"), expected, check_exact=False, rtol=1e-12)
+
+
+def test_to_columns_is_the_frame(planar, human_sim):
+    r = armik.solve(planar, (0.3, 0.4), q0=Q0, method="lm")
+    for result in (r, human_sim):
+        df, cols = result.to_frame(), result.to_columns()
+        assert list(df.columns) == list(cols)
+        for name, values in cols.items():
+            assert list(df[name]) == list(values), name

@@ -96,13 +96,36 @@ class History:
             cached = self.__dict__["_sv"] = singular_values(J)
         return cached
 
-    def to_frame(self, joint_names: tuple[str, ...] | list[str] = ()) -> Any:
-        """The history as a tidy pandas DataFrame, one row per posture visited (row 0 = the start).
+    def to_columns(self, joint_names: tuple[str, ...] | list[str] = ()) -> dict[str, np.ndarray]:
+        """The history's columns, one (rows,) array each (row 0 = the start): what `to_frame` tabulates.
 
         Columns: `iteration` (the row), `attempt` (0, then k after the k-th restart), `<joint>_deg`
         (joint angles, degrees), `endpoint_x_m`/`_y_m`/`_z_m` (m), `distance_m` (m),
         `sigma_min_m_per_rad` (m/rad), `manipulability`, and `orientation_error_rad` (rad) when the
-        solve had an orientation target. Needs pandas (`pip install "armik[analysis]"`).
+        solve had an orientation target.
+
+        Args:
+            joint_names: a name per joint for the angle columns (default `q0_deg`, `q1_deg`, ...).
+
+        Returns:
+            name -> (len(self),) array, in that order.
+        """
+        from armik import tables
+
+        n = self.q.shape[1]
+        columns: dict[Any, Any] = {"iteration": np.arange(len(self)), "attempt": self.attempt,
+                                   tuple(tables.joint_columns(joint_names, n, "_deg")): np.degrees(self.q),
+                                   tuple(tables.vector_columns("endpoint", "m")): self.endpoint,
+                                   "distance_m": self.distance, "sigma_min_m_per_rad": self.sigma_min,
+                                   "manipulability": self.manipulability}
+        if self.orientation_error is not None:
+            columns["orientation_error_rad"] = self.orientation_error
+        return tables.flat(columns)
+
+    def to_frame(self, joint_names: tuple[str, ...] | list[str] = ()) -> Any:
+        """The history as a tidy pandas DataFrame, one row per posture visited (`to_columns`'s columns).
+
+        Needs pandas (`pip install "armik[analysis]"`).
 
         Args:
             joint_names: a name per joint for the angle columns (default `q0_deg`, `q1_deg`, ...).
@@ -115,15 +138,7 @@ class History:
         """
         from armik import tables
 
-        n = self.q.shape[1]
-        columns: dict[Any, Any] = {"iteration": np.arange(len(self)), "attempt": self.attempt,
-                                   tuple(tables.joint_columns(joint_names, n, "_deg")): np.degrees(self.q),
-                                   tuple(tables.vector_columns("endpoint", "m")): self.endpoint,
-                                   "distance_m": self.distance, "sigma_min_m_per_rad": self.sigma_min,
-                                   "manipulability": self.manipulability}
-        if self.orientation_error is not None:
-            columns["orientation_error_rad"] = self.orientation_error
-        return tables.frame(columns)
+        return tables.frame(self.to_columns(joint_names))
 
     @classmethod
     def from_rows(cls, rows: np.ndarray, n: int, task_dims: int, orientation: bool) -> History:
@@ -178,12 +193,28 @@ class IKResult:
         """Final endpoint position (3,) in m."""
         return self.history.endpoint[-1]
 
-    def to_frame(self) -> Any:
-        """The solve as a tidy pandas DataFrame, one row per iteration (row 0 = the start).
+    def to_columns(self) -> dict[str, np.ndarray]:
+        """The solve's columns, one array per column, one entry per iteration: what `to_frame` tabulates.
 
         Columns: `arm`, `method`, `status` (the final status, on every row), `target_x_m`/`_y_m`/`_z_m`
-        (m), then `History.to_frame`'s columns with the joint names (`<joint>_deg`, degrees;
-        `distance_m`, m; ...). The last row is the returned posture: its angles are np.degrees(q).
+        (m), then `History.to_columns`'s with the joint names (`<joint>_deg`, degrees; `distance_m`,
+        m; ...). The last row is the returned posture: its angles are np.degrees(q).
+
+        Returns:
+            name -> (len(history),) array, in that order.
+        """
+        from armik import tables
+
+        target = np.zeros(3)
+        given = np.asarray(self.target, dtype=float).ravel()[:3]
+        target[:len(given)] = given
+        front = {"arm": self.arm, "method": self.method, "status": self.status.value,
+                 **{f"target_{a}_m": float(v) for a, v in zip("xyz", target, strict=True)}}
+        return {**tables.repeated(front, len(self.history)), **self.history.to_columns(self.joint_names)}
+
+    def to_frame(self) -> Any:
+        """The solve as a tidy pandas DataFrame, one row per iteration (row 0 = the start): `to_columns`.
+
         Needs pandas (`pip install "armik[analysis]"`).
 
         Returns:
@@ -192,15 +223,9 @@ class IKResult:
         Raises:
             ArmikError: without pandas.
         """
-        df = self.history.to_frame(self.joint_names)
-        target = np.zeros(3)
-        given = np.asarray(self.target, dtype=float).ravel()[:3]
-        target[:len(given)] = given
-        front = {"arm": self.arm, "method": self.method, "status": self.status.value,
-                 **{f"target_{a}_m": float(v) for a, v in zip("xyz", target, strict=True)}}
-        for k, (name, value) in enumerate(front.items()):
-            df.insert(k, name, value)
-        return df
+        from armik import tables
+
+        return tables.frame(self.to_columns())
 
     def __repr__(self) -> str:
         deg = ", ".join(f"{v:.1f}" for v in np.degrees(self.q))
