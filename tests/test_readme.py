@@ -35,21 +35,34 @@ def example_commands() -> list[str]:
     return lines
 
 
+# Run a command as on a plain `pip install .`: the optional extras (matplotlib, pandas) cannot be imported.
+PLAIN = ("import runpy, sys; sys.modules.update(matplotlib=None, pandas=None); kind, target, *rest = sys.argv[1:]; "
+         "sys.argv = [target, *rest]; "
+         "runpy.run_module(target, run_name='__main__') if kind == 'module' else runpy.run_path(target, run_name='__main__')")
+
+
+@pytest.mark.parametrize("plain", [False, True], ids=["with extras", "plain install"])
 @pytest.mark.parametrize("command", example_commands())
-def test_example_command_runs(command, tmp_path):
+def test_example_command_runs(command, plain, tmp_path):
     argv = shlex.split(command)
     if argv[0] == "armik":
-        argv = [sys.executable, "-m", "armik.cli", *argv[1:]]
+        argv = ["-m", "armik.cli", *argv[1:]]
     elif argv[0] == "python":
-        argv = [sys.executable, str(ROOT / argv[1]), *argv[2:]]
+        argv = [str(ROOT / argv[1]), *argv[2:]]
     else:
         pytest.fail(f"README example {command!r} is neither an armik nor a python command")
-    assert "view" not in argv[3:4], "an `armik view` example would wait for its window: keep it out of the blocks"
+    assert "view" not in argv[2:3], "an `armik view` example would wait for its window: keep it out of the blocks"
     # A path of this repository (examples/my_arm.xml) is given absolute: the command runs in an empty directory.
     argv = [str(ROOT / a) if "/" in a and (ROOT / a).exists() else a for a in argv]
+    if plain:
+        argv = [sys.executable, "-c", PLAIN, *(["module", *argv[1:]] if argv[0] == "-m" else ["script", *argv])]
+    else:
+        argv = [sys.executable, *argv]
     p = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr
     assert "Traceback" not in p.stderr
+    if plain and "lecture_examples" in command:  # the extras really were missing, and it said so
+        assert 'plots skipped: they need matplotlib (pip install "armik[plot]")' in p.stdout
 
 
 def test_examples_are_documented():
