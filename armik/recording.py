@@ -24,8 +24,10 @@ unique when repeated: `dls`, `dls_2`, ...):
 Timelines: `iteration` (sequence: the row of `IKResult.history`, 0 = the start) for IK runs,
 `time` (duration, the simulation's seconds) for simulated reaches. Every per-step series is sent
 as one column with `send_columns`. The file carries a default blueprint: the joint angles, the
-distance and (for simulations) the torques as time series, and the arm and target in 3D; several
-runs share these views, trace by trace.
+distance and (for simulations) the torques, one view per joint group, as time series, and the arm
+and target in 3D; several runs share these views, trace by trace, each run in a hue of its own
+(`joint_color`). Each time series view has a fixed value range the viewer labels with three numbers
+or more (`value_range`) and a time axis that runs `LEGEND_ROOM` beyond the data, where its legend is.
 
 A run is duck-typed: one with a `history` is an IK solve (`armik.IKResult`), one with a `time`
 array is a simulated reach (`armik.simulate.SimResult`: `time` s, `q` rad, `endpoint` m,
