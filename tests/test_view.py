@@ -160,3 +160,29 @@ def test_reach_spawn_without_a_display_says_so_and_keeps_the_recording(tmp_path,
     assert p.returncode == 2
     assert "no display" in one_line_error(p) and f"armik view --web {out}" in p.stderr
     assert out.is_file()  # the recording was written before the viewer was asked for
+
+
+def test_show_sends_the_recording_to_the_notebook_viewer(planar, tmp_path, monkeypatch):
+    """armik.recording.show: the same entities and layout as a file, sent to rerun-notebook's widget."""
+    notebook = pytest.importorskip("rerun.notebook", reason="the inline viewer needs rerun-notebook (armik[notebooks])")
+    from armik.recording import show
+
+    shown = []
+    monkeypatch.setattr(notebook.Viewer, "display", lambda self, **kw: shown.append(self))
+    runs = [armik.solve(planar, (0.5, 0.5), q0=np.radians([10, 20, 30]), method=m) for m in ("dls", "sdls")]
+    show(runs, arm=planar)
+    (viewer,) = shown
+    time.sleep(0.5)  # the sink's callback runs on Rerun's thread
+    sent = [b for _, buffers in viewer._viewer._event_queue for b in (buffers or [])]
+    assert sent, "nothing was sent to the widget"
+    from rerun.chunk import RrdReader
+
+    paths, blueprints = set(), 0
+    for k, data in enumerate(sent):  # each message is an .rrd stream of its own
+        (tmp_path / f"sent{k}.rrd").write_bytes(bytes(data))
+        reader = RrdReader(tmp_path / f"sent{k}.rrd")
+        blueprints += len(reader.blueprints())
+        if reader.recordings():
+            paths |= {c.entity_path for c in reader.store().stream().to_chunks()}
+    assert {"/dls/distance", "/sdls/distance", "/dls/joints/shoulder", "/target"} <= paths
+    assert blueprints, "the layout was not sent"
