@@ -1,7 +1,9 @@
 """The README's commands run as written: the quick start matches CI, every example command exits 0, the
 README stays short (at most 200 lines) and every relative link in it and in docs/ resolves."""
 
+import contextlib
 import importlib.util
+import io
 import re
 import shlex
 import subprocess
@@ -76,8 +78,31 @@ def test_python_tour_runs(tmp_path, monkeypatch):
         pytest.skip("solve_many is not in this checkout yet")
     (code,) = re.findall(r"```python\n(.*?)```", README, flags=re.S)[:1]
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md", "exec"), {})
-    assert (tmp_path / "compare.rrd").is_file()
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "compare.rrd").is_file() and (tmp_path / "reach.csv").is_file()
+    printed = out.getvalue()
+    for expected in printed_outputs(code):  # the outputs the README shows are what the code prints
+        assert expected in printed, f"the README shows {expected!r}; the code printed:\n{printed}"
+
+
+def printed_outputs(code: str) -> list[str]:
+    """What the tour says its prints print: a print's trailing comment (its parts around "...", before a
+    ": " remark; a comment ending in ":" only introduces) and the comment lines under it (a table)."""
+    out, after_print = [], False
+    for line in code.splitlines():
+        if line.startswith("print(") and "  # " in line:
+            comment = line.split("  # ", 1)[1]
+            if not comment.endswith(":"):  # "...:" introduces the output on the comment lines below
+                parts = comment.split(": ", 1)[0].split("...")
+                out += [part.strip(" ,") for part in parts if part.strip(" ,")]
+            after_print = True
+        elif line.startswith("# ") and after_print:
+            out.append(line[2:].strip())
+        else:
+            after_print = False
+    return out
 
 
 MAX_README_LINES = 200
