@@ -24,8 +24,10 @@ unique when repeated: `dls`, `dls_2`, ...):
 Timelines: `iteration` (sequence: the row of `IKResult.history`, 0 = the start) for IK runs,
 `time` (duration, the simulation's seconds) for simulated reaches. Every per-step series is sent
 as one column with `send_columns`. The file carries a default blueprint: the joint angles, the
-distance and (for simulations) the torques as time series, and the arm and target in 3D; several
-runs share these views, trace by trace.
+distance and (for simulations) the torques, one view per joint group, as time series, and the arm
+and target in 3D; several runs share these views, trace by trace, each run in a hue of its own
+(`joint_color`). Each time series view has a fixed value range the viewer labels with three numbers
+or more (`value_range`) and a time axis that runs `LEGEND_ROOM` beyond the data, where its legend is.
 
 A run is duck-typed: one with a `history` is an IK solve (`armik.IKResult`), one with a `time`
 array is a simulated reach (`armik.simulate.SimResult`: `time` s, `q` rad, `endpoint` m,
@@ -34,16 +36,23 @@ array is a simulated reach (`armik.simulate.SimResult`: `time` s, `q` rad, `endp
 
 from __future__ import annotations
 
+import colorsys
+import math
 import os
 import re
+import signal
+import socket
 import subprocess
 import sys
 import tempfile
+import time
+import urllib.parse
+import urllib.request
 import uuid
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import mujoco
 import numpy as np
@@ -55,16 +64,24 @@ from armik.errors import ArmikError
 
 APP_ID = "armik"
 
-# Series colours (RGB). Joint k of the first run gets JOINT_COLORS[k]; later runs get the same hue,
-# lighter (`_shade`), so that one joint's traces from two solvers sit side by side. Runs (distance,
-# trail) get RUN_COLORS. Saturated colours that the viewer's own dark-grey UI does not use.
+# Series colours (RGB). A recording of one run gives its joints distinct hues, JOINT_COLORS[j]. When
+# runs overlay, each run gets a hue of its own (RUN_HUES[k]) and its joints shades of that hue, from
+# dark to light (`joint_color`), so that a run reads as one colour and the legend's names ("shoulder
+# (dls)") say which joint a trace is; its distance, σ_min and trail get the hue at full saturation
+# (`run_color`). Saturated colours that the viewer's own dark-grey UI does not use.
 JOINT_COLORS: tuple[tuple[int, int, int], ...] = (
     (230, 57, 70), (42, 185, 120), (70, 120, 245), (250, 160, 40), (160, 90, 230), (0, 200, 220),
     (240, 90, 180), (180, 200, 40), (150, 110, 80), (200, 200, 200),
 )
-RUN_COLORS: tuple[tuple[int, int, int], ...] = (
-    (255, 220, 50), (0, 190, 250), (255, 110, 200), (120, 230, 90), (255, 140, 70), (200, 160, 255),
-)
+RUN_HUES: tuple[float, ...] = (0.58, 0.08, 0.33, 0.83, 0.0, 0.5)  # blue, orange, green, magenta, red, teal
+RUN_COLORS: tuple[tuple[int, int, int], ...] = tuple(
+    tuple(round(255 * c) for c in colorsys.hls_to_rgb(h, 0.5, 1.0)) for h in RUN_HUES)  # type: ignore[misc]
+LEGEND_ROOM = 0.35
+"""Each time series view shows its time axis this fraction beyond the data's end: the legend sits there
+(top right), over no data."""
+Y_MARGIN = 0.04
+"""Each time series view's fixed value range (`value_range`) is widened by this fraction on both sides,
+so that the labels at its ends are drawn."""
 TARGET_COLOR = (255, 80, 0)
 
 _LABEL_OK = re.compile(r"[A-Za-z0-9_.\-]+")
@@ -133,12 +150,7 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
         ArmikError: (nothing written) for an empty list, a run with no steps or no target, labels
             of the wrong number or form, a missing/mismatched arm, or a path that cannot be written.
     """
-    items = [runs] if _is_run(runs) else _as_list(runs)
-    if not items:
-        raise ArmikError("record needs at least one run (an IK result or a simulated reach); got an empty list")
-    arms = _arms_for(items, arm)
-    names = _labels(items, labels)
-    prepared = [_prepare(run, i, names[i], arms[i]) for i, run in enumerate(items)]
+    prepared = _prepare_all(runs, labels, arm)
     if path is None:
         if not spawn:
             raise ArmikError("record needs a path to write to, or spawn=True to open the viewer")
@@ -154,30 +166,224 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
     return out
 
 
+def _prepare_all(runs: Any, labels: Sequence[str] | None, arm: Arm | Sequence[Arm] | None) -> list[_Run]:
+    """The runs checked and reduced to what is recorded (see `record` for the arguments)."""
+    items = [runs] if _is_run(runs) else _as_list(runs)
+    if not items:
+        raise ArmikError("record needs at least one run (an IK result or a simulated reach); got an empty list")
+    arms = _arms_for(items, arm)
+    names = _labels(items, labels)
+    return [_prepare(run, i, names[i], arms[i]) for i, run in enumerate(items)]
+
+
+def show(runs: Any, labels: Sequence[str] | None = None, arm: Arm | Sequence[Arm] | None = None,
+         width: int | Literal["auto"] = "auto", height: int | Literal["auto"] = 560) -> None:
+    """Show runs in the Rerun viewer inline, in a Jupyter notebook cell (the `rerun-notebook` widget).
+
+    The same recording as `record` writes (entities, layout, colours), sent to the notebook's viewer
+    instead of a file; it appears when the cell has run.
+
+    Args:
+        runs: one result or a list of them (see `record`).
+        labels: one per run (see `record`).
+        arm: the arm(s) the runs come from (see `record`).
+        width: the viewer's width in pixels, or "auto" (the cell's width).
+        height: its height in pixels.
+
+    Raises:
+        ArmikError: for the runs `record` refuses, or without rerun-notebook
+            (`pip install "armik[notebooks]"`).
+    """
+    prepared = _prepare_all(runs, labels, arm)
+    try:
+        from rerun.notebook import Viewer
+    except ImportError:
+        raise ArmikError('the inline viewer needs rerun-notebook: pip install "armik[notebooks]"') from None
+    rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+    try:
+        viewer = Viewer(width=width, height=height, recording=rec, blueprint=_blueprint(prepared))
+    except Exception as exc:  # rerun raises its own error class when the widget package is missing
+        raise ArmikError(f'the inline viewer needs rerun-notebook: pip install "armik[notebooks]" ({exc})') from None
+    _send(rec, prepared)
+    rec.flush()
+    viewer.display()
+
+
+def check_recording(path: str | os.PathLike) -> Path:
+    """The path of an existing `.rrd` recording, or ArmikError saying what is wrong with it.
+
+    Args:
+        path: the file to open.
+
+    Returns:
+        `path` as a Path.
+
+    Raises:
+        ArmikError: when the name does not end in .rrd or there is no such file.
+    """
+    p = Path(path)
+    if p.suffix.lower() != ".rrd":
+        raise ArmikError(f"{p} is not a Rerun recording (.rrd); armik writes those with armik reach or armik.record")
+    if not p.is_file():
+        raise ArmikError(f"no recording at {p}")
+    return p
+
+
+def display_missing() -> str | None:
+    """Why the native viewer cannot open a window here (Linux without DISPLAY or WAYLAND_DISPLAY), or None."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "no display here (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+    return None
+
+
 def view(path: str | os.PathLike, wait: bool = False) -> subprocess.Popen:
     """Open a `.rrd` file in the native Rerun viewer (listening on 127.0.0.1 only).
 
     Args:
         path: the recording.
-        wait: wait until the viewer is closed (else it runs on in a session of its own).
+        wait: wait until the viewer is closed (else it runs on in a session of its own, and only a
+            failure within its first second is reported).
 
     Returns:
         The viewer process.
 
     Raises:
-        ArmikError: if there is no such file.
+        ArmikError: if the file is not an existing .rrd, there is no display (then `view_web` or
+            `armik view --web` serves it to a browser instead), or the viewer fails.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ArmikError(f"no recording at {p}")
-    proc = subprocess.Popen(_rerun_cmd("--bind", "127.0.0.1", str(p)), start_new_session=not wait)
-    if wait:
-        proc.wait()
+    p = check_recording(path)
+    why = display_missing()
+    if why:
+        raise ArmikError(f"cannot open the viewer: {why}; serve it to a browser instead: armik view --web {p}")
+    log = tempfile.TemporaryFile(mode="w+")
+    proc = subprocess.Popen(_rerun_cmd("--bind", "127.0.0.1", str(p)), start_new_session=not wait,
+                            stderr=log, stdout=subprocess.DEVNULL)
+    try:
+        proc.wait(timeout=None if wait else 1.0)
+    except subprocess.TimeoutExpired:
+        return proc  # still running: the window is up
+    if proc.returncode != 0:
+        raise ArmikError(f"the Rerun viewer failed (exit code {proc.returncode}): {_last_line(log)}")
     return proc
 
 
+def _last_line(log: Any) -> str:
+    """The last non-empty line of a process's captured output, without colour codes."""
+    log.seek(0)
+    lines = [re.sub(r"\x1b\[[0-9;]*m", "", ln).strip() for ln in log.read().splitlines()]
+    lines = [ln for ln in lines if ln]
+    return lines[-1] if lines else "no message"
+
+
+def web_url(web_port: int, grpc_port: int, host: str = "127.0.0.1") -> str:
+    """The address to open in a browser for `view_web`'s servers.
+
+    Args:
+        web_port: the web viewer's HTTP port.
+        grpc_port: the gRPC server's port, which holds the recording.
+        host: the host name in the URL.
+
+    Returns:
+        `http://<host>:<web_port>/?url=rerun+http://<host>:<grpc_port>/proxy` (the inner URL quoted).
+    """
+    inner = f"rerun+http://{host}:{grpc_port}/proxy"
+    return f"http://{host}:{web_port}/?url={urllib.parse.quote(inner, safe='')}"
+
+
+def free_port() -> int:
+    """A TCP port that is free on 127.0.0.1 now (the OS's pick).
+
+    Returns:
+        The port number.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass(frozen=True)
+class WebViewer:
+    """A running `view_web` server: its process, the URL to open and its two ports on 127.0.0.1."""
+
+    proc: subprocess.Popen
+    url: str
+    web_port: int
+    grpc_port: int
+
+
+def view_web(path: str | os.PathLike, web_port: int = 9090, grpc_port: int = 9876, timeout: float = 60.0,
+             env: Mapping[str, str] | None = None) -> WebViewer:
+    """Serve a recording to the Rerun web viewer, on 127.0.0.1 only, and wait until it answers.
+
+    Runs `rerun --serve-web --bind 127.0.0.1 --web-viewer-port W --port G FILE`: an HTTP server
+    with the web viewer on port W and a gRPC server with the recording on port G, both bound to the
+    loopback address (nothing is reachable from another machine; see the README for ssh -L).
+
+    Args:
+        path: the recording (.rrd).
+        web_port: the web viewer's HTTP port (0: a free one).
+        grpc_port: the recording's gRPC port (0: a free one).
+        timeout: how long the servers may take to answer (s).
+        env: the servers' environment (default this process's), e.g. `isolated_viewer_env`.
+
+    Returns:
+        The `WebViewer`: its process runs in a session of its own; stop it with `stop(viewer.proc)`.
+
+    Raises:
+        ArmikError: for a file that is not an existing .rrd, a port in use, or servers that fail or do
+            not answer within `timeout`.
+    """
+    p = check_recording(path)
+    web_port, grpc_port = web_port or free_port(), grpc_port or free_port()
+    for port in {web_port, grpc_port}:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                raise ArmikError(f"port {port} on 127.0.0.1 is in use; choose others with --port and --grpc-port")
+    log = tempfile.TemporaryFile(mode="w+")
+    cmd = _rerun_cmd("--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web_port),
+                     "--port", str(grpc_port), str(p))
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, start_new_session=True,
+                            env=None if env is None else dict(env))
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise ArmikError(f"the Rerun web viewer failed (exit code {proc.returncode}): {_last_line(log)}")
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{web_port}/", timeout=2):
+                return WebViewer(proc, web_url(web_port, grpc_port), web_port, grpc_port)
+        except OSError:
+            time.sleep(0.2)
+    stop(proc)
+    raise ArmikError(f"the Rerun web viewer did not answer on 127.0.0.1:{web_port} within {timeout:g} s")
+
+
+def stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """Stop a viewer or server process started here (and its process group), and wait for it.
+
+    Args:
+        proc: the process (`view` or `view_web`'s).
+        timeout: how long to wait after SIGTERM before SIGKILL (s).
+    """
+    if proc.poll() is not None:
+        return
+    try:
+        group = os.getpgid(proc.pid) == proc.pid  # a session of its own: stop its children too
+    except ProcessLookupError:
+        group = False
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig) if group else proc.send_signal(sig)
+        except ProcessLookupError:
+            pass
+        try:
+            proc.wait(timeout=timeout)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
 def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int, int] = (1600, 900),
-               timeout: float = 180.0, env: Mapping[str, str] | None = None) -> Path:
+               timeout: float = 180.0, env: Mapping[str, str] | None = None, notices: bool = False) -> Path:
     """Open a recording in the real Rerun viewer, headless, and save a screenshot (PNG) to `out`.
 
     The file is streamed to the viewer on its standard input (`rerun -`), which loads all of it
@@ -193,6 +399,9 @@ def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int,
             many pixels, 2 headless).
         timeout: how long the viewer may take (s).
         env: the viewer's environment (default this process's), e.g. `isolated_viewer_env`.
+        notices: keep the viewer's notices ("Software rasterizer detected", the graphics adapter,
+            "Headless viewer running"), which it shows over the top right of the window; by default its
+            log is limited to errors (RUST_LOG=error), which keeps them out of the picture.
 
     Returns:
         `out`, written.
@@ -207,15 +416,20 @@ def screenshot(path: str | os.PathLike, out: str | os.PathLike, size: tuple[int,
     out.unlink(missing_ok=True)
     cmd = _rerun_cmd("--headless", "--new", "--bind", "127.0.0.1", "--hide-welcome-screen",
                      "--window-size", f"{size[0]}x{size[1]}", "--screenshot-to", str(out.resolve()), "-")
-    try:
-        with src.open("rb") as stdin:
-            done = subprocess.run(cmd, stdin=stdin, capture_output=True, text=True, timeout=timeout,
-                                  env=None if env is None else dict(env), check=False)  # checked below
-    except subprocess.TimeoutExpired:
-        raise ArmikError(f"the Rerun viewer took more than {timeout:g} s to take a screenshot") from None
-    if done.returncode != 0 or not out.is_file():
-        tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-5:])
-        raise ArmikError(f"the Rerun viewer failed (exit code {done.returncode}) and wrote no screenshot: {tail}")
+    run_env = dict(os.environ if env is None else env)
+    if not notices:
+        run_env["RUST_LOG"] = "error"
+    with src.open("rb") as stdin:  # a session of its own: a timeout stops the viewer binary too, not only `python -m`
+        proc = subprocess.Popen(cmd, stdin=stdin, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=run_env, start_new_session=True)
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            stop(proc)
+            raise ArmikError(f"the Rerun viewer took more than {timeout:g} s to take a screenshot") from None
+    if proc.returncode != 0 or not out.is_file():
+        tail = "\n".join((stderr or stdout).strip().splitlines()[-5:])
+        raise ArmikError(f"the Rerun viewer failed (exit code {proc.returncode}) and wrote no screenshot: {tail}")
     return out
 
 
@@ -449,22 +663,31 @@ def _scale(runs: list[_Run]) -> float:
 
 
 def _shade(rgb: Sequence[int], k: int) -> list[int]:
-    """The k-th run's variant of a colour: lighter for every later run."""
+    """The k-th variant of a colour: lighter for every later k (the desired trail of a simulation)."""
     f = min(0.6, 0.3 * k)
     return [round(c + (255 - c) * f) for c in rgb]
 
 
-def joint_color(joint: int, run: int = 0) -> list[int]:
+def joint_color(joint: int, run: int = 0, joints: int = 1, overlaid: bool = False) -> list[int]:
     """The colour of a joint's angle and torque series.
 
     Args:
         joint: the joint's index in the arm.
-        run: the run's index in the recording (later runs get lighter shades).
+        run: the run's index in the recording.
+        joints: the run's number of joints (for the shades of an overlaid run).
+        overlaid: whether several runs share the views: then every joint of run k is a shade of the
+            run's hue (dark to light by joint), else each joint has a hue of its own.
 
     Returns:
         [r, g, b], 0-255.
     """
-    return _shade(JOINT_COLORS[joint % len(JOINT_COLORS)], run)
+    if not overlaid:
+        return list(JOINT_COLORS[joint % len(JOINT_COLORS)])
+    hue = RUN_HUES[run % len(RUN_HUES)]
+    light = 0.55 + 0.30 * joint / max(joints - 1, 1)  # lighter than the run colour (0.5): a line's blended
+    # edges, darker, are not taken for another series' colour
+    sat = 0.9 if joint % 2 == 0 else 0.65  # neighbours differ in saturation too
+    return [round(255 * c) for c in colorsys.hls_to_rgb(hue, light, sat)]
 
 
 def run_color(run: int) -> list[int]:
@@ -474,7 +697,7 @@ def run_color(run: int) -> list[int]:
         run: the run's index in the recording.
 
     Returns:
-        [r, g, b], 0-255.
+        [r, g, b], 0-255: the run's hue at full saturation.
     """
     return list(RUN_COLORS[run % len(RUN_COLORS)])
 
@@ -489,7 +712,7 @@ def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: 
     lb, idx = run.label, run.index()
     degrees = np.degrees(run.q)
     for j, jn in enumerate(run.joint_names):
-        color = joint_color(j, k)
+        color = joint_color(j, k, len(run.joint_names), several)
         name = f"{jn} ({lb})" if several else jn
         part = rr.escape_entity_path_part(jn)
         _series(rec, f"{lb}/joints/{part}", idx, degrees[:, j], name, color)
@@ -604,26 +827,133 @@ def _geom_archetype(m: mujoco.MjModel, g: int) -> Any:
 
 # --- the default blueprint -----------------------------------------------------------------
 
+JOINT_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("shoulder", ("shoulder",)), ("elbow and forearm", ("elbow", "forearm")), ("wrist", ("wrist",)))
+"""Torque views, one per group of joints (by the joint name's first word); other joints get a view each."""
+
+
+def joint_groups(names: Sequence[str]) -> list[tuple[str, list[int]]]:
+    """The joints grouped for the torque views: shoulder, elbow and forearm, wrist, then any other.
+
+    Args:
+        names: the joint names.
+
+    Returns:
+        (title, joint indices) per non-empty group, in the arm's order.
+    """
+    groups: dict[str, list[int]] = {}
+    for j, name in enumerate(names):
+        word = name.split("_")[0]
+        title = next((t for t, words in JOINT_GROUPS if word in words), name)
+        groups.setdefault(title, []).append(j)
+    return list(groups.items())
+
+
+def value_range(arrays: Sequence[np.ndarray]) -> tuple[float, float]:
+    """A view's fixed value range: from a multiple of a power of ten below the data to one above it,
+    at least two of those steps apart, then widened by `Y_MARGIN`.
+
+    The viewer labels a value axis at powers of ten only (…, 0.1, 1, 10, …), at the finest step whose
+    grid lines are about 20 points apart or more; an automatic range that spans just over one such step
+    (torques from −3.3 to 8.8 N·m: one label, "0") cannot be read. A range from k·10ᵐ to (k + K)·10ᵐ with
+    2 ≤ K ≤ 11 has K + 1 ≥ 3 labels when the view is at least 11 × 20 points high (as in the default
+    layout at the viewer's default window size).
+
+    Args:
+        arrays: the values shown in the view (any shapes, one unit).
+
+    Returns:
+        (low, high) with low < high.
+    """
+    finite = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
+    finite = finite[np.isfinite(finite)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    if hi - lo < 1e-9 * max(abs(lo), abs(hi), 1e-300):  # a constant (or nearly): a decade around it
+        lo, hi = lo - (0.1 * abs(lo) or 1.0), hi + (0.1 * abs(hi) or 1.0)
+    step = 10.0 ** math.floor(math.log10(hi - lo))
+    low, high = math.floor(lo / step) * step, math.ceil(hi / step) * step
+    if round((high - low) / step) < 2:  # one step: add the next one on the side nearer the data
+        low, high = (low - step, high) if lo - low < high - hi else (low, high + step)
+    pad = Y_MARGIN * (high - low)
+    return low - pad, high + pad
+
+
+def _time_axis(runs: list[_Run], timeline: str) -> rrb.TimeAxis | None:
+    """The x axis of a view over runs: from 0 to `LEGEND_ROOM` beyond the last step, unlinked (None when
+    none of the runs is on the shown timeline)."""
+    ends = [r.ticks[-1] for r in runs if r.timeline == timeline]
+    if not ends:
+        return None
+    boundary = rr.TimeRangeBoundary.absolute
+    if timeline == "iteration":
+        end = int(max(ends))
+        start_b, end_b = boundary(seq=0), boundary(seq=max(end + 2, math.ceil(end * (1 + LEGEND_ROOM))))
+    else:
+        seconds = float(max(ends) / np.timedelta64(1, "s"))
+        start_b, end_b = boundary(seconds=0.0), boundary(seconds=seconds * (1 + LEGEND_ROOM))
+    return rrb.TimeAxis(link=rrb.components.LinkAxis.Independent, view_range=rr.TimeRange(start=start_b, end=end_b),
+                        zoom_lock=False)
+
+
+def _series_view(name: str, contents: list[str], values: list[np.ndarray], runs: list[_Run],
+                 timeline: str) -> rrb.TimeSeriesView:
+    """A time series view with a fixed value range around `values`, the legend top right in the room
+    the time axis leaves beyond the data, and every series named in it."""
+    lo, hi = value_range(values)
+    kw: dict[str, Any] = {}
+    axis = _time_axis(runs, timeline)
+    if axis is not None:
+        kw["axis_x"] = axis
+    return rrb.TimeSeriesView(name=name, origin="/", contents=contents,
+                              axis_y=rrb.ScalarAxis(range=(lo, hi), zoom_lock=False),
+                              plot_legend=rrb.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=True),
+                              **kw)
+
+
+def _torque_views(runs: list[_Run], timeline: str) -> list[rrb.View]:
+    """One torque view per joint group (`joint_groups` of the first simulated run's joints)."""
+    sims = [r for r in runs if "torque" in r.extra]
+    views: list[rrb.View] = []
+    for title, idx in joint_groups(sims[0].joint_names):
+        names = [sims[0].joint_names[j] for j in idx]
+        contents, values = [], []
+        for r in sims:
+            for j, jn in enumerate(r.joint_names):
+                if jn in names:
+                    contents.append(f"/{r.label}/torque/{rr.escape_entity_path_part(jn)}")
+                    values.append(r.extra["torque"][:, j])
+        views.append(_series_view(f"Torque, {title} (N·m)", contents, values, sims, timeline))
+    return views
+
+
 def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
-    """Joint angles, distance (and torques, σ_min, manipulability, status) as time series; the arm in 3D."""
+    """Joint angles, distance (and torques per joint group, σ_min, manipulability, status) as time series,
+    each with a fixed value range and its legend beyond the data's end; the arm in 3D."""
     labels = [r.label for r in runs]
-    angles = rrb.TimeSeriesView(name="Joint angles (deg)", origin="/", contents=[f"/{lb}/joints/**" for lb in labels])
-    dist = rrb.TimeSeriesView(name="Distance to target (m)", origin="/", contents=[f"/{lb}/distance" for lb in labels])
+    timeline = runs[0].timeline
+    angles = _series_view("Joint angles (deg)", [f"/{lb}/joints/**" for lb in labels],
+                          [np.degrees(r.q) for r in runs], runs, timeline)
+    dist = _series_view("Distance to target (m)", [f"/{lb}/distance" for lb in labels],
+                        [np.zeros(1), *(r.distance for r in runs)], runs, timeline)
     more: list[rrb.View] = []
-    sims = [r.label for r in runs if "torque" in r.extra]
-    if sims:
-        more.append(rrb.TimeSeriesView(name="Torque (N·m)", origin="/", contents=[f"/{lb}/torque/**" for lb in sims]))
     for key, title in (("sigma_min", "σ_min (m/rad)"), ("manipulability", "Manipulability"),
                        ("orientation_error", "Orientation error (rad)")):
-        have = [r.label for r in runs if key in r.extra]
+        have = [r for r in runs if key in r.extra]
         if have:
-            more.append(rrb.TimeSeriesView(name=title, origin="/", contents=[f"/{lb}/{key}" for lb in have]))
+            more.append(_series_view(title, [f"/{r.label}/{key}" for r in have], [r.extra[key] for r in have],
+                                     have, timeline))
     more.append(rrb.TextLogView(name="Status", origin="/", contents=[f"/{lb}/status" for lb in labels]))
-    plots = rrb.Vertical(angles, dist, rrb.Tabs(*more), row_shares=[3, 2, 2])
     contents = ["/target", *(f"/{lb}/arm/**" for lb in labels), *(f"/{lb}/endpoint/**" for lb in labels)]
     space = rrb.Spatial3DView(name="Arm", origin="/", contents=contents, eye_controls=_eye(runs))
-    timeline = runs[0].timeline
-    return rrb.Blueprint(rrb.Horizontal(plots, space, column_shares=[3, 2]),
+    layout: rrb.Container
+    if any("torque" in r.extra for r in runs):  # the torque views in a row of their own, the full width
+        plots = rrb.Vertical(angles, rrb.Horizontal(dist, rrb.Tabs(*more), column_shares=[3, 2]), row_shares=[3, 2])
+        layout = rrb.Vertical(rrb.Horizontal(plots, space, column_shares=[3, 2]),
+                              rrb.Horizontal(*_torque_views(runs, timeline)), row_shares=[3, 2])
+    else:
+        plots = rrb.Vertical(angles, dist, rrb.Tabs(*more), row_shares=[3, 2, 2])
+        layout = rrb.Horizontal(plots, space, column_shares=[3, 2])
+    return rrb.Blueprint(layout,
                          rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
                          rrb.TimePanel(state="collapsed", timeline=timeline))
 
