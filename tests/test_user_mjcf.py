@@ -154,8 +154,9 @@ def test_the_free_base_pose_moves_the_arm():
 
 @pytest.mark.parametrize("method", ["dls", "adaptive_dls", "sdls"])
 def test_reachable_targets_converge_and_other_joints_keep_their_values(case, method):
-    """40 reachable targets from q_home: >= 95 % converge (measured: 99-100 %; the rest end max_iter near
-    a singularity, honestly), every result keeps the invariants, and the other joints stay put."""
+    """40 reachable targets from q_home: >= 95 % converge (measured: 97-100 %; the rest end max_iter, or
+    singular where the returned posture is near-singular), every result keeps the invariants, and the
+    other joints stay put."""
     name, arm, _ = case
     before = other_qpos(arm)
     results = []
@@ -163,6 +164,9 @@ def test_reachable_targets_converge_and_other_joints_keep_their_values(case, met
         check_result(arm, r, target=target, q0=None, tol=r.tol, max_iter=armik.DEFAULT_MAX_ITER, closest=False)
         if r.converged:
             np.testing.assert_allclose(arm.forward(r.q), target, atol=r.tol)
+        elif r.status is Status.SINGULAR:  # a crawl near a singularity that no restart mended: honestly so
+            s = np.linalg.svd(arm.jacobian(r.q), compute_uv=False)
+            assert s[-1] < 0.02 * s[0], (name, r, s)
         else:
             assert r.status is Status.MAX_ITER, (name, r)
         np.testing.assert_array_equal(other_qpos(arm), before)
