@@ -761,19 +761,28 @@ def body_poses(arm: Arm, q: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray,
     return pos, quat[..., [1, 2, 3, 0]]
 
 
-def _visible_geoms(m: mujoco.MjModel) -> dict[int, list[int]]:
-    """Geoms to draw, by body: the drawable types, in groups 0-2, not fully transparent."""
+def _visible_geoms(arm: Arm) -> dict[int, list[int]]:
+    """Geoms to draw, by body: the drawable types, in groups 0-2, not fully transparent, and not scenery:
+    a geom of the world body that reaches farther than 2·max_reach + 1 m from the shoulder (MyoSuite's
+    room and logo meshes) would frame the 3D view around itself instead of the arm."""
+    m = arm.model
+    d = mujoco.MjData(m)  # (the world body's geoms do not move: their place at any posture)
+    mujoco.mj_kinematics(m, d)
+    far = 2.0 * arm.max_reach + 1.0
     out: dict[int, list[int]] = {}
     for g in range(m.ngeom):
         rgba = m.mat_rgba[m.geom_matid[g]] if m.geom_matid[g] >= 0 else m.geom_rgba[g]
-        if int(m.geom_type[g]) in _DRAWN and m.geom_group[g] <= 2 and rgba[3] > 0:
-            out.setdefault(int(m.geom_bodyid[g]), []).append(g)
+        if int(m.geom_type[g]) not in _DRAWN or m.geom_group[g] > 2 or not rgba[3] > 0:
+            continue
+        if m.geom_bodyid[g] == 0 and np.linalg.norm(d.geom_xpos[g] - arm.base) + m.geom_rbound[g] > far:
+            continue
+        out.setdefault(int(m.geom_bodyid[g]), []).append(g)
     return out
 
 
 def _send_arm(rec: rr.RecordingStream, run: _Run, root: str) -> None:
     m = run.arm.model
-    geoms = _visible_geoms(m)
+    geoms = _visible_geoms(run.arm)
     bodies = np.array(sorted(geoms), dtype=int)
     if bodies.size == 0:
         return
@@ -966,7 +975,7 @@ def _eye(runs: list[_Run]) -> rrb.EyeControls3D:
         m = r.arm.model
         d = mujoco.MjData(m)
         d.qpos[:] = r.arm.data.qpos
-        geoms = [g for gs in _visible_geoms(m).values() for g in gs]
+        geoms = [g for gs in _visible_geoms(r.arm).values() for g in gs]
         for row in (r.q[0], r.q[-1]):
             r.arm.write_q(d.qpos, row)
             mujoco.mj_kinematics(m, d)

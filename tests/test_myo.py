@@ -229,3 +229,16 @@ def test_cli_on_myoarm(args, tmp_path):
                        timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     assert "myoarm" in p.stdout or "elv_angle_r" in p.stdout  # the arm by name, or its joints
+
+
+def test_recording_draws_the_skeleton_not_the_scenery(myoarm):
+    """MyoSuite's room and logo meshes (world geoms metres away) would frame the 3D view around
+    themselves: the recording leaves them out and keeps every bone of the arm."""
+    from armik.recording import _visible_geoms
+
+    drawn = {g for gs in _visible_geoms(myoarm).values() for g in gs}
+    m = myoarm.model
+    meshes = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_MESH, m.geom_dataid[g]) for g in drawn if m.geom_dataid[g] >= 0}
+    assert not meshes & {"meshscene", "logo"}
+    for bone in ("humerus_r", "ulna_r", "radius_r", "3distph_r", "scapula_r"):
+        assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, bone) in drawn
