@@ -692,9 +692,12 @@ def _say_when_compiling() -> None:
         return
     _SAID.append(True)
     here = os.path.dirname(os.path.abspath(__file__))
-    cached = glob.glob(os.path.join(here, "__pycache__", "compiled.solve_chunk-*.nbi"))
+    source = os.path.getmtime(os.path.join(here, "compiled.py"))
+    # numba's index of the cached kernel (it recompiles when this file is newer than its index)
+    cached = [p for p in glob.glob(os.path.join(here, "__pycache__", "compiled.solve_chunk-*.nbi"))
+              if os.path.getmtime(p) >= source]
     if not cached and not solve_chunk.signatures:
-        print("armik: compiling the solver for this machine (once, about a minute; numba caches it)", file=sys.stderr,
+        print("armik: compiling the solver for this machine (once, 1-3 minutes; numba caches it)", file=sys.stderr,
               flush=True)
 
 
