@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import armik
-from armik import peers
+from armik import ArmikError, peers
 
 PANDA = Path(__file__).parent / "fixtures" / "panda.xml"
 # Franka's published joint limits (rad), https://frankaemika.github.io/docs/control_parameters.html
@@ -51,7 +51,12 @@ def test_mjcf_is_franka_panda(panda):
     np.testing.assert_array_equal(panda.lower, Q_MIN)
     np.testing.assert_array_equal(panda.upper, Q_MAX)
     np.testing.assert_allclose(panda.q_home, READY, rtol=0, atol=1e-15)
-    assert peers.panda_arm().joint_names == panda.joint_names  # peers finds the same file
+    if peers.PANDA_XML.is_file():  # peers finds the same file in a source tree
+        assert peers.panda_arm().joint_names == panda.joint_names
+    else:  # an installed armik has no tests/ beside it: the benchmark's peer says where the file lives
+        with pytest.raises(ArmikError, match="tests/fixtures/panda.xml"):
+            peers.panda_arm()
+    assert peers.panda_arm(PANDA).joint_names == panda.joint_names
 
 
 def test_flange_at_zero_posture(panda):
