@@ -1,6 +1,6 @@
 """Human upper-limb anthropometry and joint ranges: every coefficient of the arm models, with its source.
 
-Nothing else in armik holds a body-segment number. Lengths are fractions of body height H,
+Nothing else in armik holds a body-segment or muscle number. Lengths are fractions of body height H,
 masses fractions of body mass, centre-of-mass (COM) positions and radii of gyration fractions
 of the segment length L. Inertia about the COM is I = m·(Rg·L)².
 
@@ -166,3 +166,55 @@ HUMAN_RANGES_DEG = {
     "wrist_flexion": (-70.0, 80.0),
     "wrist_deviation": (-20.0, 30.0),
 }
+
+
+# --- Muscles of the planar arm (armik.models.build_planar(muscles=True)) ----------------------
+# One source: the MoBL upper-extremity model, Holzbaur, Murray & Delp (2005), Ann Biomed Eng
+# 33:829-840, in MyoSuite's MuJoCo implementation (myo-sim's `myoarm_r`, MuJoCo muscle actuators).
+# For each muscle: its maximal isometric force F0 (gainprm[2]), optimal fibre length L0 (from its
+# lengthrange and operating range), its normalised fibre length at MyoArm's home posture (plane of
+# elevation 60°, elevation 45°, elbow 90°, forearm and wrist neutral), its MuJoCo operating range and
+# force-length-velocity shape (lmin, lmax, vmax, fpmax, fvmax), and its moment arms (m, positive
+# = flexion) at that posture about the plane of elevation (the planar shoulder: horizontal
+# flexion), elbow flexion and wrist flexion, the shoulder's through the model's shoulder-rhythm
+# couplings. tests/test_muscles.py measures them again from myo-sim when it is installed.
+# Simplifications: the moment arms are constant (as in Li & Todorov 2004's planar arm); the wrist
+# muscles are taken as monoarticular (FCR's elbow moment arm, 1.3 cm, is left out), and the planar
+# arm's reference posture is its home posture (shoulder 30°, elbow 90°, wrist 0).
+
+
+@dataclass(frozen=True)
+class MuscleData:
+    """One muscle of the planar arm: name; F0 (N); L0 (m); normalised length at the reference posture;
+    MuJoCo's operating range (normalised lengths); moment arms (shoulder, elbow, wrist) m; MuJoCo's
+    (lmin, lmax, vmax (L0/s), fpmax, fvmax)."""
+
+    name: str
+    force: float
+    optimal_length: float
+    reference_length: float
+    operating_range: tuple[float, float]
+    moment_arm: tuple[float, float, float]
+    shape: tuple[float, float, float, float, float]
+
+
+PLANAR_MUSCLES = (
+    # shoulder (plane of elevation) flexor and extensor: anterior and posterior deltoid
+    MuscleData("DELT1", 1051.85, 0.09829, 0.9482, (0.3371, 1.5332), (0.02357, 0.0, 0.0), (0, 1.8, 10, 0.5183, 1.4)),
+    MuscleData("DELT3", 163.23, 0.11111, 1.1248, (0.2366, 1.3398), (-0.0165, 0.0, 0.0), (0, 1.8, 10, 0.8737, 1.4)),
+    # elbow flexor and extensor: brachialis, lateral head of triceps
+    MuscleData("BRA", 1168.76, 0.05762, 0.8106, (0.5262, 1.2196), (0.0, 0.0227, 0.0), (0, 1.8, 10, 0.9207, 1.4)),
+    MuscleData("TRIlat", 682.22, 0.06360, 1.0736, (0.5383, 1.2945), (0.0, -0.01619, 0.0), (0, 1.8, 10, 1.1690, 1.4)),
+    # biarticular shoulder-elbow pair: short head of biceps, long head of triceps
+    MuscleData("BICshort", 270.82, 0.17746, 0.8309, (0.4864, 1.5086), (0.01845, 0.03541, 0.0),
+               (0, 1.8, 10, 1.8088, 1.4)),
+    MuscleData("TRIlong", 670.07, 0.17912, 1.1765, (0.6926, 1.5232), (-0.00098, -0.01619, 0.0),
+               (0, 1.8, 10, 1.8711, 1.4)),
+    # wrist flexor and extensor: flexor carpi radialis, extensor carpi radialis brevis
+    MuscleData("FCR", 407.90, 0.11876, 0.7402, (0.75, 1.05), (0.0, 0.0, 0.01846), (0.5, 1.6, 1.5, 1.3, 1.2)),
+    MuscleData("ECRB", 252.20, 0.10508, 0.8661, (0.75, 1.05), (0.0, 0.0, -0.01533), (0.5, 1.6, 1.5, 1.3, 1.2)),
+)
+"""The planar arm's muscles (MoBL via MyoSuite, see above)."""
+
+MUSCLE_TIME_CONSTANTS_S = (0.01, 0.04)
+"""Activation and deactivation time constants (s): MuJoCo's defaults, as in MyoSuite's models."""

@@ -481,9 +481,30 @@ class Arm:
         return (np.where(np.isfinite(self.lower), self.lower, -default),
                 np.where(np.isfinite(self.upper), self.upper, default))
 
+    @property
+    def muscles(self) -> tuple[str, ...]:
+        """The names of the model's muscle actuators (empty for a torque-driven arm)."""
+        return tuple(mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, int(a)) or f"actuator{a}"
+                     for a in muscle_actuators(self.model))
+
     def __repr__(self) -> str:
         return (f"Arm({self.name!r}, joints={list(self.joint_names)}, site={self.site!r}, "
                 f"max_reach={self.max_reach:.3f} m)")
+
+
+def muscle_actuators(model: mujoco.MjModel) -> np.ndarray:
+    """The ids of a model's muscle actuators: MuJoCo's muscle gain (force-length-velocity) or its
+    muscle activation dynamics.
+
+    Args:
+        model: the model.
+
+    Returns:
+        Actuator ids (k,), in model order.
+    """
+    muscle = ((model.actuator_gaintype == mujoco.mjtGain.mjGAIN_MUSCLE)
+              | (model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE))
+    return np.flatnonzero(muscle)
 
 
 def _jname(model: mujoco.MjModel, j: int) -> str:

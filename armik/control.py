@@ -20,11 +20,18 @@ velocities rad/s, accelerations rad/s².
   Kd_i = 2ζω M_ii(q0), ω = 20 rad/s, ζ = 1.
 - `NoControl` ("off"): zero torque; the arm moves only under gravity and its passive damping.
 
-Torques are clipped to the motors' limits by `Motors`.
+- `Muscles` ("muscles", the default for a muscle-driven arm): the torques of `ComputedTorque`,
+  produced by the muscles (`armik.muscles.MuscleDrive`: static optimization, then the
+  excitations that reach the activations through MuJoCo's activation dynamics).
+
+With a model's couplings (joint equalities), the dependent joints accelerate with their drivers
+and their torques count at the drivers (`set_motion`, `reduce`). Torques are clipped to the
+motors' limits by `Motors`.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -32,7 +39,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from armik.arm import Arm
+from armik.arm import Arm, muscle_actuators
 from armik.errors import ArmikError
 
 Law = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -61,8 +68,9 @@ class Motors:
             acts = [a for a in range(model.nu)
                     if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j]
             if len(acts) != 1:
+                hint = "; a muscle-driven arm uses controller='muscles'" if muscle_actuators(model).size else ""
                 raise ArmikError(f"joint {name!r} needs exactly one torque motor (an actuator on the joint) to be "
-                                 f"simulated, found {len(acts)}")
+                                 f"simulated with this controller, found {len(acts)}{hint}")
             a = acts[0]
             if (model.actuator_gaintype[a] != mujoco.mjtGain.mjGAIN_FIXED
                     or model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE
@@ -107,6 +115,67 @@ def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
     if idx.size and np.all(np.diff(idx) == 1):
         return slice(int(idx[0]), int(idx[-1]) + 1)
     return idx
+
+
+def inverse_model(arm: Arm) -> mujoco.MjModel:
+    """The arm's model for inverse dynamics: a copy with constraints off (the torque the joints need,
+    not what a joint limit, contact or equality would carry) and continuous time (MuJoCo's
+    discrete-time correction off). Made once per arm (copying a model with meshes takes tens of ms)
+    and only read afterwards.
+
+    Args:
+        arm: the arm.
+
+    Returns:
+        The copy.
+    """
+    cached = arm.__dict__.get("_inverse_model")
+    if cached is not None and cached[0] is arm.model:
+        return cached[1]
+    model = copy.copy(arm.model)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    arm.__dict__["_inverse_model"] = (arm.model, model)
+    return model
+
+
+def set_motion(arm: Arm, data: mujoco.MjData, q: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> None:
+    """Write a joint state of the arm into `data`: q with the joints it drives (couplings), and the
+    velocities and accelerations of the arm's joints and of those dependents (chain rule); every other
+    joint keeps its position in `data`, at rest.
+
+    Args:
+        arm: the arm.
+        data: data of `arm.model` or of a copy of it (changed in place).
+        q: joint angles (n,) rad; qvel (n,) rad/s; qacc (n,) rad/s².
+    """
+    arm.write_q(data.qpos, q)
+    data.qvel[:] = 0.0
+    data.qacc[:] = 0.0
+    data.qvel[arm.dof_adr] = qvel
+    data.qacc[arm.dof_adr] = qacc
+    if len(arm.couplings):
+        arm.couplings.motion(data.qpos, data.qvel, data.qacc)
+
+
+def reduce(arm: Arm, qpos: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """A generalized force (nv,) as torques on the arm's joints: each dependent joint's share moved to
+    its driver by the chain rule (τ = Cᵀ f, C = ∂q/∂q_arm), which also drops the equality constraint
+    forces, which do no work along the couplings.
+
+    Args:
+        arm: the arm.
+        qpos: the posture (couplings applied).
+        force: a generalized force of the model (nv,) (N·m for hinges).
+
+    Returns:
+        The torques on the arm's joints (n,) N·m.
+    """
+    if not len(arm.couplings):
+        return force[arm.dof_adr].copy()
+    row = force[None, :].copy()
+    arm.couplings.chain_rule(qpos, row)
+    return row[0, arm.dof_adr]
 
 
 def implicit_damping(model: mujoco.MjModel) -> np.ndarray:
@@ -182,21 +251,38 @@ class ComputedTorque:
         kp, kd = _gains("kp", self.kp, arm.n), _gains("kd", self.kd, arm.n)
         dof = _as_slice(arm.dof_adr)
         hB = implicit_damping(model)
-        a_full, f = np.zeros(model.nv), np.zeros(model.nv)
-        hB_arm = hB[dof]
+        a_full, f, v_full = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)
         bias, passive = data.qfrc_bias, data.qfrc_passive  # views, updated by mj_step1
         mulM, add, sub = mujoco.mj_mulM, np.add, np.subtract
+        coupled = len(arm.couplings) > 0
 
         def law(q: np.ndarray, qvel: np.ndarray, q_d: np.ndarray, qvel_d: np.ndarray,
                 qacc_d: np.ndarray) -> np.ndarray:
             a = qacc_d + kp * (q_d - q) + kd * (qvel_d - qvel)
             a_full[dof] = a
+            if coupled:  # the joints the arm drives accelerate with it (chain rule)
+                v_full[:] = data.qvel
+                arm.couplings.motion(data.qpos, v_full, a_full)
             mulM(model, data, f, a_full)  # f = M a
             add(f, bias, out=f)
             sub(f, passive, out=f)
-            return f[dof] + hB_arm * a
+            add(f, hB * a_full, out=f)
+            return reduce(arm, data.qpos, f) if coupled else f[dof].copy()
 
         return law
+
+
+@dataclass(frozen=True)
+class Muscles(ComputedTorque):
+    """Computed-torque control through the muscles: the torques τ of `ComputedTorque` (same gains),
+    then static optimization (`armik.muscles`) for the activations that produce them, one step
+    of activation dynamics ahead, and the excitations that reach those activations
+    (`MuscleDrive`). exponent: p in Σ aᵖ; reserve_weight: cost per (N·m)² of reserve torque.
+    """
+
+    exponent: float = 2.0
+    reserve_weight: float | None = None  # None: armik.muscles.RESERVE_WEIGHT
+    name: str = "muscles"
 
 
 @dataclass(frozen=True)
@@ -266,8 +352,9 @@ class NoControl:
         return lambda q, qvel, q_d, qvel_d, qacc_d: zero
 
 
-Controller = ComputedTorque | JointPD | NoControl
-CONTROLLERS: dict[str, type] = {"computed_torque": ComputedTorque, "pd": JointPD, "off": NoControl}
+Controller = ComputedTorque | Muscles | JointPD | NoControl
+CONTROLLERS: dict[str, type] = {"computed_torque": ComputedTorque, "muscles": Muscles, "pd": JointPD,
+                                "off": NoControl}
 
 
 def make_controller(controller: str | Controller) -> Controller:

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 
 from armik.errors import ArmikError
+from armik.ik.rules import njit
 
 _EQ_JOINT = int(mujoco.mjtEq.mjEQ_JOINT)
 _OBJ_JOINT, _OBJ_EQ = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_EQUALITY
@@ -91,6 +92,7 @@ class Couplings:
         self._dep_v = np.array([model.jnt_dofadr[c.dependent] for c in self.items], dtype=np.int64)
         self._drv_v = np.array([model.jnt_dofadr[c.driver] if c.driver >= 0 else -1 for c in self.items],
                                dtype=np.int64)
+        self._ti, self._tf = self.int_table(), self.float_table()
 
     def __len__(self) -> int:
         return len(self.items)
@@ -112,6 +114,17 @@ class Couplings:
             a0, a1, a2, a3, a4 = c.coef
             qpos[self._dep_q[k]] = c.ref_dependent + a0 + x * (a1 + x * (a2 + x * (a3 + x * a4)))
 
+    def motion(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> None:
+        """Set every dependent joint's velocity and acceleration from its driver's (in place), drivers
+        first: q̇_a = s q̇_b, q̈_a = s q̈_b + s' q̇_b², with s = dq_a/dq_b and s' = d²q_a/dq_b².
+
+        Args:
+            qpos: the posture (couplings applied).
+            qvel: the model's qvel (nv,) with the independent joints set (rad/s).
+            qacc: the model's qacc (nv,) with the independent joints set (rad/s²).
+        """
+        _motion(qpos, qvel, qacc, self._ti, self._tf)
+
     def chain_rule(self, qpos: np.ndarray, *jacobians: np.ndarray) -> None:
         """Fold each dependent joint's Jacobian column into its driver's (in place), last coupling first,
         so that a chain's columns multiply: column_driver += column_dependent · dq_dependent/dq_driver.
@@ -120,14 +133,8 @@ class Couplings:
             qpos: the posture the Jacobians are at (couplings applied).
             jacobians: full Jacobians (rows, nv), e.g. mj_jacSite's jacp and jacr.
         """
-        for k in range(len(self.items) - 1, -1, -1):
-            if self._drv_v[k] < 0:
-                continue  # locked to a constant: no driver
-            _, a1, a2, a3, a4 = self.items[k].coef
-            x = qpos[self._drv_q[k]] - self.items[k].ref_driver
-            slope = a1 + x * (2 * a2 + x * (3 * a3 + x * 4 * a4))
-            for J in jacobians:
-                J[:, self._drv_v[k]] += slope * J[:, self._dep_v[k]]
+        for J in jacobians:
+            _fold(qpos, self._ti, self._tf, J)
 
     def int_table(self) -> np.ndarray:
         """The compiled loop's int table (len · INTS,): per coupling the qpos and dof addresses of the
@@ -144,6 +151,41 @@ class Couplings:
         if c.driver in self.by_dependent:
             return c.polynomial()(self.polynomial_of(c.driver))
         return c.polynomial()
+
+
+@njit
+def _slopes(qpos: np.ndarray, ti: np.ndarray, tf: np.ndarray, k: int) -> tuple[float, float]:
+    """Coupling k's dq_a/dq_b and d²q_a/dq_b² at its driver's value in qpos (tables as `int_table`,
+    `float_table`: c0..c4 at tf[7k + 2 ...])."""
+    f = tf[FLOATS * k:]
+    x = qpos[ti[INTS * k + 1]] - f[1]
+    return f[3] + x * (2 * f[4] + x * (3 * f[5] + x * 4 * f[6])), 2 * f[4] + x * (6 * f[5] + x * 12 * f[6])
+
+
+@njit
+def _fold(qpos: np.ndarray, ti: np.ndarray, tf: np.ndarray, J: np.ndarray) -> None:
+    """`Couplings.chain_rule` on one Jacobian (rows, nv), last coupling first."""
+    for k in range(ti.size // INTS - 1, -1, -1):
+        drv, dep = ti[INTS * k + 3], ti[INTS * k + 2]
+        if drv < 0:
+            continue  # locked to a constant: no driver
+        slope = _slopes(qpos, ti, tf, k)[0]
+        for r in range(J.shape[0]):
+            J[r, drv] += slope * J[r, dep]
+
+
+@njit
+def _motion(qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, ti: np.ndarray, tf: np.ndarray) -> None:
+    """`Couplings.motion`, drivers first."""
+    for k in range(ti.size // INTS):
+        dep, drv = ti[INTS * k + 2], ti[INTS * k + 3]
+        if drv < 0:
+            qvel[dep] = 0.0
+            qacc[dep] = 0.0
+            continue
+        s, s2 = _slopes(qpos, ti, tf, k)
+        qvel[dep] = s * qvel[drv]
+        qacc[dep] = s * qacc[drv] + s2 * qvel[drv] ** 2
 
 
 def _ordered(model: mujoco.MjModel, found: dict[int, Coupling]) -> list[Coupling]:

@@ -70,6 +70,7 @@ def build_planar(
     height: float = anth.REFERENCE_HEIGHT_M,
     mass: float = anth.REFERENCE_MASS_KG,
     q_home: ArrayLike | None = None,
+    muscles: bool = False,
 ) -> mujoco.MjSpec:
     """A planar arm moving in the horizontal plane (all hinges about +z), as an `MjSpec`.
 
@@ -91,6 +92,8 @@ def build_planar(
         mass: the subject's mass (kg), for the human arm.
         q_home: the `home` key posture (rad); default `PLANAR_HOME_DEG` for the human arm, no
             key for a chain.
+        muscles: drive the human arm by its eight muscles (`anthropometry.PLANAR_MUSCLES`, MuJoCo
+            muscle actuators on fixed tendons with constant moment arms) instead of torque motors.
 
     Returns:
         The model specification; `.compile()` gives the `MjModel`.
@@ -99,6 +102,8 @@ def build_planar(
         ValueError: for a non-positive height or mass, bad lengths, masses or ranges.
     """
     human = lengths is None
+    if muscles and not human:
+        raise ValueError("muscles=True is the human planar arm's: leave out lengths")
     if lengths is None:
         links = _planar_human_links(height, mass)
         if ranges is None:
@@ -110,10 +115,14 @@ def build_planar(
     n = len(links.lengths)
     range_pairs = None if ranges is None else _check_ranges(ranges, n)
 
-    spec = _new_spec("planar_arm" if human else f"planar_{n}link")
+    spec = _new_spec(("planar_muscle_arm" if muscles else "planar_arm") if human else f"planar_{n}link")
     spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
     body_names = ("upper_arm", "forearm", "hand") if human else tuple(f"link{i}" for i in range(n))
     _add_planar_links(spec, links, body_names, range_pairs)
+    if muscles:
+        _add_planar_muscles(spec, links.names, np.deg2rad(PLANAR_HOME_DEG))
+        spec.add_key(name="home", qpos=np.asarray(q_home, float))
+        return spec
     # A torque motor per joint (ctrl in N·m); the simulation chooses the control law. Limits: the
     # human arm's from PLANAR_TORQUE_LIMITS_NM; a generic chain gets enough to swing its links
     # at 100 rad/s² about the base (a generous bound: the limits only guard against blow-ups).
@@ -129,6 +138,28 @@ def build_planar(
     if q_home is not None:
         spec.add_key(name="home", qpos=np.asarray(q_home, float))
     return spec
+
+
+def _add_planar_muscles(spec: mujoco.MjSpec, joints: Sequence[str], q_ref: np.ndarray) -> None:
+    """The planar arm's muscles: a fixed tendon per muscle, length = −Σ r_j q_j (so a flexor, r > 0,
+    shortens as its joint flexes), and a MuJoCo muscle on it whose lengthrange puts it at its
+    published normalised length at the reference posture `q_ref` (rad): MuJoCo's muscle reads its
+    optimal length L0 from lengthrange / operating range (`mj_setLengthRange` is not needed)."""
+    for m in anth.PLANAR_MUSCLES:
+        tendon = spec.add_tendon(name=m.name)
+        for joint, r in zip(joints, m.moment_arm, strict=True):
+            if r:
+                tendon.wrap_joint(joint, -r)
+        length_ref = -float(np.dot(m.moment_arm, q_ref))
+        r0, r1 = m.operating_range
+        low = length_ref - (m.reference_length - r0) * m.optimal_length
+        act = spec.add_actuator(name=m.name, target=m.name, trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        lmin, lmax, vmax, fpmax, fvmax = m.shape
+        act.set_to_muscle(timeconst=list(anth.MUSCLE_TIME_CONSTANTS_S), tausmooth=0.0, range=[r0, r1],
+                          force=m.force, scale=1.0, lmin=lmin, lmax=lmax, vmax=vmax, fpmax=fpmax, fvmax=fvmax)
+        act.lengthrange = [low, low + (r1 - r0) * m.optimal_length]
+        act.ctrlrange = [0.0, 1.0]  # excitation, as MyoSuite's muscles
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
 @dataclass(frozen=True)

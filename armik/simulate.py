@@ -30,7 +30,7 @@ and the rest. Units: m, s, rad, N·m.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import mujoco
@@ -44,6 +44,7 @@ from armik.ik.methods import METHOD_INFO
 from armik.ik.options import method_options
 from armik.ik.result import IKResult, Status
 from armik.ik.solve import solve, velocity_ik
+from armik.muscles import MuscleDrive, MuscleLog, simulation_model
 from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
 
 HOLD_S = 0.3
@@ -61,6 +62,9 @@ singularities and damped near them. Plain DLS (λ = 0.05 m) delivers only σ²/(
 hand velocity along each singular direction; as feed-forward that costs 1-2 mm of tracking
 (measured: 1.6-2.0 mm largest tracking error with "dls", 0.1-0.25 mm with "adaptive_dls")."""
 
+HELD_ARMATURE = 1e4
+"""Armature (kg·m²) the muscles controller gives the joints it holds still (outside the arm and its couplings)."""
+
 MIN_STEPS = 10
 """A movement needs at least this many control steps."""
 
@@ -68,6 +72,10 @@ START_TOL_M = 1e-3
 """A user-given path must start this close to the hand at q0 (m)."""
 
 _SKIP_CONVERGED_SOLVES = True  # see joint_trajectory; False calls solve at every step (same result)
+
+
+def _empty() -> np.ndarray:
+    return np.zeros((0, 0))  # the muscle arrays of a SimResult made without them
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,12 +101,14 @@ class JointTrajectory:
 
 @dataclass(frozen=True, eq=False)
 class Tracked:
-    """What the simulated arm did: q (N, n) rad, qvel (N, n) rad/s, endpoint (N, 3) m, torque (N, n) N·m."""
+    """What the simulated arm did: q (N, n) rad, qvel (N, n) rad/s, endpoint (N, 3) m, torque (N, n) N·m;
+    muscles: the muscles' log with the muscles controller (else None)."""
 
     q: np.ndarray
     qvel: np.ndarray
     endpoint: np.ndarray
     torque: np.ndarray
+    muscles: MuscleLog | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,6 +127,9 @@ class SimResult:
     method, controller (names); target (3,) m; reach_point (3,) m: the planned end; joint_names;
     arm (name); duration, hold, dt (s); path: the planned `HandPath`; torque_low, torque_high
     (n,) N·m: the motors' limits; ik: the `IKResult` of solving for the target.
+    With the muscles controller: muscles (names); activation, excitation (N, m) 0-1 and
+    muscle_force (N, m) N (tension) per muscle; reserve (N, n) N·m, the reserve torques (included
+    in `torque`, zero where the muscles sufficed). A torque-driven reach has m = 0 and zero reserves.
     """
 
     time: np.ndarray
@@ -143,6 +156,11 @@ class SimResult:
     torque_low: np.ndarray
     torque_high: np.ndarray
     ik: IKResult
+    muscles: tuple[str, ...] = ()
+    activation: np.ndarray = field(default_factory=_empty)
+    excitation: np.ndarray = field(default_factory=_empty)
+    muscle_force: np.ndarray = field(default_factory=_empty)
+    reserve: np.ndarray = field(default_factory=_empty)
 
     @property
     def moving(self) -> np.ndarray:
@@ -346,12 +364,15 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
         RuntimeError: if the simulation goes unstable (MuJoCo's bad-state warnings or non-finite states).
     """
     ctrl = control.make_controller(controller)
-    dt = trajectory.dt
-    model = arm.model
+    dt, N = trajectory.dt, len(trajectory.time)
+    mus = ctrl if isinstance(ctrl, control.Muscles) else None
+    muscular = mus is not None
+    model = simulation_model(arm.model) if muscular else arm.model
     if abs(model.opt.timestep - dt) > 1e-12:
-        model = copy.copy(model)
+        model = copy.copy(model) if model is arm.model else model
         model.opt.timestep = dt
-    motors = control.Motors(arm, model)
+    drive = (MuscleDrive(arm, model, N, mus.exponent, mus.reserve_weight) if mus is not None
+             else control.Motors(arm, model))
     q0 = trajectory.q[0] if q0 is None else np.asarray(q0, dtype=float)
     data = mujoco.MjData(model)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
@@ -361,12 +382,15 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
     data.qvel[:] = 0.0
     law = ctrl.bind(arm, model, data, q0)
     qa, da = _index(arm.qpos_adr), _index(arm.dof_adr)
+    hq, hv = _held(arm, model) if muscular else (np.zeros(0, int), np.zeros(0, int))
+    if hv.size:  # locked: a heavy flywheel on each (no acceleration, so no reaction on the arm), reset each step
+        model.dof_armature[hv] = HELD_ARMATURE
+    held = data.qpos[hq].copy()
     hand = data.site_xpos[arm.site_id]  # a view: mj_step1 updates it
-    N = len(trajectory.time)
     Q, V = np.empty((N, arm.n)), np.empty((N, arm.n))
     E, T = np.empty((N, 3)), np.empty((N, arm.n))
     qd, vd, ad = trajectory.q, trajectory.qvel, trajectory.qacc
-    step1, step2, apply = mujoco.mj_step1, mujoco.mj_step2, motors.apply
+    step1, step2, apply = mujoco.mj_step1, mujoco.mj_step2, drive.apply
     for k in range(N):
         step1(model, data)
         Q[k] = data.qpos[qa]
@@ -375,12 +399,25 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
         T[k] = apply(data, law(Q[k], V[k], qd[k], vd[k], ad[k]))
         if k < N - 1:
             step2(model, data)
+            if hq.size:  # joints outside the arm and its couplings stay where they are, as in the IK
+                data.qpos[hq] = held
+                data.qvel[hv] = 0.0
     bad = [w for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                        mujoco.mjtWarning.mjWARN_BADQACC) if data.warning[w].number > 0]
     if bad or not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
         raise RuntimeError(f"the simulation went unstable (MuJoCo warnings: {[str(w) for w in bad]}); "
                            "try a smaller dt or lower gains")
-    return Tracked(Q, V, E, T)
+    return Tracked(Q, V, E, T, drive.log if isinstance(drive, MuscleDrive) else None)
+
+
+def _held(arm: Arm, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """The qpos and dof addresses of the hinge and slide joints that are neither the arm's nor driven
+    by its couplings (e.g. MyoArm's fingers): the muscles controller holds them still."""
+    moving = {int(j) for j in arm.joint_ids} | set(arm.couplings.by_dependent)
+    one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    others = [j for j in range(model.njnt) if j not in moving and int(model.jnt_type[j]) in one_dof]
+    return (np.array([model.jnt_qposadr[j] for j in others], dtype=int),
+            np.array([model.jnt_dofadr[j] for j in others], dtype=int))
 
 
 def _index(idx: np.ndarray) -> slice | np.ndarray:
@@ -390,7 +427,7 @@ def _index(idx: np.ndarray) -> slice | np.ndarray:
 # --- the whole reach ---------------------------------------------------------------------
 
 def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 1.0, q0: ArrayLike | None = None,
-                   method: str = "dls", controller: str | control.Controller = "computed_torque",
+                   method: str = "dls", controller: str | control.Controller | None = None,
                    dt: float | None = None, hold: float = HOLD_S, path: PathLike | None = None,
                    via: ArrayLike | None = None, settle_tol: float = SETTLE_TOL_M,
                    velocity_method: str = VELOCITY_METHOD, **ik_options: Any) -> SimResult:
@@ -405,8 +442,10 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         duration: movement time of the planned path (s, > 0).
         q0: start posture (rad, default `arm.q_home`), at rest.
         method: IK method (`armik.METHOD_INFO`) for the target and the per-step position IK.
-        controller: "computed_torque" (default), "pd", "off", or a controller object from
-            `armik.control` (e.g. `ComputedTorque(kp=400, kd=40)`) for other gains.
+        controller: "computed_torque" (the default for torque motors), "muscles" (the default for
+            a muscle-driven arm: computed torques made by the muscles, `armik.control.Muscles`),
+            "pd", "off", or a controller object from `armik.control` (e.g.
+            `ComputedTorque(kp=400, kd=40)`) for other gains.
         dt: control and physics step (s); default the model's timestep (2 ms for the bundled
             arms). Must divide `duration` and `hold` into whole numbers of steps, at least
             `MIN_STEPS` for the movement.
@@ -433,6 +472,8 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         if m not in METHOD_INFO:
             raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
                              f"{', '.join(METHOD_INFO)}")
+    if controller is None:
+        controller = "muscles" if arm.muscles else "computed_torque"
     ctrl = control.make_controller(controller)
     duration, dt = _movement_time(arm, duration, dt)
     hold_steps = _hold_steps(hold, dt)
@@ -440,7 +481,12 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
     q0 = arm.check_q(q0, "q0", within_limits=ik_options.get("limits", True))
     method_opts = {k: v for k, v in ik_options.items() if k in METHOD_INFO[method].options}
     method_options(method, method_opts)  # validates them
-    motors = control.Motors(arm, arm.model)
+    if isinstance(ctrl, control.Muscles):
+        limits = (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
+        MuscleDrive(arm, arm.model, 0, ctrl.exponent, ctrl.reserve_weight)  # checks the muscles and options
+    else:
+        motors = control.Motors(arm, arm.model)
+        limits = (motors.limit_low, motors.limit_high)
     x_start = arm.forward(q0)
     user_path, target, via_points = _check_goal(arm, target, path, via, duration, dt, x_start)
 
@@ -465,7 +511,18 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         torque=sim.torque, status=_reach_status(ik.status, float(distance[-1]), settle_tol), method=method,
         controller=ctrl.name, target=target, reach_point=np.asarray(reach_point, dtype=float),
         joint_names=arm.joint_names, arm=arm.name, duration=duration, hold=hold_steps * dt, dt=dt, path=hand_path,
-        torque_low=motors.limit_low, torque_high=motors.limit_high, ik=ik)
+        torque_low=limits[0], torque_high=limits[1], ik=ik, **_muscle_fields(sim, arm.n))
+
+
+def _muscle_fields(sim: Tracked, n: int) -> dict[str, Any]:
+    """SimResult's muscle fields from a simulation (empty arrays, zero reserves without muscles)."""
+    log, N = sim.muscles, len(sim.q)
+    if log is None:
+        none = np.zeros((N, 0))
+        return {"muscles": (), "activation": none, "excitation": none, "muscle_force": none,
+                "reserve": np.zeros((N, n))}
+    return {"muscles": log.muscles, "activation": log.activation, "excitation": log.excitation,
+            "muscle_force": log.force, "reserve": log.reserve}
 
 
 def _movement_time(arm: Arm, duration: float, dt: float | None) -> tuple[float, float]:
@@ -567,9 +624,10 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
     """The joint torques that produce the motion (q, q̇, q̈).
 
     `mj_inverse` per row: τ = M(q) q̈ + c(q, q̇) + g(q) + B q̇ (continuous time: MuJoCo's
-    discrete-time correction stays off), with joint-limit constraints disabled (the torque the
-    motors need, not what a limit would carry). Joints outside the arm are held at their values
-    in `arm.data` with zero velocity.
+    discrete-time correction stays off), with constraints disabled (the torque the joints need,
+    not what a limit would carry; `control.inverse_model`). Joints the arm drives through the
+    model's couplings move with it (`control.set_motion`) and their torques count at their
+    drivers (`control.reduce`). Other joints are held at their values in `arm.data`, at rest.
 
     Args:
         arm: the arm.
@@ -591,21 +649,16 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
                          f"{q.shape}, {qvel.shape}, {qacc.shape}")
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qvel)) and np.all(np.isfinite(qacc))):
         raise ArmikError("q, qvel and qacc must be finite")
-    model = copy.copy(arm.model)
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
+    model = control.inverse_model(arm)
     data = mujoco.MjData(model)
     data.qpos[:] = arm.data.qpos
-    da = arm.dof_adr
     total, gravity = np.empty_like(q), np.empty_like(q)
+    zero = np.zeros(arm.n)
     for k in range(len(q)):
-        arm.write_q(data.qpos, q[k])
-        data.qvel[:] = 0.0
-        data.qacc[:] = 0.0
+        control.set_motion(arm, data, q[k], zero, zero)
         mujoco.mj_inverse(model, data)
-        gravity[k] = data.qfrc_inverse[da]
-        data.qvel[da] = qvel[k]
-        data.qacc[da] = qacc[k]
+        gravity[k] = control.reduce(arm, data.qpos, data.qfrc_inverse)
+        control.set_motion(arm, data, q[k], qvel[k], qacc[k])
         mujoco.mj_inverse(model, data)
-        total[k] = data.qfrc_inverse[da]
+        total[k] = control.reduce(arm, data.qpos, data.qfrc_inverse)
     return InverseDynamics(total, gravity, total - gravity)
