@@ -31,8 +31,8 @@ motors' limits by `Motors`.
 
 from __future__ import annotations
 
-import copy
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
@@ -117,26 +117,27 @@ def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
     return idx
 
 
-def inverse_model(arm: Arm) -> mujoco.MjModel:
-    """The arm's model for inverse dynamics: a copy with constraints off (the torque the joints need,
-    not what a joint limit, contact or equality would carry) and continuous time (MuJoCo's
-    discrete-time correction off). Made once per arm (copying a model with meshes takes tens of ms)
-    and only read afterwards.
+@contextmanager
+def inverse_flags(model: mujoco.MjModel) -> Iterator[mujoco.MjModel]:
+    """The model set up for inverse dynamics while the block runs: constraints off (the torque the
+    joints need, not what a joint limit, contact or equality would carry) and continuous time
+    (MuJoCo's discrete-time correction off); its flags are restored after. (Not a copy: copying a
+    model with meshes takes tens of ms, and a copy would miss later changes to the model, e.g. its
+    gravity. Like the rest of an `Arm`, not for concurrent use.)
 
     Args:
-        arm: the arm.
+        model: the model.
 
-    Returns:
-        The copy.
+    Yields:
+        The same model.
     """
-    cached = arm.__dict__.get("_inverse_model")
-    if cached is not None and cached[0] is arm.model:
-        return cached[1]
-    model = copy.copy(arm.model)
+    saved = (model.opt.disableflags, model.opt.enableflags)
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
     model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
-    arm.__dict__["_inverse_model"] = (arm.model, model)
-    return model
+    try:
+        yield model
+    finally:
+        model.opt.disableflags, model.opt.enableflags = saved
 
 
 def set_motion(arm: Arm, data: mujoco.MjData, q: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> None:

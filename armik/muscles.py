@@ -49,6 +49,7 @@ RESERVE_WEIGHT = 1e4
 """Cost of a reserve torque per (N·m)²: one N·m costs as much as 10⁴ fully active muscles."""
 
 _DAQP_INF = 1e30  # daqp's "no bound"
+_DAQP = {"primal_tol": 1e-10}  # N·m on the torque rows (daqp's default, 1e-6, shows in the torques)
 _ZERO_ROW = 1e-12  # a joint no muscle crosses (its row of R·G), N·m per unit activation
 
 
@@ -230,7 +231,7 @@ class MuscleSet:
         u = np.empty(self.m)
         _excitation(act, target, dt, self.tau_act, self.tau_deact, u)
         for i in self._smoothed:
-            u[i] = _bisect_excitation(self.model.actuator_dynprm[self.ids[i]], act[i], target[i], dt)
+            u[i] = _bisect_excitation(self.model.actuator_dynprm[self.ids[i], :3], act[i], target[i], dt)
         return u
 
 
@@ -271,7 +272,7 @@ def _effort_qp(A: np.ndarray, rhs: np.ndarray, lo: np.ndarray, hi: np.ndarray, p
     nr = 0 if reserve_weight is None else A.shape[0]
     H, A, upper, lower, sense = _qp_arrays(A, rhs, lo, hi, reserve_weight)
     if p == 2:
-        z, _, flag, _ = daqp.solve(H, _zeros(m + nr), A, upper, lower, sense)
+        z, _, flag, _ = daqp.solve(H, _zeros(m + nr), A, upper, lower, sense, **_DAQP)
         if flag != 1:
             return _without_idle_joints(A, rhs, lo, hi, p, reserve_weight) if nr == 0 else None
         x = np.asarray(z, float)
@@ -325,7 +326,7 @@ def _sequential_qp(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, sense: n
         h = p * (p - 1) * np.maximum(a_k, 1e-3) ** (p - 2)
         H = np.diag(np.concatenate([h, np.full(nr, 2.0 * reserve_weight)]))
         f = np.concatenate([p * np.abs(a_k) ** (p - 1) - h * a_k, np.zeros(nr)])
-        z, _, flag, _ = daqp.solve(H, f, A, upper, lower, sense)
+        z, _, flag, _ = daqp.solve(H, f, A, upper, lower, sense, **_DAQP)
         if flag != 1:
             return x
         if x is None:
@@ -393,11 +394,12 @@ def muscle_activations(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None, qa
     q = arm.check_q(q, "q")
     v = np.zeros(arm.n) if qvel is None else arm.check_q(qvel, "qvel")
     acc = np.zeros(arm.n) if qacc is None else arm.check_q(qacc, "qacc")
-    model = control.inverse_model(arm)
+    model = arm.model
     data = mujoco.MjData(model)
     data.qpos[:] = arm.data.qpos
     control.set_motion(arm, data, q, v, acc)
-    mujoco.mj_inverse(model, data)
+    with control.inverse_flags(model):
+        mujoco.mj_inverse(model, data)
     required = control.reduce(arm, data.qpos, data.qfrc_inverse)
     mujoco.mj_fwdPosition(model, data)
     mujoco.mj_fwdVelocity(model, data)
@@ -492,6 +494,7 @@ class MuscleDrive:
             if self._warm is None:
                 self._warm = daqp.Model()
                 self._warm.setup(H, _zeros(s.m), A, upper, lower, sense)
+                self._warm.settings = dict(_DAQP)
             else:
                 self._warm.update(A=A, bupper=upper, blower=lower)
             z, _, flag, _ = self._warm.solve()

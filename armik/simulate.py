@@ -625,7 +625,7 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
 
     `mj_inverse` per row: τ = M(q) q̈ + c(q, q̇) + g(q) + B q̇ (continuous time: MuJoCo's
     discrete-time correction stays off), with constraints disabled (the torque the joints need,
-    not what a limit would carry; `control.inverse_model`). Joints the arm drives through the
+    not what a limit would carry; `control.inverse_flags`). Joints the arm drives through the
     model's couplings move with it (`control.set_motion`) and their torques count at their
     drivers (`control.reduce`). Other joints are held at their values in `arm.data`, at rest.
 
@@ -649,16 +649,17 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
                          f"{q.shape}, {qvel.shape}, {qacc.shape}")
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qvel)) and np.all(np.isfinite(qacc))):
         raise ArmikError("q, qvel and qacc must be finite")
-    model = control.inverse_model(arm)
+    model = arm.model
     data = mujoco.MjData(model)
     data.qpos[:] = arm.data.qpos
     total, gravity = np.empty_like(q), np.empty_like(q)
     zero = np.zeros(arm.n)
-    for k in range(len(q)):
-        control.set_motion(arm, data, q[k], zero, zero)
-        mujoco.mj_inverse(model, data)
-        gravity[k] = control.reduce(arm, data.qpos, data.qfrc_inverse)
-        control.set_motion(arm, data, q[k], qvel[k], qacc[k])
-        mujoco.mj_inverse(model, data)
-        total[k] = control.reduce(arm, data.qpos, data.qfrc_inverse)
+    with control.inverse_flags(model):
+        for k in range(len(q)):
+            control.set_motion(arm, data, q[k], zero, zero)
+            mujoco.mj_inverse(model, data)
+            gravity[k] = control.reduce(arm, data.qpos, data.qfrc_inverse)
+            control.set_motion(arm, data, q[k], qvel[k], qacc[k])
+            mujoco.mj_inverse(model, data)
+            total[k] = control.reduce(arm, data.qpos, data.qfrc_inverse)
     return InverseDynamics(total, gravity, total - gravity)
