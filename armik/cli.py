@@ -72,7 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reach", help="solve one reach (default: the lecture's 2D example)",
                        description="Solve one reach and print the status, iterations, final joint angles "
                                    "(degrees) and the distance to the target.")
-    r.add_argument("--arm", default="planar", help="planar, human, or the path of an MJCF file (default: planar)")
+    r.add_argument("--arm", default="planar", help="planar, human, myoarm, myoelbow (MyoSuite's, the myo extra), "
+                                                   "or the path of an MJCF file (default: planar)")
+    r.add_argument("--muscles", action="store_true",
+                   help="the planar arm driven by its eight muscles (MoBL's parameters) instead of torque motors")
     r.add_argument("--site", default=None, help="endpoint site, a MuJoCo site of the model (default: hand, the "
                                                 "bundled arms' fingertip or knuckle; a myo model's own)")
     r.add_argument("--target", type=_floats, nargs="+", metavar="M",
@@ -88,10 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--secondary", choices=("posture", "limits", "manipulability"), default=None,
                    help="null-space objective for a redundant arm: posture, limits or manipulability")
     r.add_argument("--simulate", action="store_true",
-                   help="simulate the reach in physics (minimum-jerk hand path, IK at every step, computed torque)")
+                   help="simulate the reach in physics (minimum-jerk hand path, IK at every step, computed torque; "
+                        "through the muscles by static optimization on a muscle-driven arm)")
     r.add_argument("--duration", type=_floats, default=1.0, help="movement time of a simulated reach, s (default: 1)")
-    r.add_argument("--controller", choices=("computed_torque", "pd", "off"), default="computed_torque",
-                   help="controller of a simulated reach (default: computed_torque; off: the arm falls)")
+    r.add_argument("--controller", choices=("computed_torque", "muscles", "pd", "off"), default=None,
+                   help="controller of a simulated reach (default: muscles on a muscle-driven arm, else "
+                        "computed_torque; off: the arm falls)")
     r.add_argument("--hold", type=_floats, default=0.3, help="settling time recorded after a simulated reach, s "
                                                             "(default: 0.3)")
     r.add_argument("--dt", type=_floats, default=None, help="control and physics step of a simulated reach, s "
@@ -241,7 +246,21 @@ def sim_summary(sim: SimResult) -> str:
     for j, name in enumerate(sim.joint_names):
         lines.append(f"  {name:<{width}}  {np.degrees(sim.q[0, j]):10.2f}  {np.degrees(sim.q[-1, j]):10.2f}"
                      f"  {sim.peak_torque[j]:10.2f}")
+    if sim.muscles:
+        lines += _muscle_lines(sim)
     return "\n".join(lines)
+
+
+def _muscle_lines(sim: SimResult) -> list[str]:
+    """The muscles of a muscle-driven reach: the most active (peak activation), and the reserves."""
+    peak = sim.activation.max(axis=0)
+    top = np.argsort(-peak)[:5]
+    used = np.abs(sim.reserve).max(axis=1) > 0
+    rms = float(np.sqrt(np.mean(sim.reserve ** 2)) / max(np.sqrt(np.mean(sim.torque ** 2)), 1e-300))
+    return [f"muscles       {len(sim.muscles)}; most active (peak activation): "
+            + ", ".join(f"{sim.muscles[i]} {peak[i]:.2f}" for i in top),
+            f"reserve       {used.mean() * 100:.1f} % of steps, largest {np.abs(sim.reserve).max():.3g} N·m, "
+            f"{rms * 100:.2f} % of the torque (RMS)"]
 
 
 def _check_output(path: str, what: str) -> Path:
@@ -264,7 +283,10 @@ def cmd_reach(args: argparse.Namespace) -> int:
     Returns:
         The exit code: 0 if the reach converged, else 1.
     """
-    arm = Arm.load(args.arm, site=args.site)
+    if args.muscles and args.arm != "planar":
+        raise ArmikError("--muscles is for the bundled planar arm (--arm planar); myoarm and myoelbow have their "
+                         "muscles already")
+    arm = Arm.load(args.arm, site=args.site, **({"muscles": True} if args.muscles else {}))
     target = np.array(args.target) if args.target else default_target(arm)
     q0 = np.radians(args.q0) if args.q0 else default_q0(arm)
     out = None if args.no_record else _check_output(args.out, "the recording")

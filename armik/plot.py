@@ -61,7 +61,8 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
               title: str | None = None) -> Path:
     """Joint angles (degrees) and distance to the target (m) against iteration or time, one column per run.
 
-    Simulated reaches add a row of their joint torques (N·m).
+    Simulated reaches add a row of their joint torques (N·m), muscle-driven ones a row of their muscles'
+    activations (0-1; the `MUSCLES_SHOWN` most active, named in a legend).
 
     Args:
         runs: one IKResult or SimResult, or a list of them.
@@ -85,6 +86,7 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
     path = _check_out(path)
     plt = _pyplot()
     rows = 3 if any(hasattr(r, "torque") for r in runs) else 2  # simulated reaches add their torques
+    rows += any(len(getattr(r, "muscles", ())) for r in runs)  # muscle-driven ones their activations
     fig, axes = plt.subplots(rows, len(runs), figsize=(4.2 * len(runs) + 1, 3 * rows), squeeze=False, sharex="col")
     for k, (run, label) in enumerate(zip(runs, labels, strict=True)):
         x, xlabel, deg, dist, names = _traces(run)
@@ -99,12 +101,8 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
         bottom.set_yscale("log" if np.all(dist > 0) and dist.max() / max(dist.min(), 1e-300) > 100 else "linear")
         bottom.set_ylabel("distance to target (m)")
         bottom.grid(alpha=0.3)
-        if rows == 3:
-            if hasattr(run, "torque"):
-                for j, name in enumerate(names):
-                    axes[2, k].plot(x, run.torque[:, j], label=name)
-            axes[2, k].set_ylabel("joint torque (N·m)")
-            axes[2, k].grid(alpha=0.3)
+        if rows >= 3:
+            _sim_rows(axes[2:, k], run, x, names)
         axes[rows - 1, k].set_xlabel(xlabel)
     axes[0, 0].legend(fontsize=8, loc="best")
     if title:
@@ -114,6 +112,30 @@ def plot_runs(runs: Any, path: str | os.PathLike, labels: Sequence[str] | None =
         return _save(fig, path)
     finally:
         plt.close(fig)
+
+
+MUSCLES_SHOWN = 10
+"""How many muscles (the most active) a muscle-driven reach's activation row shows."""
+
+
+def _sim_rows(axes: Any, run: Any, x: np.ndarray, names: Sequence[str]) -> None:
+    """A simulated reach's torque row and (muscle-driven) its activation row, in `axes` (1 or 2)."""
+    if hasattr(run, "torque"):
+        for j, name in enumerate(names):
+            axes[0].plot(x, run.torque[:, j], label=name)
+    axes[0].set_ylabel("joint torque (N·m)")
+    axes[0].grid(alpha=0.3)
+    if len(axes) < 2:
+        return
+    muscles = tuple(getattr(run, "muscles", ()))
+    if muscles:
+        act = run.activation
+        for i in np.argsort(-act.max(axis=0))[:MUSCLES_SHOWN]:
+            axes[1].plot(x, act[:, i], label=muscles[i])
+        axes[1].legend(fontsize=7, loc="upper right", ncol=2)
+    axes[1].set_ylabel("muscle activation (0-1)")
+    axes[1].set_ylim(0, None)
+    axes[1].grid(alpha=0.3)
 
 
 SUITE_COLORS = {"reachable": "tab:blue", "unreachable": "tab:red", "stretched": "tab:purple", "lecture": "tab:green"}

@@ -12,6 +12,7 @@ unique when repeated: `dls`, `dls_2`, ...):
     <label>/manipulability       product of its singular values, IK runs
     <label>/orientation_error    site orientation error (rad), IK runs with an orientation target
     <label>/torque/<joint>       joint torque (N·m), simulated reaches
+    <label>/muscles/<muscle>     muscle activation (0-1), muscle-driven reaches
     <label>/arm/<body>           world pose of each MuJoCo body with geoms (Transform3D per step)
     <label>/arm/<body>/<geom>    its geoms in the body frame (static): capsules, spheres,
                                  ellipsoids, boxes, cylinders, meshes (planes and height fields
@@ -109,6 +110,7 @@ class _Run:
     endpoint: np.ndarray            # (T, 3) m
     target: np.ndarray              # (3,) m
     extra: dict[str, np.ndarray] = field(default_factory=dict)  # sigma_min, manipulability, torque, ...
+    muscles: tuple[str, ...] = ()   # the muscles of extra["activation"] (T, m)
 
     @property
     def timeline(self) -> str:
@@ -583,10 +585,14 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
             extra["torque"] = _array(run, "torque", i, (steps, n))
         if getattr(run, "endpoint_desired", None) is not None:
             extra["endpoint_desired"] = _array(run, "endpoint_desired", i, (steps, 3))
+        muscles = tuple(str(m) for m in getattr(run, "muscles", ()) or ())
+        if muscles:
+            extra["activation"] = _array(run, "activation", i, (steps, len(muscles)))
     status = getattr(run, "status", "")
     return _Run(label=label, kind=kind, method=str(getattr(run, "method", "")),
                 status=str(getattr(status, "value", status)), summary=summary, arm=arm, joint_names=names,
-                ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra)
+                ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra,
+                muscles=tuple(str(m) for m in getattr(run, "muscles", ()) or ()) if kind == "sim" else ())
 
 
 def _check_writable(path: Path) -> Path:
@@ -718,6 +724,10 @@ def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: 
         _series(rec, f"{lb}/joints/{part}", idx, degrees[:, j], name, color)
         if "torque" in run.extra:
             _series(rec, f"{lb}/torque/{part}", idx, run.extra["torque"][:, j], name, color)
+    for i, mn in enumerate(run.muscles):
+        name = f"{mn} ({lb})" if several else mn
+        _series(rec, f"{lb}/muscles/{rr.escape_entity_path_part(mn)}", idx, run.extra["activation"][:, i], name,
+                joint_color(i, k, len(run.muscles), several))
     color = run_color(k)
     _series(rec, f"{lb}/distance", idx, run.distance, lb, color)
     for key in ("sigma_min", "manipulability", "orientation_error"):
@@ -957,8 +967,13 @@ def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
     layout: rrb.Container
     if any("torque" in r.extra for r in runs):  # the torque views in a row of their own, the full width
         plots = rrb.Vertical(angles, rrb.Horizontal(dist, rrb.Tabs(*more), column_shares=[3, 2]), row_shares=[3, 2])
+        bottom = _torque_views(runs, timeline)
+        muscled = [r for r in runs if r.muscles]
+        if muscled:  # activations, 0 to 1, beside the torques
+            bottom.append(_series_view("Muscle activation (0-1)", [f"/{r.label}/muscles/**" for r in muscled],
+                                       [np.array([0.0, 1.0])], muscled, timeline))
         layout = rrb.Vertical(rrb.Horizontal(plots, space, column_shares=[3, 2]),
-                              rrb.Horizontal(*_torque_views(runs, timeline)), row_shares=[3, 2])
+                              rrb.Horizontal(*bottom), row_shares=[3, 2])
     else:
         plots = rrb.Vertical(angles, dist, rrb.Tabs(*more), row_shares=[3, 2, 2])
         layout = rrb.Horizontal(plots, space, column_shares=[3, 2])

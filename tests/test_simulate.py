@@ -297,7 +297,7 @@ def no_simulation(monkeypatch):
     ({"dt": -0.002}, "dt"),
     ({"hold": 0.0031}, "hold"),
     ({"hold": -1.0}, "hold"),
-    ({"controller": "lqr"}, "computed_torque, pd, off"),
+    ({"controller": "lqr"}, "computed_torque, muscles, pd, off"),
     ({"method": "nope"}, "dls"),
     ({"velocity_method": "mink"}, "velocity_method"),
     ({"target": (np.nan, 0.5)}, "finite"),
