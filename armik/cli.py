@@ -21,7 +21,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -286,7 +286,8 @@ def cmd_reach(args: argparse.Namespace) -> int:
     if args.muscles and args.arm != "planar":
         raise ArmikError("--muscles is for the bundled planar arm (--arm planar); myoarm and myoelbow have their "
                          "muscles already")
-    arm = Arm.load(args.arm, site=args.site, **({"muscles": True} if args.muscles else {}))
+    options: dict[str, Any] = {"muscles": True} if args.muscles else {}
+    arm = Arm.load(args.arm, site=args.site, **options)
     target = np.array(args.target) if args.target else default_target(arm)
     q0 = np.radians(args.q0) if args.q0 else default_q0(arm)
     out = None if args.no_record else _check_output(args.out, "the recording")
