@@ -546,3 +546,29 @@ def test_rerun_switched_off(tmp_path, ik_runs, monkeypatch):
     with pytest.raises(ArmikError, match="switched off"):
         record(ik_runs[0], tmp_path / "x.rrd")
     assert list(tmp_path.iterdir()) == []
+
+
+# --- muscle-driven reaches ------------------------------------------------------------------
+
+def check_muscles_read_back(path: Path, sim) -> None:
+    ns = np.round(sim.time * 1e9).astype(np.int64)
+    assert sim.muscles
+    for i, name in enumerate(sim.muscles):
+        timeline, index, act = scalars(path, f"/{sim.method}/muscles/{rr.escape_entity_path_part(name)}")
+        assert timeline == "time"
+        np.testing.assert_array_equal(index, ns)
+        np.testing.assert_array_equal(act, sim.activation[:, i])
+    assert blueprint_views(path)["Muscle activation (0-1)"] == "TimeSeries"
+
+
+def test_muscle_activations_read_back(tmp_path):
+    arm = armik.Arm.load("planar", muscles=True)
+    sim = simulate_reach(arm, arm.forward(arm.q_home)[:2] + [0.1, 0.05], duration=0.5, hold=0.1)
+    check_muscles_read_back(record(sim, tmp_path / "m.rrd"), sim)
+
+
+@pytest.mark.skipif(not armik.myo.installed(), reason='needs myo-sim: pip install "armik[myo]"')
+def test_myoarm_activations_read_back(tmp_path):
+    arm = armik.Arm.load("myoarm")
+    sim = simulate_reach(arm, arm.forward(arm.q_home) + [0.05, 0.05, 0.05], duration=0.8)
+    check_muscles_read_back(record(sim, tmp_path / "myo.rrd", arm=arm), sim)
