@@ -168,7 +168,8 @@ class Arm:
             raise ArmikError(f"bad options for model {name!r}: {exc}") from None
         except ValueError as exc:
             raise ArmikError(str(exc)) from None
-        arm = cls(_compile_spec(spec, f"model {name!r}"), site=site, joints=joints, name=name)
+        label = f"{name}_muscles" if options.get("muscles") else name  # the bundled muscle arm is another arm
+        arm = cls(_compile_spec(spec, f"model {name!r}"), site=site, joints=joints, name=label)
         arm.source = ("builder", name, copy.deepcopy(options))
         return arm
 

@@ -66,7 +66,7 @@ ARMS: tuple[str, ...] = ("planar", "human")
 """The default arms."""
 ARM_CHOICES: tuple[str, ...] = (*ARMS, *myo.MODELS)
 """Every arm `--arm` takes (MyoSuite's with the `myo` extra)."""
-SECTIONS: tuple[str, ...] = ("floor", "methods", "tasks", "pose_peer", "simulate", "record", "solve_many")
+SECTIONS: tuple[str, ...] = ("floor", "methods", "tasks", "pose_peer", "simulate", "muscles", "record", "solve_many")
 MOVES = {"planar": (0.15, 0.10, 0.0), "human": (0.10, 0.10, 0.10)}  # the simulated reach: hand at q_home + this (m)
 DEFAULTS = {"n": 500, "seed": 0, "repeats": 3, "sim_repeats": 7, "record_steps": 10001, "batch": 10000}
 QUICK = {"n": 50, "repeats": 1, "sim_repeats": 2, "record_steps": 2001, "batch": 1000}
@@ -185,6 +185,47 @@ def simulate_speed(arm: Arm, repeats: int) -> list[dict[str, Any]]:
         rows.append({"arm": arm.name, "mode": mode, "steps": len(r.time), "simulated_s": simulated,
                      "wall_ms": wall * 1e3, "x_real_time": simulated / wall, "status": r.status.value})
     return rows
+
+
+MUSCLE_MOVES = {"planar_muscles": (0.15, 0.10, 0.0), "myoarm": (0.05, 0.05, 0.05)}
+"""The muscle-driven reaches the bench times: hand at q_home + this (m)."""
+
+
+def muscles_speed(arm: Arm, repeats: int) -> list[dict[str, Any]]:
+    """× real time of a muscle-driven 1 s reach (the muscles controller), beside physics alone.
+
+    Modes: `simulate_reach` (plan, IK at every step, static optimization, `mj_step`); its physics
+    half with the muscles (`track`: control law, static optimization, activation dynamics,
+    `mj_step1/2`); and physics alone: `mj_step` on the same model for as many steps. `x_physics`:
+    each mode's wall time over physics alone's, from the same run.
+    """
+    from armik import simulate as sim
+
+    target = arm.forward(arm.q_home) + np.array(MUSCLE_MOVES.get(arm.name, (0.05, 0.05, 0.05)))
+    target = target[:2] if arm.task_dims == 2 else target
+
+    def reach() -> Any:
+        return sim.simulate_reach(arm, target, duration=SIM_DURATION_S, dt=SIM_DT_S, hold=0.0)
+
+    r = reach()
+    traj = sim.joint_trajectory(arm, r.path, arm.q_home)
+    model = arm.model
+    data = mujoco.MjData(model)
+
+    def physics() -> None:
+        data.qpos[:] = arm.data.qpos
+        for _ in range(len(r.time)):
+            mujoco.mj_step(model, data)
+
+    walls = {mode: _median_wall(fn, repeats) for mode, fn in (
+        ("simulate_reach", reach), ("muscles + physics (track)", lambda: sim.track(arm, traj, "muscles")),
+        ("physics alone (mj_step)", physics))}
+    simulated = float(r.time[-1])
+    reserve = float(np.sqrt(np.mean(r.reserve ** 2)) / max(np.sqrt(np.mean(r.torque ** 2)), 1e-300))
+    return [{"arm": arm.name, "mode": mode, "muscles": len(arm.muscles), "steps": len(r.time),
+             "simulated_s": simulated, "wall_ms": wall * 1e3, "x_real_time": simulated / wall,
+             "x_physics": wall / walls["physics alone (mj_step)"], "status": r.status.value,
+             "final_distance_m": r.final_distance, "reserve_rms_share": reserve} for mode, wall in walls.items()]
 
 
 def record_speed(arm: Arm, steps: int, repeats: int) -> dict[str, Any]:
@@ -380,7 +421,8 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
         "machine": machine(), "versions": versions(), "settings": settings,
         "path": "compiled", "path_note": "",
         "finished": [], "complete": False, "interrupted": False,
-        "floor": [], "methods": [], "tasks": [], "pose_peer": [], "simulate": [], "record": [], "solve_many": [],
+        "floor": [], "methods": [], "tasks": [], "pose_peer": [], "simulate": [], "muscles": [], "record": [],
+        "solve_many": [],
     }
     loaded = {name: Arm.load(name) for name in arms}
     bar = _progress(progress)
@@ -412,6 +454,8 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
                 _done(figures, f"methods:{name}", out_path)
         if "simulate" in sections:
             _simulate_section(figures, loaded, settings, bar, out_path)
+        if "muscles" in sections:
+            _muscles_section(figures, settings, bar, out_path)
         if "record" in sections and "human" in loaded:
             with bar(total=1, desc="human record") as b:
                 figures["record"].append(record_speed(loaded["human"], settings["record_steps"], 3))
@@ -433,12 +477,25 @@ def _simulate_section(figures: dict[str, Any], loaded: dict[str, Arm], settings:
     for name, arm in loaded.items():
         if name not in MOVES:
             figures.setdefault("simulate_note", []).append(
-                f"{name}: not simulated (a muscle-driven model: simulate_reach drives torque motors)")
+                f"{name}: a muscle-driven model: see the muscles section")
             continue
         with bar(total=1, desc=f"{name} simulate") as b:
             figures["simulate"].extend(simulate_speed(arm, settings["sim_repeats"]))
             b.update(1)
         _done(figures, f"simulate:{name}", out_path)
+
+
+def _muscles_section(figures: dict[str, Any], settings: dict[str, Any], bar: Any, out_path: Path | None) -> None:
+    """Muscle-driven reaches: the bundled planar muscle arm, and MyoArm when myo-sim is installed."""
+    names = ["planar_muscles", *(["myoarm"] if myo.installed() else [])]
+    if not myo.installed():
+        figures["muscles_note"] = f"MyoArm not run: it needs myo-sim ({myo.INSTALL})"
+    for name in names:
+        arm = Arm.load("planar", muscles=True) if name == "planar_muscles" else Arm.load(name)
+        with bar(total=1, desc=f"{name} muscles") as b:
+            figures["muscles"].extend(muscles_speed(arm, settings["sim_repeats"]))
+            b.update(1)
+        _done(figures, f"muscles:{name}", out_path)
 
 
 def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: Sequence[str],
@@ -517,6 +574,14 @@ def format_table(f: dict[str, Any]) -> str:
                   f"{'arm':<8}{'mode':<28}{'steps':>6}{'wall ms':>9}{'x real time':>12}"]
         lines += [f"{r['arm']:<8}{r['mode']:<28}{r['steps']:>6}{r['wall_ms']:>9.1f}{r['x_real_time']:>12.1f}"
                   for r in f["simulate"]]
+    if f.get("muscles"):
+        lines += ["", f"Muscle-driven reach: {SIM_DURATION_S:g} s, dt = {SIM_DT_S * 1e3:g} ms, the muscles controller "
+                      "(static optimization at every step); x physics: wall time over mj_step alone on the same model",
+                  f"{'arm':<16}{'mode':<28}{'muscles':>8}{'wall ms':>9}{'x real time':>12}{'x physics':>10}"]
+        lines += [f"{r['arm']:<16}{r['mode']:<28}{r['muscles']:>8}{r['wall_ms']:>9.1f}{r['x_real_time']:>12.1f}"
+                  f"{r['x_physics']:>10.1f}" for r in f["muscles"]]
+    if f.get("muscles_note"):
+        lines.append(f["muscles_note"])
     if f["record"]:
         lines += ["", "Recording (armik.record of a simulated reach to .rrd)",
                   f"{'arm':<8}{'steps':>7}{'joints':>7}{'seconds':>9}{'steps/s':>11}{'MB':>7}"]

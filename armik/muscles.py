@@ -133,21 +133,24 @@ class MuscleSet:
             self.arm.couplings.chain_rule(data.qpos, rows)
         return -rows[:, self._dof].T  # tension pulls: MuJoCo's muscle force is negative
 
-    def force_terms(self, data: mujoco.MjData, restore: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    def force_terms(self, data: mujoco.MjData, restore: bool | np.ndarray = True) -> tuple[np.ndarray, np.ndarray]:
         """Tension = gain·a + bias for each muscle at data's lengths and velocities (after
         `mj_fwdVelocity`), from MuJoCo's own force (`mj_fwdActuation` at a = 0 and a = 1, with
         ctrl = act so that `actearly` sees the same activation). data's act and ctrl are restored.
 
         Args:
             data: the model's data.
-            restore: also restore the actuation outputs (actuator_force, qfrc_actuator, act_dot);
-                the simulation skips it, as `mj_step2` computes them again.
+            restore: True: restore data's act, ctrl and actuation outputs (actuator_force,
+                qfrc_actuator, act_dot); the simulation passes the muscles' activations instead, and
+                only they are restored (it writes the muscles' ctrl next, and `mj_step2` computes
+                the outputs again).
 
         Returns:
             gain (m,) N per unit activation and bias (m,) N (the passive tension).
         """
-        act, ctrl = data.act.copy(), data.ctrl.copy()
-        out = (data.actuator_force.copy(), data.qfrc_actuator.copy(), data.act_dot.copy()) if restore else None
+        full = restore is True
+        act, ctrl = (data.act.copy(), data.ctrl.copy()) if full else (None, None)
+        out = (data.actuator_force.copy(), data.qfrc_actuator.copy(), data.act_dot.copy()) if full else None
         ids, adr = self._ids, self._adr
         data.act[adr] = 0.0
         data.ctrl[ids] = 0.0
@@ -157,9 +160,11 @@ class MuscleSet:
         data.ctrl[ids] = 1.0
         mujoco.mj_fwdActuation(self.model, data)
         gain = -data.actuator_force[ids] - bias
-        data.act[:], data.ctrl[:] = act, ctrl
         if out is not None:
+            data.act[:], data.ctrl[:] = act, ctrl
             data.actuator_force[:], data.qfrc_actuator[:], data.act_dot[:] = out
+        else:
+            data.act[adr] = restore
         return gain, bias
 
     def solve(self, required: np.ndarray, moment_arm: np.ndarray, gain: np.ndarray, bias: np.ndarray,
@@ -433,24 +438,20 @@ class MuscleDrive:
     muscles (`simulation_model`), so that the force of this step uses the activation chosen now.
     """
 
-    def __init__(self, arm: Arm, model: mujoco.MjModel, steps: int, exponent: float = 2.0,
+    def __init__(self, arm: Arm, model: mujoco.MjModel, exponent: float = 2.0,
                  reserve_weight: float | None = None) -> None:
         """Bind to the simulated model.
 
         Args:
             arm: the arm.
             model: the simulated model (actearly on).
-            steps: rows to log.
             exponent: p in Σ aᵖ.
             reserve_weight: cost per (N·m)² of reserve torque (None: `RESERVE_WEIGHT`).
         """
         self.set = MuscleSet(arm, model, exponent, RESERVE_WEIGHT if reserve_weight is None else reserve_weight)
-        m, n = self.set.m, arm.n
         self.dt = float(model.opt.timestep)
         self.dof = arm.dof_adr
-        self.log = MuscleLog(np.zeros((steps, m)), np.zeros((steps, m)), np.zeros((steps, m)),
-                             np.zeros((steps, n)), np.zeros(steps, bool), self.set.names)
-        self.k = 0
+        self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]] = []  # one per step
         self._reserved = False  # whether qfrc_applied holds a reserve torque
         self._warm: daqp.Model | None = None
 
@@ -466,7 +467,7 @@ class MuscleDrive:
         """
         s = self.set
         act = data.act[s._adr].copy()
-        gain, bias = s.force_terms(data, restore=False)
+        gain, bias = s.force_terms(data, restore=act)
         lo, hi = s.reachable(act, self.dt)
         R = s.moment_arms(data)
         a, reserve, feasible = self._activations(tau, R, gain, bias, lo, hi)
@@ -476,12 +477,17 @@ class MuscleDrive:
             data.qfrc_applied[self.dof] = reserve
             self._reserved = not feasible
         force = gain * a + bias
-        k, log = self.k, self.log
-        if k < len(log.feasible):
-            log.activation[k], log.excitation[k], log.force[k] = a, u, force
-            log.reserve[k], log.feasible[k] = reserve, feasible
-        self.k += 1
+        self._rows.append((a, u, force, reserve, feasible))
         return R @ force + reserve
+
+    @property
+    def log(self) -> MuscleLog:
+        """What the muscles did, one row per `apply` (T rows; T = 0 before the first)."""
+        m, n = self.set.m, len(self.set._no_reserve)
+        cols = list(zip(*self._rows, strict=True)) if self._rows else [np.zeros((0, m))] * 3 + [np.zeros((0, n)), []]
+        return MuscleLog(np.array(cols[0]).reshape(-1, m), np.array(cols[1]).reshape(-1, m),
+                         np.array(cols[2]).reshape(-1, m), np.array(cols[3]).reshape(-1, n),
+                         np.array(cols[4], dtype=bool), self.set.names)
 
     def _activations(self, tau: np.ndarray, R: np.ndarray, gain: np.ndarray, bias: np.ndarray, lo: np.ndarray,
                      hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:

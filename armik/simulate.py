@@ -371,7 +371,7 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
     if abs(model.opt.timestep - dt) > 1e-12:
         model = copy.copy(model) if model is arm.model else model
         model.opt.timestep = dt
-    drive = (MuscleDrive(arm, model, N, mus.exponent, mus.reserve_weight) if mus is not None
+    drive = (MuscleDrive(arm, model, mus.exponent, mus.reserve_weight) if mus is not None
              else control.Motors(arm, model))
     q0 = trajectory.q[0] if q0 is None else np.asarray(q0, dtype=float)
     data = mujoco.MjData(model)
@@ -483,7 +483,7 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
     method_options(method, method_opts)  # validates them
     if isinstance(ctrl, control.Muscles):
         limits = (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
-        MuscleDrive(arm, arm.model, 0, ctrl.exponent, ctrl.reserve_weight)  # checks the muscles and options
+        MuscleDrive(arm, arm.model, ctrl.exponent, ctrl.reserve_weight)  # checks the muscles and options
     else:
         motors = control.Motors(arm, arm.model)
         limits = (motors.limit_low, motors.limit_high)

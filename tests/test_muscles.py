@@ -207,7 +207,7 @@ def test_force_terms_are_mujocos_muscle_curves(planar):
 
 def test_warm_started_simulation_path_equals_the_reference(planar):
     model = simulation_model(planar.model)
-    drive = MuscleDrive(planar, model, 1)
+    drive = MuscleDrive(planar, model)
     s = drive.set
     rng = np.random.default_rng(5)
     d = mujoco.MjData(model)
