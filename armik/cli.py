@@ -456,7 +456,9 @@ def cmd_models(args: argparse.Namespace) -> int:
             continue
         origin = models.bundled_path(name).name if name in models.BUNDLED else "myo-sim, installed"
         print(f"{name}: {origin}, {arm.n} joints, task {arm.task_dims}-D, max reach {arm.max_reach:.3f} m"
-              + (f", {len(arm.couplings)} coupled joints" if len(arm.couplings) else ""))
+              + (f", {len(arm.couplings)} coupled joints" if len(arm.couplings) else "")
+              + (f", {len(arm.muscles)} muscles" if arm.muscles else "")
+              + (" (muscles=True / --muscles: 8 muscles, docs/muscles.md)" if name == "planar" else ""))
         width = max(len(n) for n in arm.joint_names)
         columns = (arm.joint_names, np.degrees(arm.lower), np.degrees(arm.upper), np.degrees(arm.q_home))
         for jn, lo, hi, h in zip(*columns, strict=True):
