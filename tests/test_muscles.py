@@ -370,3 +370,48 @@ def test_both_myoelbow_joints_balanced_co_contract(myoelbow):
     sol = muscle_activations(myoelbow, [0.5, np.pi / 2])
     flex, ext = flexors_and_extensors(sol)
     assert flex.max() > 0.05 and ext.max() > 0.05
+
+
+USER_MUSCLE_ARM = """<mujoco model="two_link_muscles">
+  <compiler angle="radian"/>
+  <option timestep="0.002" gravity="0 0 -9.81"/>
+  <worldbody>
+    <body name="upper" pos="0 0 1">
+      <joint name="shoulder" axis="0 1 0" range="-1 2" damping="0.05"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1.8"/>
+      <body name="fore" pos="0.3 0 0">
+        <joint name="elbow" axis="0 1 0" range="-2.3 0" damping="0.05"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.025" mass="1.2"/>
+        <site name="hand" pos="0.3 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <tendon>
+    <fixed name="t_flex"><joint joint="elbow" coef="0.03"/></fixed>
+    <fixed name="t_ext"><joint joint="elbow" coef="-0.025"/></fixed>
+    <fixed name="t_bi_up"><joint joint="shoulder" coef="0.03"/><joint joint="elbow" coef="0.02"/></fixed>
+  </tendon>
+  <actuator>
+    <muscle name="sh_up" joint="shoulder" gear="-0.04" force="600"/>
+    <muscle name="sh_down" joint="shoulder" gear="0.04" force="400"/>
+    <muscle name="el_flex" tendon="t_flex" force="500"/>
+    <muscle name="el_ext" tendon="t_ext" force="500"/>
+    <muscle name="bi" tendon="t_bi_up" force="300"/>
+  </actuator>
+  <keyframe><key name="home" qpos="0.3 -1.2"/></keyframe>
+</mujoco>
+"""
+
+
+def test_a_users_muscle_model(tmp_path):
+    """An MJCF of the user's with MuJoCo muscles on joints and fixed tendons, under gravity: loads, shares
+    torque among its muscles, and reaches."""
+    path = tmp_path / "arm.xml"
+    path.write_text(USER_MUSCLE_ARM)
+    arm = Arm.load(str(path), site="hand")
+    assert arm.muscles == ("sh_up", "sh_down", "el_flex", "el_ext", "bi")
+    rows = list(states(arm, 8, moving=False))[:20]
+    assert check_solutions(arm, rows) >= 10
+    start = arm.forward(arm.q_home)
+    sim = armik.simulate_reach(arm, start + [0.05, 0.0, 0.05], duration=0.8)
+    assert sim.controller == "muscles" and sim.final_distance < 5e-3
