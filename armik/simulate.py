@@ -472,21 +472,15 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         if m not in METHOD_INFO:
             raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
                              f"{', '.join(METHOD_INFO)}")
-    if controller is None:
-        controller = "muscles" if arm.muscles else "computed_torque"
-    ctrl = control.make_controller(controller)
+    ctrl = control.make_controller(controller if controller is not None else
+                                   "muscles" if arm.muscles else "computed_torque")
     duration, dt = _movement_time(arm, duration, dt)
     hold_steps = _hold_steps(hold, dt)
     settle_tol = positive("settle_tol", settle_tol, "m")
     q0 = arm.check_q(q0, "q0", within_limits=ik_options.get("limits", True))
     method_opts = {k: v for k, v in ik_options.items() if k in METHOD_INFO[method].options}
     method_options(method, method_opts)  # validates them
-    if isinstance(ctrl, control.Muscles):
-        limits = (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
-        MuscleDrive(arm, arm.model, ctrl.exponent, ctrl.reserve_weight)  # checks the muscles and options
-    else:
-        motors = control.Motors(arm, arm.model)
-        limits = (motors.limit_low, motors.limit_high)
+    limits = _torque_limits(arm, ctrl)
     x_start = arm.forward(q0)
     user_path, target, via_points = _check_goal(arm, target, path, via, duration, dt, x_start)
 
@@ -512,6 +506,16 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         controller=ctrl.name, target=target, reach_point=np.asarray(reach_point, dtype=float),
         joint_names=arm.joint_names, arm=arm.name, duration=duration, hold=hold_steps * dt, dt=dt, path=hand_path,
         torque_low=limits[0], torque_high=limits[1], ik=ik, **_muscle_fields(sim, arm.n))
+
+
+def _torque_limits(arm: Arm, ctrl: control.Controller) -> tuple[np.ndarray, np.ndarray]:
+    """The joint torque limits (n,) N·m of the actuation `ctrl` drives (±inf for muscles); checks that the
+    arm has it (a motor per joint, or muscles) before any work."""
+    if isinstance(ctrl, control.Muscles):
+        MuscleDrive(arm, arm.model, ctrl.exponent, ctrl.reserve_weight)  # checks the muscles and options
+        return np.full(arm.n, -np.inf), np.full(arm.n, np.inf)
+    motors = control.Motors(arm, arm.model)
+    return motors.limit_low, motors.limit_high
 
 
 def _muscle_fields(sim: Tracked, n: int) -> dict[str, Any]:
