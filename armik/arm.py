@@ -108,18 +108,21 @@ class Arm:
     @classmethod
     def load(cls, name_or_path: str | Path | mujoco.MjSpec | mujoco.MjModel = "planar", site: str | None = None,
              joints: Sequence[str] | None = None, **options: Any) -> Arm:
-        """Load a bundled arm by name ("planar", "human"; "myoarm", "myoelbow" with `armik[myo]`), any
+        """Load a bundled arm by name ("planar", "human", "planar_muscles"; "myoarm", "myoelbow" with
+        `armik[myo]`), any
         MJCF file, or a model you hold (a `mujoco.MjSpec` or `mujoco.MjModel`).
 
         Args:
-            name_or_path: a name of `armik.models.BUNDLED` or `armik.myo.MODELS`, the path of an MJCF file, an MjSpec
+            name_or_path: a name of `armik.models.BUNDLED`, `armik.models.VARIANTS` or `armik.myo.MODELS`, the
+                path of an MJCF file, an MjSpec
                 (compiled here) or an MjModel.
             site: the endpoint site's name (default "hand"; for the myo models their documented site,
                 see `armik.myo`).
             joints: the joints the IK may move (default: the independent hinge and slide joints that
                 move the site; the myo models' own list).
             **options: for "planar", `lengths` (m) and `ranges` (deg) for an arbitrary chain, or
-                `height` (m) and `mass` (kg) for the human arm of another subject (see
+                `height` (m) and `mass` (kg) for the human arm of another subject, `muscles=True` for
+                its muscle-driven variant (see
                 `armik.models.build_planar`); for "human", `height` (m), `mass` (kg), `sex`, `side`
                 (see `armik.models.build_human`). None otherwise.
 
@@ -144,6 +147,9 @@ class Arm:
             arm.source = ("builder", name, {})
             return arm
         site = site or "hand"
+        if name in models.VARIANTS:  # a bundled arm built with options, by its own name
+            base, preset = models.VARIANTS[name]
+            return cls._from_builder(base, site, joints, {**preset, **options})
         if name in models.BUNDLED:
             if options:
                 return cls._from_builder(name, site, joints, options)

@@ -32,6 +32,9 @@ BUNDLED = {
     "human": "human_arm.xml",
 }
 
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {"planar_muscles": ("planar", {"muscles": True})}
+"""Bundled arms built with options, by name: `Arm.load("planar_muscles")` is `Arm.load("planar", muscles=True)`."""
+
 
 def bundled_path(name: str) -> Path:
     """Path of a bundled model's MJCF file.

@@ -499,7 +499,7 @@ def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
     out = []
     for i, run in enumerate(items):
         name = str(getattr(run, "arm", "") or "")
-        if name not in models.BUNDLED:
+        if name not in models.BUNDLED and name not in models.VARIANTS:
             raise ArmikError(f"run {i} comes from arm {name!r}, not a bundled model "
                              f"({', '.join(models.BUNDLED)}): pass arm=armik.Arm.load(...) for its geometry")
         if name not in loaded:
