@@ -30,7 +30,6 @@ Units: activations and excitations 0-1, tensions N (positive pulling), moment ar
 
 from __future__ import annotations
 
-import copy
 import functools
 from dataclasses import dataclass
 
@@ -435,7 +434,8 @@ class MuscleDrive:
     activations that produce the controller's torques (static optimization, bounded by what one
     step of activation dynamics reaches), the excitations that reach them (`MuscleSet.excitation`)
     into `ctrl`, and any reserve torque into `qfrc_applied`. The model must have `actearly` on its
-    muscles (`simulation_model`), so that the force of this step uses the activation chosen now.
+    muscles (`armik.simulate.simulation_settings`), so that the force of this step uses the
+    activation chosen now.
     """
 
     def __init__(self, arm: Arm, model: mujoco.MjModel, exponent: float = 2.0,
@@ -510,21 +510,4 @@ class MuscleDrive:
         return s.activations(tau, R, gain, bias, lo, hi)
 
 
-def simulation_model(model: mujoco.MjModel) -> mujoco.MjModel:
-    """A copy of a muscle model for the muscles controller: `actearly` on its muscles, so that a
-    step's force uses the activation the excitation reaches in that step (MuJoCo's remedy for the
-    one-step delay between control and force; the activation dynamics are unchanged).
-
-    Args:
-        model: the model.
-
-    Returns:
-        The copy.
-    """
-    model = copy.copy(model)
-    model.actuator_actearly[muscle_actuators(model)] = 1
-    return model
-
-
-__all__ = ["RESERVE_WEIGHT", "MuscleDrive", "MuscleLog", "MuscleSet", "MuscleSolution", "muscle_activations",
-           "simulation_model"]
+__all__ = ["RESERVE_WEIGHT", "MuscleDrive", "MuscleLog", "MuscleSet", "MuscleSolution", "muscle_activations"]

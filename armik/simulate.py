@@ -29,7 +29,8 @@ and the rest. Units: m, s, rad, N·m.
 
 from __future__ import annotations
 
-import copy
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,13 +39,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from armik import control
-from armik.arm import Arm
+from armik.arm import Arm, muscle_actuators
 from armik.errors import ArmikError, positive
 from armik.ik.methods import METHOD_INFO
 from armik.ik.options import method_options
 from armik.ik.result import IKResult, Status
 from armik.ik.solve import solve, velocity_ik
-from armik.muscles import MuscleDrive, MuscleLog, simulation_model
+from armik.muscles import MuscleDrive, MuscleLog
 from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
 
 HOLD_S = 0.3
@@ -346,8 +347,9 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
           q0: np.ndarray | None = None) -> Tracked:
     """Simulate the arm following `trajectory` with `controller`, from rest at q0 (default its first row).
 
-    The physics runs on its own `MjData` (the model's timestep set to the trajectory's dt on a
-    copy of the model when they differ); `arm.data` is not touched. One `mj_step1` + control +
+    The physics runs on its own `MjData`, the model set up by `simulation_settings` (the
+    trajectory's dt; for muscles, actearly and the held joints) and restored after; `arm.data` is not
+    touched. One `mj_step1` + control +
     `mj_step2` per row; the last row records the state and torque without stepping on.
 
     Args:
@@ -364,15 +366,51 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
         RuntimeError: if the simulation goes unstable (MuJoCo's bad-state warnings or non-finite states).
     """
     ctrl = control.make_controller(controller)
-    dt, N = trajectory.dt, len(trajectory.time)
     mus = ctrl if isinstance(ctrl, control.Muscles) else None
-    muscular = mus is not None
-    model = simulation_model(arm.model) if muscular else arm.model
-    if abs(model.opt.timestep - dt) > 1e-12:
-        model = copy.copy(model) if model is arm.model else model
-        model.opt.timestep = dt
-    drive = (MuscleDrive(arm, model, mus.exponent, mus.reserve_weight) if mus is not None
-             else control.Motors(arm, model))
+    hq, hv = _held(arm, arm.model) if mus is not None else (np.zeros(0, int), np.zeros(0, int))
+    with simulation_settings(arm.model, trajectory.dt, mus is not None, hv) as model:
+        drive = (MuscleDrive(arm, model, mus.exponent, mus.reserve_weight) if mus is not None
+                 else control.Motors(arm, model))
+        return _track(arm, model, trajectory, ctrl, drive, q0, hq, hv)
+
+
+@contextmanager
+def simulation_settings(model: mujoco.MjModel, dt: float, muscles: bool, held: np.ndarray,
+                        ) -> Iterator[mujoco.MjModel]:
+    """The model set up for a simulation while the block runs, restored after (no copy: copying a
+    model with meshes costs tens of ms per reach, and an `Arm` is not for concurrent use anyway):
+    the timestep `dt`; with the muscles controller, MuJoCo's `actearly` on every muscle (a step's
+    force uses the activation its excitation reaches: MuJoCo's remedy for the one-step delay between
+    control and force; the activation dynamics are unchanged) and `HELD_ARMATURE` on the `held` dofs
+    (a heavy flywheel: they do not accelerate, so they push nothing; they are also reset every step).
+
+    Args:
+        model: the arm's model.
+        dt: the step (s).
+        muscles: whether the muscles controller runs.
+        held: dof addresses to hold still.
+
+    Yields:
+        The same model.
+    """
+    ids = muscle_actuators(model) if muscles else np.zeros(0, int)
+    saved = (model.opt.timestep, model.actuator_actearly[ids].copy(), model.dof_armature[held].copy())
+    model.opt.timestep = dt
+    model.actuator_actearly[ids] = 1
+    model.dof_armature[held] = HELD_ARMATURE
+    try:
+        yield model
+    finally:
+        model.opt.timestep = saved[0]
+        model.actuator_actearly[ids] = saved[1]
+        model.dof_armature[held] = saved[2]
+
+
+def _track(arm: Arm, model: mujoco.MjModel, trajectory: JointTrajectory, ctrl: control.Controller,
+           drive: control.Motors | MuscleDrive, q0: np.ndarray | None, hq: np.ndarray, hv: np.ndarray) -> Tracked:
+    """`track`'s loop, on the model as `simulation_settings` set it; hq, hv: the held joints' qpos and dof
+    addresses."""
+    N = len(trajectory.time)
     q0 = trajectory.q[0] if q0 is None else np.asarray(q0, dtype=float)
     data = mujoco.MjData(model)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
@@ -382,9 +420,6 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
     data.qvel[:] = 0.0
     law = ctrl.bind(arm, model, data, q0)
     qa, da = _index(arm.qpos_adr), _index(arm.dof_adr)
-    hq, hv = _held(arm, model) if muscular else (np.zeros(0, int), np.zeros(0, int))
-    if hv.size:  # locked: a heavy flywheel on each (no acceleration, so no reaction on the arm), reset each step
-        model.dof_armature[hv] = HELD_ARMATURE
     held = data.qpos[hq].copy()
     hand = data.site_xpos[arm.site_id]  # a view: mj_step1 updates it
     Q, V = np.empty((N, arm.n)), np.empty((N, arm.n))

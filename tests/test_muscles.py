@@ -12,7 +12,8 @@ from scipy.optimize import minimize
 
 import armik
 from armik import Arm, ArmikError, anthropometry, control, myo
-from armik.muscles import MuscleDrive, MuscleSet, muscle_activations, simulation_model
+from armik.muscles import MuscleDrive, MuscleSet, muscle_activations
+from armik.simulate import simulation_settings
 
 needs_myo = pytest.mark.skipif(not myo.installed(), reason='needs myo-sim: pip install "armik[myo]"')
 TORQUE_TOL = 1e-6  # N·m
@@ -170,7 +171,12 @@ def test_bad_input_is_an_armik_error(planar):
 # --- activation dynamics --------------------------------------------------------------------------
 
 def test_excitation_reaches_the_planned_activation_in_one_mujoco_step(planar):
-    model = simulation_model(planar.model)
+    with simulation_settings(planar.model, 0.002, True, np.zeros(0, int)) as model:
+        check_excitation(planar, model)
+    assert not planar.model.actuator_actearly.any()  # restored
+
+
+def check_excitation(planar: Arm, model) -> None:
     s = MuscleSet(planar, model)
     rng = np.random.default_rng(4)
     for _ in range(20):
@@ -206,7 +212,7 @@ def test_force_terms_are_mujocos_muscle_curves(planar):
 
 
 def test_warm_started_simulation_path_equals_the_reference(planar):
-    model = simulation_model(planar.model)
+    model = planar.model
     drive = MuscleDrive(planar, model)
     s = drive.set
     rng = np.random.default_rng(5)
