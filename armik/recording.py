@@ -969,9 +969,10 @@ def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
         plots = rrb.Vertical(angles, rrb.Horizontal(dist, rrb.Tabs(*more), column_shares=[3, 2]), row_shares=[3, 2])
         bottom = _torque_views(runs, timeline)
         muscled = [r for r in runs if r.muscles]
-        if muscled:  # activations, 0 to 1, beside the torques
+        if muscled:  # activations beside the torques, from 0 to just above the largest
             bottom.append(_series_view("Muscle activation (0-1)", [f"/{r.label}/muscles/**" for r in muscled],
-                                       [np.array([0.0, 1.0])], muscled, timeline))
+                                       [np.zeros(1), *(r.extra["activation"] for r in muscled)], muscled,
+                                       timeline))
         layout = rrb.Vertical(rrb.Horizontal(plots, space, column_shares=[3, 2]),
                               rrb.Horizontal(*bottom), row_shares=[3, 2])
     else:
