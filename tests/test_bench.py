@@ -43,12 +43,21 @@ def test_every_section_has_its_figures(figures):
     assert set(tasks) == set(bench.TASKS) and all(r["mink_over_armik"] > 0 for r in tasks.values())
     assert tasks[("mink", "pose")]["mink_over_armik"] == 1.0
     assert f["pose_peer"] or "not run" in f["pose_peer_note"]
+    muscles = {(r["arm"], r["mode"]): r for r in f["muscles"]}
+    assert {m for a, m in muscles if a == "planar_muscles"} == {"simulate_reach", "muscles + physics (track)",
+                                                                 "physics alone (mj_step)"}
+    for r in muscles.values():  # the same run's walls: a reach costs more than its physics half, which costs more
+        assert r["x_real_time"] > 0 and r["muscles"] > 0 and r["status"] == "converged"
+    for arm in {a for a, _ in muscles}:
+        walls = [muscles[(arm, m)]["wall_ms"] for m in ("simulate_reach", "muscles + physics (track)",
+                                                         "physics alone (mj_step)")]
+        assert walls[0] > walls[1] > walls[2] and muscles[(arm, "physics alone (mj_step)")]["x_physics"] == 1.0
 
 
 def test_table_shows_every_section(figures):
     text = bench.format_table(figures[0])
     for heading in ("Floor", "IK on the same targets", "Tasks on the human arm", "Simulated reach", "Recording",
-                    "solve_many"):
+                    "solve_many", "Muscle-driven reach"):
         assert heading in text
     assert "human   dls" in text and "INTERRUPTED" not in text
 
