@@ -46,12 +46,11 @@ def test_every_section_has_its_figures(figures):
     muscles = {(r["arm"], r["mode"]): r for r in f["muscles"]}
     assert {m for a, m in muscles if a == "planar_muscles"} == {"simulate_reach", "muscles + physics (track)",
                                                                  "physics alone (mj_step)"}
-    for r in muscles.values():  # the same run's walls: a reach costs more than its physics half, which costs more
+    for (arm, mode), r in muscles.items():  # no timing asserted (a shared machine): the rows' consistency
         assert r["x_real_time"] > 0 and r["muscles"] > 0 and r["status"] == "converged"
-    for arm in {a for a, _ in muscles}:
-        walls = [muscles[(arm, m)]["wall_ms"] for m in ("simulate_reach", "muscles + physics (track)",
-                                                         "physics alone (mj_step)")]
-        assert walls[0] > walls[1] > walls[2] and muscles[(arm, "physics alone (mj_step)")]["x_physics"] == 1.0
+        physics = muscles[(arm, "physics alone (mj_step)")]
+        assert r["x_physics"] == pytest.approx(r["wall_ms"] / physics["wall_ms"])
+        assert r["x_real_time"] == pytest.approx(r["simulated_s"] / (r["wall_ms"] / 1e3))
 
 
 def test_table_shows_every_section(figures):
