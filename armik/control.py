@@ -250,8 +250,10 @@ class ComputedTorque:
             rad/s) and the desired state (rad, rad/s, rad/s²).
         """
         kp, kd = _gains("kp", self.kp, arm.n), _gains("kd", self.kd, arm.n)
-        dof = _as_slice(arm.dof_adr)
         hB = implicit_damping(model)
+        if COMPILED_LAW:
+            return _compiled_law(arm, model, data, kp, kd, hB)
+        dof = _as_slice(arm.dof_adr)
         a_full, f, v_full = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)
         bias, passive = data.qfrc_bias, data.qfrc_passive  # views, updated by mj_step1
         mulM, add, sub = mujoco.mj_mulM, np.add, np.subtract
@@ -271,6 +273,29 @@ class ComputedTorque:
             return reduce(arm, data.qpos, f) if coupled else f[dof].copy()
 
         return law
+
+
+COMPILED_LAW = True
+"""Computed torque's law in compiled code (`_compiled_law`, the same arithmetic in one numba call); False:
+the numpy law above (the oracle of tests/test_simulate.py)."""
+
+
+def _compiled_law(arm: Arm, model: mujoco.MjModel, data: mujoco.MjData, kp: np.ndarray, kd: np.ndarray,
+                  hB: np.ndarray) -> Law:
+    """ComputedTorque's law as one numba call (`armik.control_compiled.computed_torque`), on MuJoCo's
+    arrays by address."""
+    from armik.control_compiled import computed_torque, tables
+
+    Iv, W = tables(arm, model, data, kp, kd, hB)
+    out = np.zeros(arm.n)
+
+    def law(q: np.ndarray, qvel: np.ndarray, q_d: np.ndarray, qvel_d: np.ndarray,
+            qacc_d: np.ndarray) -> np.ndarray:
+        computed_torque(Iv, W, q, qvel, q_d, qvel_d, qacc_d, out)
+        return out.copy()
+
+    law.tables = (Iv, W, model, data)  # type: ignore[attr-defined]  # alive as long as the law
+    return law
 
 
 @dataclass(frozen=True)

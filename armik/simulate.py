@@ -45,7 +45,7 @@ from armik.ik.methods import METHOD_INFO
 from armik.ik.options import method_options
 from armik.ik.result import IKResult, Status
 from armik.ik.solve import solve, velocity_ik
-from armik.muscles import MuscleDrive, MuscleLog
+from armik.muscle_drive import MuscleDrive, MuscleLog
 from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
 
 HOLD_S = 0.3

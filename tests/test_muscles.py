@@ -12,7 +12,8 @@ from scipy.optimize import minimize
 
 import armik
 from armik import Arm, ArmikError, anthropometry, control, myo
-from armik.muscles import MuscleDrive, MuscleSet, muscle_activations
+from armik.muscle_drive import MuscleDrive
+from armik.muscles import MuscleSet, muscle_activations
 from armik.simulate import simulation_settings
 
 needs_myo = pytest.mark.skipif(not myo.installed(), reason='needs myo-sim: pip install "armik[myo]"')
@@ -421,3 +422,40 @@ def test_a_users_muscle_model(tmp_path):
     start = arm.forward(arm.q_home)
     sim = armik.simulate_reach(arm, start + [0.05, 0.0, 0.05], duration=0.8)
     assert sim.controller == "muscles" and sim.final_distance < 5e-3
+
+
+def compiled_against_numpy(arm: Arm, move, controller: str, monkeypatch) -> None:
+    """The compiled law (`armik.control_compiled`) and step (`armik.muscle_drive.FastStep`) against the
+    numpy law and `MuscleDrive.apply_reference`: the same simulation to rounding."""
+    from armik import simulate as S
+
+    target = arm.forward(arm.q_home) + np.asarray(move)
+    sim = S.simulate_reach(arm, target[: arm.task_dims] if arm.task_dims == 2 else target, duration=0.5,
+                           hold=0.0, controller=controller)
+    traj = S.joint_trajectory(arm, sim.path, arm.q_home)
+    fast = S.track(arm, traj, controller)
+    monkeypatch.setattr(control, "COMPILED_LAW", False)
+    monkeypatch.setattr(MuscleDrive, "apply", MuscleDrive.apply_reference)
+    slow = S.track(arm, traj, controller)
+    np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)
+    np.testing.assert_allclose(fast.torque, slow.torque, atol=1e-10)
+    if fast.muscles is not None:
+        np.testing.assert_allclose(fast.muscles.activation, slow.muscles.activation, atol=1e-12)
+        np.testing.assert_allclose(fast.muscles.excitation, slow.muscles.excitation, atol=1e-12)
+
+
+def test_compiled_step_equals_the_reference(planar, monkeypatch):
+    from armik.muscle_drive import eligible
+
+    assert eligible(planar.model, MuscleSet(planar, planar.model))
+    compiled_against_numpy(planar, (0.15, 0.10, 0.0), "muscles", monkeypatch)
+
+
+def test_compiled_law_equals_numpy_on_torque_arms(monkeypatch):
+    for name in ("planar", "human"):
+        compiled_against_numpy(Arm.load(name), (0.05, 0.05, 0.05), "computed_torque", monkeypatch)
+
+
+@needs_myo
+def test_compiled_step_equals_the_reference_on_myoarm(myoarm, monkeypatch):
+    compiled_against_numpy(myoarm, (0.05, 0.05, 0.05), "muscles", monkeypatch)
