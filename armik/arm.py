@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 
 from armik import models, myo
 from armik.couplings import Couplings, check_other_equalities, dependent_message, driver_interval
-from armik.errors import ArmikError
+from armik.errors import ArmikError, real_array
 
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 _BALL, _FREE = int(mujoco.mjtJoint.mjJNT_BALL), int(mujoco.mjtJoint.mjJNT_FREE)
@@ -402,10 +402,7 @@ class Arm:
         """
         if q is None:
             return self.q_home.copy()
-        try:
-            v = np.asarray(q, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ArmikError(f"{name} must be {self.n} numbers (rad), got {q!r}") from None
+        v = real_array(q, name, f"{self.n} numbers (rad)").reshape(-1)
         if v.shape != (self.n,):
             raise ArmikError(f"{name} must have {self.n} values (one per joint: {', '.join(self.joint_names)}), "
                              f"got {v.size}")
@@ -434,10 +431,7 @@ class Arm:
             ArmikError: for anything but 3 (or, planar, 2) finite numbers, a target off a planar
                 arm's plane, or one more than `MAX_TARGET_REACHES` reaches away.
         """
-        try:
-            t = np.asarray(target, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ArmikError(f"target must be numbers (m), got {target!r}") from None
+        t = real_array(target, "target", "numbers (m)").reshape(-1)
         if self.task_dims == 2 and t.shape == (2,):
             t = np.array([t[0], t[1], self.plane_z])
         if t.shape != (3,):

@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from armik.arm import MAX_TARGET_REACHES, Arm
-from armik.errors import ArmikError, SolveManyFailed, SolveManyInterrupted
+from armik.errors import ArmikError, SolveManyFailed, SolveManyInterrupted, real_array
 from armik.ik import compiled, options
 from armik.ik.methods import METHOD_INFO
 from armik.ik.result import IKResult
@@ -44,12 +44,6 @@ from armik.ik.solve import solve
 
 PROGRESS_MIN = 1000
 """With progress=None a bar is shown for batches of at least this many targets (on a terminal)."""
-
-SOLVE_KEYWORDS = ("tol", "max_iter", "limits", "restarts", "seed", "step_cap", "clamp", "line_search",
-                  "orientation", "orientation_weight", "orientation_tol", "secondary", "secondary_weight",
-                  "secondary_iters", "posture", "singular_tol", "stall_window", "stall_rtol", "stall_qtol", "fast")
-"""solve's own keywords, in `options.check`'s order (everything else is a method option)."""
-
 
 def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", workers: int | None = None,
                progress: bool | None = None, on_result: Callable[[int, IKResult], None] | None = None,
@@ -72,7 +66,7 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         The results in input order. Raises ArmikError for bad input (naming the row) before any solve;
         `SolveManyInterrupted` on Ctrl-C; `SolveManyFailed` when a chunk fails.
     """
-    opts = _check_options(method, solve_options)
+    opts = options.check_keywords(method, solve_options)
     T, Q0 = check_batch(arm, targets, q0, opts is None or opts.limits)
     k = _workers(workers)
     if chunksize is not None:
@@ -102,21 +96,6 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
     return results  # type: ignore[return-value]
 
 
-def _check_options(method: str, solve_options: dict[str, Any]) -> options.Options | None:
-    """The batch's options checked once (None for mink, which `solve` checks)."""
-    if method == "mink":
-        return None
-    unknown = {k: v for k, v in solve_options.items() if k not in SOLVE_KEYWORDS}
-    defaults = {"tol": 1e-4, "max_iter": None, "limits": True, "restarts": 10, "seed": 0, "step_cap": None,
-                "clamp": None, "line_search": True, "orientation": None,
-                "orientation_weight": options.ORIENTATION_WEIGHT, "orientation_tol": 1e-3, "secondary": None,
-                "secondary_weight": 0.1, "secondary_iters": 50, "posture": None, "singular_tol": None,
-                "stall_window": options.STALL_WINDOW, "stall_rtol": options.STALL_RTOL,
-                "stall_qtol": options.STALL_QTOL, "fast": True}
-    given = {**defaults, **{k: v for k, v in solve_options.items() if k in SOLVE_KEYWORDS}}
-    return options.check(method, options=unknown, **given)
-
-
 def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """Every row checked before any work: targets as (N, 3) m, starts as (N or 1, n) rad or None (q_home).
 
@@ -125,7 +104,7 @@ def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[n
     Returns:
         (T, Q0). Raises ArmikError naming the first bad row.
     """
-    T = _real_array(targets, "targets", "an (N, 3) array of positions in m (or (N, 2) for a planar arm)")
+    T = real_array(targets, "targets", "an (N, 3) array of positions in m (or (N, 2) for a planar arm)")
     dims = (2, 3) if arm.task_dims == 2 else (3,)
     if T.ndim == 1 and T.size in dims:
         T = T[None, :]
@@ -138,7 +117,10 @@ def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[n
         bad = far | off
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        arm.check_target(T[i])  # raises with the message of a single solve
+        try:
+            arm.check_target(T[i])  # raises with the message of a single solve
+        except ArmikError as exc:
+            raise ArmikError(f"target row {i}: {exc}") from None
         raise ArmikError(f"target row {i} is not valid: {T[i].tolist()}")
     if T.shape[1] == 2:
         T = np.column_stack([T, np.full(len(T), arm.plane_z)])
@@ -148,7 +130,7 @@ def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[n
 def _check_starts(arm: Arm, q0: Any, n: int, limits: bool) -> np.ndarray | None:
     if q0 is None:
         return None
-    Q = _real_array(q0, "q0", f"one posture ({arm.n} values, rad) or one per target (N, {arm.n})")
+    Q = real_array(q0, "q0", f"one posture ({arm.n} values, rad) or one per target (N, {arm.n})")
     if Q.shape == (arm.n,):
         Q = Q[None, :]
     if Q.ndim != 2 or Q.shape[1] != arm.n or len(Q) not in (1, n):
@@ -163,17 +145,6 @@ def _check_starts(arm: Arm, q0: Any, n: int, limits: bool) -> np.ndarray | None:
         except ArmikError as exc:
             raise ArmikError(f"q0 row {i}: {exc}") from None
     return np.ascontiguousarray(np.clip(Q, arm.lower, arm.upper) if limits else Q)
-
-
-def _real_array(value: Any, name: str, want: str) -> np.ndarray:
-    """value as a float array of real numbers (no complex, bool, object or string arrays)."""
-    try:
-        a = np.asarray(value)
-    except (TypeError, ValueError):
-        raise ArmikError(f"{name} must be {want}") from None
-    if a.dtype.kind not in "fiu" and not (a.size == 0 and a.dtype.kind in "fiub"):
-        raise ArmikError(f"{name} must be {want} (real numbers), got {a.dtype} of shape {a.shape}")
-    return a.astype(float)
 
 
 def _workers(workers: int | None) -> int:

@@ -15,7 +15,6 @@ Exit codes: 0 success (a reach that converged), 1 a solve that ended with anothe
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import traceback
@@ -245,14 +244,10 @@ def sim_summary(sim: SimResult) -> str:
 
 
 def _check_output(path: str, what: str) -> Path:
-    """Fail before the work if `path` cannot be written (its directory must exist and be writable)."""
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        raise ArmikError(f"{what} {p} is a directory; give a file name")
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
-        raise ArmikError(f"cannot write {what} {p}: {parent} is not a writable directory")
-    return p
+    """Fail before the work if `path` cannot be written (`armik.files.output_path`: never creates a directory)."""
+    from armik import files
+
+    return files.output_path(path, what)
 
 
 def cmd_reach(args: argparse.Namespace) -> int:
@@ -309,6 +304,23 @@ def _check_extras(args: argparse.Namespace) -> None:
         _pyplot()
     if getattr(args, "csv", None):
         _check_output(args.csv, "the table")
+
+
+def _check_run_args(args: argparse.Namespace) -> None:
+    """compare's and bench's --seed, --out and --record checked before the work (ArmikError: exit 2).
+
+    Args:
+        args: the parsed command line.
+    Returns:
+        None.
+    """
+    from armik.ik.options import whole
+
+    if getattr(args, "seed", None) is not None:
+        whole("--seed", args.seed, 0)
+    for flag, what in (("out", "the output"), ("record", "the recording")):
+        if getattr(args, flag, None) is not None:
+            _check_output(getattr(args, flag), what)
 
 
 def package_version() -> str:
@@ -374,7 +386,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """
     import armik.compare as compare
 
-    _check_output(args.out, "the table")
+    _check_run_args(args)
     _check_extras(args)
     solves: list[compare.Solve] | None = [] if args.csv else None
     rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
@@ -407,6 +419,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise ArmikError("this armik has no benchmark module yet")
     from armik import bench
 
+    _check_run_args(args)
     return bench.run_from_args(args)
 
 

@@ -346,14 +346,11 @@ def machine() -> dict[str, Any]:
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    """Write to a temporary file beside `path`, then rename it into place (never a half-written file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, newline="")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    """Write to a temporary file beside `path`, then move it into place (`armik.files`: never a half-written
+    file, never a device or directory replaced, no directory created)."""
+    from armik import files
+
+    files.write_text(files.output_path(path, "the output"), text)
 
 
 def csv_text(rows: Sequence[dict[str, Any]]) -> str:

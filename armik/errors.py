@@ -1,11 +1,15 @@
-"""The one exception type for a user's mistake (bad input, unknown name, missing file), a check, and the
-exceptions of an interrupted or failed batch (`solve_many`), which keep the finished results.
+"""The one exception type for a user's mistake (bad input, unknown name, missing file), the input checks
+every entry point shares (`positive`, `real_array`; the solve options' in `armik.ik.options`, output
+paths in `armik.files`), and the exceptions of an interrupted or failed batch (`solve_many`), which
+keep the finished results.
 
 It subclasses ValueError so that plain `except ValueError` works; the command line turns it
 into one line on stderr and exit code 2.
 """
 
 from typing import Any
+
+import numpy as np
 
 
 class ArmikError(ValueError):
@@ -33,6 +37,28 @@ def positive(name: str, value: Any, unit: str = "") -> float:
     if not (v > 0 and v != float("inf")):
         raise ArmikError(f"{name} must be positive and finite{' (' + unit + ')' if unit else ''}, got {value!r}")
     return v
+
+
+def real_array(value: Any, name: str, want: str) -> np.ndarray:
+    """value as a new float64 array of real numbers: no complex, bool, object or string arrays (numpy
+    would drop an imaginary part or read True as 1 without a word).
+
+    Args:
+        value: an array-like; name: what it is, for the message; want: what it must be ("3 numbers (m)").
+
+    Returns:
+        The values as a float64 array of value's shape (a copy: the caller's array is never aliased).
+
+    Raises:
+        ArmikError: naming `name` and `want` for anything but real numbers (an empty array passes).
+    """
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ArmikError(f"{name} must be {want}") from None
+    if a.dtype.kind not in "fiu" and not (a.size == 0 and a.dtype.kind in "fiub"):
+        raise ArmikError(f"{name} must be {want} (real numbers), got {a.dtype} of shape {a.shape}")
+    return np.array(a, dtype=np.float64)
 
 
 class SolveManyInterrupted(KeyboardInterrupt):

@@ -59,6 +59,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from armik import files
 from armik.arm import Arm
 from armik.errors import ArmikError
 
@@ -158,7 +159,7 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
         os.close(fd)
         out = Path(tmp)
     else:
-        out = _check_writable(Path(path))
+        out = _check_writable(path)
     blueprint = _blueprint(prepared)
     _write_atomic(out, prepared, blueprint)
     if spawn:
@@ -589,29 +590,15 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
                 ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra)
 
 
-def _check_writable(path: Path) -> Path:
-    if path.is_dir():
-        raise ArmikError(f"cannot write the recording to {path}: it is a directory")
-    parent = path.parent
-    if not parent.is_dir():
-        raise ArmikError(f"cannot write the recording to {path}: directory {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ArmikError(f"cannot write the recording to {path}: directory {parent} is not writable")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise ArmikError(f"cannot write the recording to {path}: the file is read-only")
-    return path
+def _check_writable(path: Any) -> Path:
+    return files.output_path(path, "the recording")
 
 
 # --- writing -------------------------------------------------------------------------------
 
 def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> None:
     """Write the recording to a temporary file beside `path`, check it, then rename it into place."""
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise ArmikError(f"cannot write the recording to {path}: {exc.strerror or exc}") from None
-    os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = files.temp_for(path)
     try:
         rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
         if not rr.is_enabled(rec):
@@ -622,9 +609,7 @@ def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> Non
         rec.flush()
         rec.disconnect()  # closes the file sink: writes the footer
         _check_file(tmp)
-        mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
+        files.install(tmp, path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise ArmikError(f"cannot write the recording to {path}: {exc.strerror or exc}") from None

@@ -39,9 +39,10 @@ from numpy.typing import ArrayLike
 
 from armik import control
 from armik.arm import Arm
-from armik.errors import ArmikError, positive
+from armik.budget import check_simulation
+from armik.errors import ArmikError, positive, real_array
 from armik.ik.methods import METHOD_INFO
-from armik.ik.options import method_options
+from armik.ik.options import check_keywords, method_options
 from armik.ik.result import IKResult, Status
 from armik.ik.solve import solve, velocity_ik
 from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
@@ -429,6 +430,8 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         ArmikError: for bad input, before anything is simulated.
     """
     # --- check everything first ---
+    check_keywords(method, {**STEP_IK_DEFAULTS, **ik_options})  # the IK options as solve checks them
+    check_simulation(arm, duration, dt, hold)  # the memory it will hold, before any array is made
     for name, m in (("method", method), ("velocity_method", velocity_method)):
         if m not in METHOD_INFO:
             raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
@@ -583,10 +586,11 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
     Raises:
         ArmikError: for arrays of the wrong shape or non-finite values.
     """
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    qvel = np.zeros_like(q) if qvel is None else np.atleast_2d(np.asarray(qvel, dtype=float))
-    qacc = np.zeros_like(q) if qacc is None else np.atleast_2d(np.asarray(qacc, dtype=float))
-    if q.shape[1] != arm.n or qvel.shape != q.shape or qacc.shape != q.shape:
+    want = f"joint values, (N, {arm.n}) or ({arm.n},)"
+    q = np.atleast_2d(real_array(q, "q", want))
+    qvel = np.zeros_like(q) if qvel is None else np.atleast_2d(real_array(qvel, "qvel", want))
+    qacc = np.zeros_like(q) if qacc is None else np.atleast_2d(real_array(qacc, "qacc", want))
+    if q.ndim != 2 or q.shape[1] != arm.n or qvel.shape != q.shape or qacc.shape != q.shape:
         raise ArmikError(f"q, qvel and qacc must all be (N, {arm.n}) arrays (one column per joint), got "
                          f"{q.shape}, {qvel.shape}, {qacc.shape}")
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qvel)) and np.all(np.isfinite(qacc))):

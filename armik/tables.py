@@ -18,6 +18,7 @@ that the result classes can call it without an import cycle.
 from __future__ import annotations
 
 import csv
+import io
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -151,18 +152,16 @@ def write_rows(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike) -> Pa
     Returns:
         The path written.
     """
-    p = Path(path)
+    from armik import files
+
+    p = files.output_path(path, "the table")
     names = list(dict.fromkeys(k for r in rows for k in r))
-    tmp = p.with_name(f".{p.name}.tmp")
-    try:
-        with tmp.open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(names)
-            for r in rows:
-                w.writerow([_cell(r.get(k)) for k in names])
-        os.replace(tmp, p)
-    finally:
-        tmp.unlink(missing_ok=True)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(names)
+    for r in rows:
+        w.writerow([_cell(r.get(k)) for k in names])
+    files.write_text(p, buf.getvalue())
     return p
 
 

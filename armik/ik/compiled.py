@@ -352,7 +352,8 @@ def _attempt(c, tgt, q0, rows, st):
     """One attempt from q0 until it converges, runs out of budget, reaches the closest point or stalls.
 
     st (float64): [0] iterations, [1] attempt, [2] next history row, [3] best merit, [4] best row,
-    [5] floor (m, the least error any posture can have), [6] beyond reach (1/0), [7] last merit.
+    [5] floor (m, the least error any posture can have), [6] beyond reach (1/0), [7] last merit,
+    [8] the solve's deadline (s on `rules.monotonic`'s clock; inf without a time limit).
     Returns (outcome code of `rules`, the history block, possibly grown).
 
     One buffer owns the attempt's arrays; the views of it carry no reference count, so passing them
@@ -407,6 +408,8 @@ def _iterate(c, tgt, q0, rows, st, views):
             polished += 1
         if st[0] >= max_iter:
             return rules.MAX_ITER, rows
+        if rules.out_of_time(st[8]):
+            return rules.TIME_LIMIT, rows
         dq, peak, settled = _direction(c, q, e, merit, J, boost, trust, polished, free, scratch)
         accepted, merit_try, pos_try, rot_try = peak > 0.0, 0.0, 0.0, 0.0
         if accepted:
@@ -465,12 +468,14 @@ def _solve_one(c, tgt, q0, rows, st):
     d = math.sqrt(d)
     st[0], st[1], st[3], st[5] = 0.0, 0.0, math.inf, max(0.0, d - W[F.MAX_REACH])
     st[6] = 1.0 if d > W[F.MAX_REACH] else 0.0
+    st[8] = rules.monotonic() + W[F.TIME_LIMIT] if W[F.TIME_LIMIT] < math.inf else math.inf  # the deadline
     tol, status, q = W[F.TOL], -1, q0
     while True:
         code, rows = _attempt(c, tgt, q, rows, st)
         if code != rules.STALLED:
             status = rules.S_CONVERGED if code == rules.CONVERGED else (
-                rules.S_MAX_ITER if code == rules.MAX_ITER else rules.S_UNREACHABLE)
+                rules.S_MAX_ITER if code == rules.MAX_ITER else (
+                    rules.S_TIME_LIMIT if code == rules.TIME_LIMIT else rules.S_UNREACHABLE))
             break
         r = int(st[2]) - 1
         Jp, e = rows[r, n + 6:].reshape(td, n), tgt[:td] - rows[r, n:n + td]
@@ -517,7 +522,7 @@ def solve_chunk(W, Iv, T, Q0):
         for i in range(N):
             _velocity(c, Q0[i if Q0.shape[0] > 1 else 0].copy(), T[i], rows[i, :n])
         return meta, rows[:N].copy()
-    st = np.zeros(8)
+    st = np.zeros(9)
     for i in range(N):
         start = st[2]
         status, err, rot, rows = _solve_one(c, T[i], Q0[i if Q0.shape[0] > 1 else 0], rows, st)
@@ -601,10 +606,11 @@ def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
     coupled = arm.couplings.float_table()
     W = np.zeros(F.ARRAYS + 5 * n + table.size + coupled.size + 6 * arm.model.nv + 16)  # then jacp, jacr, scratch
     W[[F.P0, F.P1, F.KAPPA, F.TOL, F.CAP, F.CLAMP, F.BOOST_FLOOR, F.RTOL, F.QTOL, F.OTOL, F.OWEIGHT, F.SWEIGHT,
-       F.SINGULAR_TOL, F.MAX_REACH, F.CLOSEST_TOL]] = (
+       F.SINGULAR_TOL, F.MAX_REACH, F.CLOSEST_TOL, F.TIME_LIMIT]] = (
         p0, p1, kappa, opts.tol, opts.cap, clamp_of(arm, opts), 1e-3 * arm.max_reach, opts.stall_rtol,
         opts.stall_qtol, opts.orientation_tol, opts.orientation_weight, opts.secondary_weight, opts.singular_tol,
-        arm.max_reach, rules.closest_tolerance(opts.tol, arm.max_reach))
+        arm.max_reach, rules.closest_tolerance(opts.tol, arm.max_reach),
+        math.inf if opts.time_limit is None else opts.time_limit)
     W[F.QUAT:F.QUAT + 4] = (1.0, 0.0, 0.0, 0.0)  # `run` writes a pose target's own
     W[F.BASE:F.BASE + 3] = arm.base
     a = F.ARRAYS

@@ -25,8 +25,10 @@ STALL_WINDOW, STALL_RTOL, STALL_QTOL = 5, 1e-6, 1e-4
 """The stall test's defaults: steps, relative decrease, joint motion (rad); see `rules.stalled`."""
 ORIENTATION_WEIGHT = 0.2
 """Weight of the rotation rows (m/rad) in a pose task: 1 rad of rotation error counts as 0.2 m."""
-MAX_ITER_CEILING = 10**8
-"""The largest step budget taken (about 10 minutes of the slowest method): beyond it, use `time_limit`."""
+MAX_ITER_CEILING = 10**15
+"""The largest step budget taken (the history grows with the steps taken, so a large budget costs nothing
+until it is spent; the loops count steps in float64, exact to 2**53). To bound a solve's time, use
+`time_limit`."""
 
 
 class F(IntEnum):
@@ -49,7 +51,8 @@ class F(IntEnum):
     CLOSEST_TOL = 14
     QUAT = 15  # 4 slots (w, x, y, z)
     BASE = 19  # 3 slots
-    ARRAYS = 22  # then the clip bounds lo, hi (n each), the arm's ranges (n each), posture (n), restart table
+    TIME_LIMIT = 22  # s of wall clock per solve (inf: none)
+    ARRAYS = 23  # then the clip bounds lo, hi (n each), the arm's ranges (n each), posture (n), restart table
 
 
 class I(IntEnum):  # noqa: E742 (the kernel's int slots, beside F)
@@ -105,6 +108,7 @@ class Options:
     stall_rtol: float
     stall_qtol: float
     fast: bool
+    time_limit: float | None = None  # s of wall clock per solve, or None
 
     @property
     def cap(self) -> float:
@@ -204,13 +208,41 @@ def as_quat(orientation: Any) -> np.ndarray:
     raise ArmikError("orientation must be a 3×3 rotation matrix or a quaternion (w, x, y, z)")
 
 
+SOLVE_KEYWORDS = ("tol", "max_iter", "limits", "restarts", "seed", "step_cap", "clamp", "line_search",
+                  "orientation", "orientation_weight", "orientation_tol", "secondary", "secondary_weight",
+                  "secondary_iters", "posture", "singular_tol", "stall_window", "stall_rtol", "stall_qtol", "fast",
+                  "time_limit")
+"""solve's own keywords, in `options.check`'s order (everything else is a method option)."""
+
+
+def check_keywords(method: str, solve_options: dict[str, Any]) -> Options | None:
+    """`solve`'s keywords and method options given as one dict (a batch's, a simulation's) checked once.
+
+    Args:
+        method: the method's name; solve_options: `solve`'s keywords (`SOLVE_KEYWORDS`) and method options.
+    Returns:
+        The checked Options, or None for mink (which `solve` checks). Raises ArmikError naming the first bad one.
+    """
+    if method == "mink":
+        return None
+    unknown = {k: v for k, v in solve_options.items() if k not in SOLVE_KEYWORDS}
+    defaults = {"tol": 1e-4, "max_iter": None, "limits": True, "restarts": 10, "seed": 0, "step_cap": None,
+                "clamp": None, "line_search": True, "orientation": None,
+                "orientation_weight": ORIENTATION_WEIGHT, "orientation_tol": 1e-3, "secondary": None,
+                "secondary_weight": 0.1, "secondary_iters": 50, "posture": None, "singular_tol": None,
+                "stall_window": STALL_WINDOW, "stall_rtol": STALL_RTOL,
+                "stall_qtol": STALL_QTOL, "fast": True, "time_limit": None}
+    given = {**defaults, **{k: v for k, v in solve_options.items() if k in SOLVE_KEYWORDS}}
+    return check(method, options=unknown, **given)
+
+
 _CACHE: dict[tuple, Options] = {}
 
 
 def check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any,
           line_search: Any, orientation: Any, orientation_weight: Any, orientation_tol: Any, secondary: Any,
           secondary_weight: Any, secondary_iters: Any, posture: Any, singular_tol: Any, stall_window: Any,
-          stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any]) -> Options:
+          stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any], time_limit: Any = None) -> Options:
     """`solve`'s keywords checked into an Options (cached for hashable keywords without a posture array;
     an orientation counts only as given or not: `as_quat` checks it). Raises ArmikError naming the first
     bad one."""
@@ -219,7 +251,7 @@ def check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed
         key = (method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation is None,
                orientation_weight,
                orientation_tol, secondary, secondary_weight, secondary_iters, singular_tol, stall_window,
-               stall_rtol, stall_qtol, fast, *sorted(options.items()))
+               stall_rtol, stall_qtol, fast, time_limit, *sorted(options.items()))
         try:
             hit = _CACHE.get(key)
         except TypeError:  # an unhashable value: checked below, not cached
@@ -228,7 +260,7 @@ def check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed
             return hit
     opts = _check(method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation,
                   orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, posture,
-                  singular_tol, stall_window, stall_rtol, stall_qtol, fast, options)
+                  singular_tol, stall_window, stall_rtol, stall_qtol, fast, options, time_limit)
     if key is not None and len(_CACHE) < 4096:
         _CACHE[key] = opts
     return opts
@@ -237,7 +269,7 @@ def check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed
 def _check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any,
            line_search: Any, orientation: Any, orientation_weight: Any, orientation_tol: Any, secondary: Any,
            secondary_weight: Any, secondary_iters: Any, posture: Any, singular_tol: Any, stall_window: Any,
-           stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any]) -> Options:
+           stall_rtol: Any, stall_qtol: Any, fast: Any, options: dict[str, Any], time_limit: Any) -> Options:
     params = method_options(method, options)
     pose = orientation is not None
     if max_iter is None:
@@ -260,4 +292,5 @@ def _check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, see
         secondary_iters=whole("secondary_iters", secondary_iters, 0), posture=posture,
         singular_tol=SINGULAR_TOL if singular_tol is None else nonneg("singular_tol", singular_tol),
         stall_window=whole("stall_window", stall_window, 1, 10**6), stall_rtol=nonneg("stall_rtol", stall_rtol),
-        stall_qtol=nonneg("stall_qtol", stall_qtol), fast=flag("fast", fast))
+        stall_qtol=nonneg("stall_qtol", stall_qtol), fast=flag("fast", fast),
+        time_limit=None if time_limit is None else nonneg("time_limit", time_limit, positive=True))

@@ -11,6 +11,7 @@ repeat. Every decision is a rule of `armik.ik.rules`, the same functions the com
 from __future__ import annotations
 
 import math
+import time
 
 import mujoco
 import numpy as np
@@ -83,6 +84,7 @@ class Loop:
         self.inverse = (lambda J, e: info.inverse(J, e, **opts.params)) if opts.params else info.inverse
         d = float(np.linalg.norm((target - arm.base)[: arm.task_dims]))
         self.beyond, self.floor = d > arm.max_reach, max(0.0, d - arm.max_reach)
+        self.deadline = math.inf  # s on time.monotonic()'s clock; `run` sets it from opts.time_limit
         self.rows: list[np.ndarray] = []
         self.iterations, self.attempt, self.best, self.best_row, self.last_merit = 0, 0, math.inf, 0, math.inf
 
@@ -167,6 +169,8 @@ class Loop:
                 polished += 1
             if self.iterations >= opts.max_iter:
                 return rules.MAX_ITER
+            if self.deadline < math.inf and time.monotonic() > self.deadline:
+                return rules.TIME_LIMIT
             dq, settled = self.direction(q, e, merit, J, boost, trust, polished)
             trial = None
             if np.any(dq):
@@ -193,11 +197,12 @@ class Loop:
         """Every attempt (restarts from the table), then the status code at the returned posture."""
         opts, n, td = self.opts, self.arm.n, self.arm.task_dims
         q, status = q0, -1
+        self.deadline = math.inf if opts.time_limit is None else time.monotonic() + opts.time_limit
         while True:
             code = self.run_attempt(q)
             if code != rules.STALLED:
-                status = {rules.CONVERGED: rules.S_CONVERGED, rules.MAX_ITER: rules.S_MAX_ITER}.get(
-                    code, rules.S_UNREACHABLE)
+                status = {rules.CONVERGED: rules.S_CONVERGED, rules.MAX_ITER: rules.S_MAX_ITER,
+                          rules.TIME_LIMIT: rules.S_TIME_LIMIT}.get(code, rules.S_UNREACHABLE)
                 break
             row = self.rows[-1]
             Jp, e = row[n + 6:].reshape(td, n), self.target[:td] - row[n:n + td]

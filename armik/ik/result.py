@@ -23,6 +23,7 @@ class Status(StrEnum):
     UNREACHABLE = "unreachable"
     SINGULAR = "singular"
     MAX_ITER = "max_iter"
+    TIME_LIMIT = "time_limit"
 
     @property
     def code(self) -> int:

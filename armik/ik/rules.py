@@ -18,9 +18,14 @@ The decisions, in the order a step meets them:
 
 from __future__ import annotations
 
+import ctypes.util
 import math
+import sys
 
+import llvmlite.binding
 import numba
+import numpy as np
+from numba import types
 
 from armik.ik.result import Status
 
@@ -53,12 +58,33 @@ SETTLED = 1e-5
 """A null-space step (rad, largest joint) below which the secondary objective counts as settled."""
 
 # How an attempt ends (the compiled loop's codes).
-CONVERGED, MAX_ITER, STALLED, CLOSEST = 0, 1, 2, 3
+CONVERGED, MAX_ITER, STALLED, CLOSEST, TIME_LIMIT = 0, 1, 2, 3, 4
 # What follows a stall.
 UNREACHABLE, RESTART, GIVE_UP = 0, 1, 2
 # Status codes, from their one home (armik.ik.result.Status).
 S_CONVERGED, S_UNREACHABLE, S_SINGULAR, S_MAX_ITER = (Status.CONVERGED.code, Status.UNREACHABLE.code,
                                                       Status.SINGULAR.code, Status.MAX_ITER.code)
+S_TIME_LIMIT = Status.TIME_LIMIT.code
+
+# The wall clock of `time_limit`: libc's clock_gettime on the clock Python's time.monotonic() reads
+# (CLOCK_MONOTONIC), so that the host's deadline and the compiled loop's agree.
+llvmlite.binding.load_library_permanently(ctypes.util.find_library("c"))
+_clock_gettime = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.intp))
+CLOCK_MONOTONIC = 6 if sys.platform == "darwin" else 1
+
+
+@njit
+def monotonic():
+    """Seconds on the monotonic clock (time.monotonic()'s), from compiled code (GIL released)."""
+    ts = np.zeros(2, dtype=np.int64)  # struct timespec: seconds, nanoseconds
+    _clock_gettime(CLOCK_MONOTONIC, ts.ctypes.data)
+    return ts[0] + 1e-9 * ts[1]
+
+
+@njit
+def out_of_time(deadline):
+    """Whether a solve with this deadline (s on `monotonic`'s clock; inf: no time limit) has run out of time."""
+    return deadline < math.inf and monotonic() > deadline
 
 
 @njit

@@ -69,7 +69,7 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
           secondary: str | None = None, secondary_weight: float = 0.1, secondary_iters: int = 50, posture: Any = None,
           singular_tol: float | None = None, stall_window: int = options.STALL_WINDOW,
           stall_rtol: float = options.STALL_RTOL, stall_qtol: float = options.STALL_QTOL, fast: bool = True,
-          **method_options: Any) -> IKResult:
+          time_limit: float | None = None, **method_options: Any) -> IKResult:
     """Solve the inverse kinematics: joint angles that bring `arm`'s endpoint to `target`.
 
     Args (angles in radians, lengths in metres):
@@ -78,7 +78,8 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
         method: one of `armik.METHODS`; its options (e.g. `damping` for "dls") go in **method_options,
             see `armik.METHOD_INFO`.
         tol: endpoint distance (m) that counts as converged (> 0).
-        max_iter: step budget across all attempts (default 500; 2000 with an orientation).
+        max_iter: step budget across all attempts (default 500; 2000 with an orientation; at most 1e15:
+            the history grows with the steps taken, so an unused budget costs no memory).
         limits: keep q within the joint ranges (clip and clamp).
         restarts, seed: seeded random restarts allowed after a stall (each costs a unit of max_iter).
         step_cap: largest joint step per iteration (rad); default per method (Buss: transpose 30°,
@@ -94,6 +95,8 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
         singular_tol: σ_min/σ_max below which a stall counts as singular (default 0.02).
         stall_window, stall_rtol, stall_qtol: the stall test (`armik.ik.rules.stalled`).
         fast: the compiled loop (default); False runs the numpy reference loop (equal to rounding).
+        time_limit: wall-clock seconds the solve may take (> 0; default None, no limit); when they run
+            out, it stops with status "time_limit" at the best posture found (checked once per step).
     Returns:
         An `IKResult`. Raises `ArmikError` for bad input, before any work is done.
     """
@@ -103,11 +106,13 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
         return mink_adapter.solve_mink(arm, target, q0=q0, tol=tol, max_iter=max_iter, orientation=orientation,
                                        orientation_tol=orientation_tol, singular_tol=singular_tol,
                                        _ignored=_not_for_mink(limits, restarts, seed, step_cap, clamp, line_search,
-                                                              orientation_weight, secondary, posture),
+                                                              orientation_weight, secondary, posture,
+                                                              time_limit),
                                        **method_options)
     opts = options.check(method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation,
                          orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, posture,
-                         singular_tol, stall_window, stall_rtol, stall_qtol, fast, method_options)
+                         singular_tol, stall_window, stall_rtol, stall_qtol, fast, method_options,
+                         time_limit=time_limit)
     quat = None if orientation is None else options.as_quat(orientation)
     target = checked_target(arm, target)
     q0 = checked_q0(arm, q0, opts.limits)
@@ -163,13 +168,13 @@ def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray,
 
 
 def _not_for_mink(limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any, line_search: Any,
-                  orientation_weight: Any, secondary: Any, posture: Any) -> list[str]:
+                  orientation_weight: Any, secondary: Any, posture: Any, time_limit: Any) -> list[str]:
     """The options given that apply to armik's methods only."""
     return [name for name, given in (
         ("limits", limits is not True), ("restarts", restarts != 10), ("seed", seed != 0),
         ("step_cap", step_cap is not None), ("clamp", clamp is not None), ("line_search", line_search is not True),
         ("orientation_weight", orientation_weight != 0.2), ("secondary", secondary is not None),
-        ("posture", posture is not None)) if given]
+        ("posture", posture is not None), ("time_limit", time_limit is not None)) if given]
 
 
 def velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str = "dls", fast: bool = True,

@@ -1,0 +1,135 @@
+"""Output files, checked before the work and moved into place safely: the one home of these rules.
+
+`output_path` refuses, before any work, a path that cannot be written: not a str (a bytes path), not
+valid UTF-8, a name over 255 bytes or a path over 4095 (the Linux limits), a missing or unwritable
+directory (never created), a directory, a FIFO, socket or block device, a read-only file.
+`install` moves a finished temporary file into place: by rename over a regular file or nothing (a
+symlink's target is replaced, the link kept); a character device (/dev/null) is written in place,
+never replaced by a regular file.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import stat
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from armik.errors import ArmikError
+
+NAME_MAX, PATH_MAX = 255, 4095
+"""Bytes in a file name, and in a whole path (Linux's limits; most file systems share the first)."""
+
+
+def output_path(path: Any, what: str) -> Path:
+    """`path` as a Path that can be written, or ArmikError saying why not (nothing is created).
+
+    Args:
+        path: a str or os.PathLike naming the file to write; what: what it is ("the recording").
+    Returns:
+        The path.
+    Raises:
+        ArmikError: naming `what` and the path (printable: undecodable bytes escaped).
+    """
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise ArmikError(f"{what} must be a path given as text (str or pathlib.Path), got {type(path).__name__}")
+    text = os.fspath(path)
+    if not isinstance(text, str) or not text:
+        raise ArmikError(f"{what} must be a non-empty path given as text, got {path!r}")
+    try:
+        raw = text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ArmikError(f"{what} {text!r} is not valid UTF-8: give a name in UTF-8") from None
+    p = Path(text)
+    if len(raw) > PATH_MAX or len(p.name.encode("utf-8")) > NAME_MAX:
+        raise ArmikError(f"{what} path is too long ({len(raw)} bytes, file name {len(p.name.encode('utf-8'))}): "
+                         f"at most {NAME_MAX} bytes per name and {PATH_MAX} in all")
+    target = Path(os.path.realpath(p))  # a symlink: its target is what gets written
+    parent = target.parent
+    if not parent.is_dir():
+        raise ArmikError(f"cannot write {what} {text}: directory {p.parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ArmikError(f"cannot write {what} {text}: directory {p.parent} is not writable")
+    try:
+        mode = os.stat(target).st_mode
+    except FileNotFoundError:
+        return p
+    except OSError as exc:
+        raise ArmikError(f"cannot write {what} {text}: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(mode):
+        raise ArmikError(f"{what} {text} is a directory; give a file name")
+    if not (stat.S_ISREG(mode) or stat.S_ISCHR(mode)):
+        raise ArmikError(f"cannot write {what} {text}: it is not a regular file (a FIFO, socket or block device)")
+    if not os.access(target, os.W_OK):
+        raise ArmikError(f"cannot write {what} {text}: the file is read-only")
+    return p
+
+
+def is_device(path: Path) -> bool:
+    """Whether path (after symlinks) is a character device such as /dev/null: written in place, never renamed over."""
+    try:
+        return stat.S_ISCHR(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
+def temp_for(path: Path, suffix: str = ".tmp") -> Path:
+    """A new empty temporary file for `path`'s contents: beside its (symlink-resolved) target, so that
+    `install` renames within one file system; in the system's temporary directory for a device.
+
+    Args:
+        path: the output's path; suffix: the temporary file's suffix.
+    Returns:
+        The temporary file's path (created, empty).
+    Raises:
+        ArmikError: when it cannot be created.
+    """
+    target = Path(os.path.realpath(path))
+    folder = tempfile.gettempdir() if is_device(target) else str(target.parent)
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{target.name[:200]}.", suffix=suffix, dir=folder)
+    except OSError as exc:
+        raise ArmikError(f"cannot write {path}: {exc.strerror or exc}") from None
+    os.close(fd)
+    return Path(name)
+
+
+def install(tmp: Path, path: Path) -> None:
+    """Move the finished temporary file `tmp` into place at `path` (see the module docstring); tmp is gone after.
+
+    Args:
+        tmp: from `temp_for(path)`; path: the output.
+    Returns:
+        None.
+    """
+    target = Path(os.path.realpath(path))
+    try:
+        if is_device(target):
+            with open(tmp, "rb") as src, open(target, "wb") as dst:
+                shutil.copyfileobj(src, dst)
+            return
+        mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
+        os.chmod(tmp, mode)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write text to `path` through a temporary file (`temp_for`, `install`): never a half-written file.
+
+    Args:
+        path: the output (checked with `output_path` first); text: its contents.
+    Returns:
+        None.
+    """
+    tmp = temp_for(path)
+    try:
+        tmp.write_text(text, newline="")
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    install(tmp, path)
+

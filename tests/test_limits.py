@@ -1,0 +1,249 @@
+"""Issue 19: budgets (history, time_limit, a simulation's memory), one input checker, safe outputs, and the
+command line's usage errors (one line, exit 2, before any work)."""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import armik
+from armik import ArmikError, Status
+from armik import files
+from armik.budget import MEMORY_BUDGET, simulation_bytes
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def cli(*args: str | bytes, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "armik.cli", *args], capture_output=True, timeout=timeout,
+                          cwd=ROOT)
+
+
+def one_line_exit_2(p: subprocess.CompletedProcess) -> str:
+    err = p.stderr.decode(errors="replace")
+    assert p.returncode == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    return err
+
+
+# --- budgets ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_huge_step_budget_costs_only_the_steps_taken(planar, fast):
+    armik.solve(planar, (0.3, 0.4), fast=fast)  # compiled and warm
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    r = armik.solve(planar, (0.3, 0.4), max_iter=10**9, fast=fast)
+    elapsed = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert r.status is Status.CONVERGED and r.iterations < 50
+    assert peak < 50e6 and elapsed < 5.0
+    assert len(r.history) == r.iterations + 1
+
+
+@pytest.mark.parametrize("max_iter", [2**62, 2**64, 10**16])
+def test_absurd_step_budgets_are_clear_errors(planar, max_iter):
+    with pytest.raises(ArmikError, match="max_iter must be at most"):
+        armik.solve(planar, (0.3, 0.4), max_iter=max_iter)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_time_limit_stops_a_long_solve_with_an_honest_status(planar, fast):
+    # a target beyond reach approached by 1e-7 rad steps with the stall test off: it would run for ages
+    slow = dict(max_iter=10**12, step_cap=1e-7, stall_rtol=0.0, stall_qtol=0.0, restarts=0)
+    armik.solve(planar, (0.5, 0.5), max_iter=3, fast=fast)
+    t0 = time.perf_counter()
+    r = armik.solve(planar, (0.5, 0.5), time_limit=0.5, fast=fast, **slow)
+    elapsed = time.perf_counter() - t0
+    assert r.status is Status.TIME_LIMIT
+    assert 0.5 <= elapsed < 1.5
+    assert r.iterations > 0 and r.error == pytest.approx(float(np.min(r.history.distance)))
+    assert np.allclose(r.q, r.history.q[-1])
+
+
+def test_time_limit_is_per_solve_in_a_batch_and_absent_by_default(planar):
+    rs = armik.solve_many(planar, [(0.3, 0.4), (0.2, 0.5)], time_limit=5.0)
+    assert [r.status for r in rs] == [Status.CONVERGED] * 2
+    assert Status.TIME_LIMIT.code == len(Status) - 1  # one home: STATUSES[code]
+
+
+@pytest.mark.parametrize("value", [0, -1.0, float("nan"), float("inf"), "1", True, 1j])
+def test_bad_time_limits_are_clear_errors(planar, value):
+    with pytest.raises(ArmikError, match="time_limit"):
+        armik.solve(planar, (0.3, 0.4), time_limit=value)
+
+
+def test_mink_refuses_time_limit(planar):
+    with pytest.raises(ArmikError, match="time_limit apply to armik's methods"):
+        armik.solve(planar, (0.3, 0.4), method="mink", time_limit=1.0)
+
+
+def test_simulation_memory_is_estimated_and_refused_before_any_work(planar):
+    t0 = time.perf_counter()
+    with pytest.raises(ArmikError, match=r"500,000,151 steps and needs about 2\d\d GiB .* budget of 2 GiB"):
+        armik.simulate_reach(planar, (0.3, 0.4), duration=1e6)
+    assert time.perf_counter() - t0 < 1.0
+    steps, need = simulation_bytes(planar, 1.0, None, 0.3)
+    assert steps == 651 and 0 < need < MEMORY_BUDGET
+
+
+def test_cli_long_simulation_exits_2_at_once_with_the_estimate():
+    t0 = time.perf_counter()
+    p = cli("reach", "--simulate", "--duration", "100000", "--no-record")
+    err = one_line_exit_2(p)
+    assert "50,000,151 steps" in err and "GiB" in err and time.perf_counter() - t0 < 30  # mostly start-up
+
+
+def test_cli_huge_max_iter_is_no_traceback():
+    p = cli("reach", "--max-iter", "1000000000", "--no-record")
+    assert p.returncode == 0, p.stderr.decode()
+    assert b"converged" in p.stdout
+
+
+# --- one input checker -----------------------------------------------------------------------
+
+BAD_NUMBERS = [np.array([0.5 + 1j, 0.3]), (0.5 + 1j, 0.3), (True, False), np.array([0.3, 0.2], dtype=object),
+               ["0.3", "0.2"]]
+
+
+@pytest.mark.parametrize("target", BAD_NUMBERS)
+def test_targets_must_be_real_numbers(planar, target):
+    with pytest.raises(ArmikError, match="target must be"):
+        armik.solve(planar, target)
+
+
+@pytest.mark.parametrize("q0", [np.array([0.1 + 1j, 0.2, 0.3]), [True, False, True],
+                                np.array([0.1, 0.2, 0.3], dtype=object)])
+def test_starts_must_be_real_numbers(planar, q0):
+    with pytest.raises(ArmikError, match="q0 must be"):
+        armik.solve(planar, (0.3, 0.4), q0=q0)
+    with pytest.raises(ArmikError, match="q must be"):
+        armik.velocity_ik(planar, q0, (0.0, 1.0))
+    with pytest.raises(ArmikError, match="q must be"):
+        armik.inverse_dynamics(planar, q0)
+
+
+@pytest.mark.parametrize("v", [(0, 0, 1), (0,), (0, 1j), (True, False), np.array([0, 1], dtype=object)])
+def test_velocities_must_be_task_dims_real_numbers(planar, v):
+    with pytest.raises(ArmikError, match="endpoint_velocity must be"):
+        armik.velocity_ik(planar, planar.q_home, v)
+
+
+@pytest.mark.parametrize("target", [(), [], np.array([])])
+def test_empty_target_is_a_clear_error(planar, target):
+    with pytest.raises(ArmikError, match="target must have"):
+        armik.solve(planar, target)
+
+
+@pytest.mark.parametrize("kw", [{"max_iter": 0}, {"tol": -1}, {"restarts": -1}, {"time_limit": 0}])
+def test_simulate_reach_checks_the_ik_options_as_solve_does(planar, kw):
+    with pytest.raises(ArmikError, match=next(iter(kw))):
+        armik.simulate_reach(planar, (0.3, 0.4), **kw)
+    with pytest.raises(ArmikError, match=next(iter(kw))):
+        armik.solve(planar, (0.3, 0.4), **kw)
+
+
+def test_result_owns_a_copy_of_q0(planar):
+    q0 = np.array([0.1, 0.2, 0.3])
+    r = armik.solve(planar, (0.3, 0.4), q0=q0)
+    q0[:] = 9.0
+    assert np.allclose(r.q0, [0.1, 0.2, 0.3])
+    Q0 = np.array([[0.1, 0.2, 0.3]] * 2)
+    rs = armik.solve_many(planar, [(0.3, 0.4)] * 2, q0=Q0)
+    Q0[:] = 9.0
+    assert all(np.allclose(r.q0, [0.1, 0.2, 0.3]) for r in rs)
+
+
+def test_a_bad_row_deep_in_a_batch_is_named_before_any_work(planar):
+    seen = []
+    T = np.tile([0.3, 0.4], (600, 1))
+    T[517] = (np.nan, 0.0)
+    with pytest.raises(ArmikError, match="target row 517"):
+        armik.solve_many(planar, T, workers=2, on_result=lambda i, r: seen.append(i))
+    Q = np.tile(planar.q_home, (600, 1))
+    Q[333, 0] = 1e3
+    with pytest.raises(ArmikError, match="q0 row 333"):
+        armik.solve_many(planar, np.tile([0.3, 0.4], (600, 1)), q0=Q, on_result=lambda i, r: seen.append(i))
+    assert seen == []
+
+
+# --- record and output paths -----------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def result(planar):
+    return armik.solve(planar, (0.3, 0.4))
+
+
+@pytest.mark.parametrize("path, match", [
+    ("a" * 256 + ".rrd", "too long"), (b"x.rrd", "path given as text"), ("\udcff.rrd", "not valid UTF-8"),
+    ("missing_dir/x.rrd", "does not exist"), (".", "directory")])
+def test_record_refuses_bad_paths(tmp_path, result, path, match):
+    p = path if isinstance(path, bytes) else str(tmp_path / path)
+    with pytest.raises(ArmikError, match=match):
+        armik.record([result], p)
+    assert not (tmp_path / "missing_dir").exists()
+
+
+def test_record_refuses_a_run_without_a_history(tmp_path):
+    class NoHistory:
+        method, arm, status = "dls", "planar", Status.CONVERGED
+
+    with pytest.raises(ArmikError, match="neither an IK result"):
+        armik.record([NoHistory()], tmp_path / "x.rrd")
+
+
+def test_a_fifo_is_refused_and_a_symlink_keeps_its_link(tmp_path):
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(ArmikError, match="not a regular file"):
+        files.output_path(fifo, "the table")
+    real, link = tmp_path / "real.csv", tmp_path / "link.csv"
+    real.write_text("old")
+    link.symlink_to(real)
+    files.write_text(files.output_path(link, "the table"), "new")
+    assert link.is_symlink() and real.read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.csv", "pipe.csv", "real.csv"]  # no temp left
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="making a device node needs root")
+@pytest.mark.parametrize("what", ["reach", "table"])
+def test_a_character_device_is_written_in_place_never_replaced(tmp_path, what):
+    # a private twin of /dev/null (same major, minor) in tmp_path: the host's /dev is never touched
+    dev = tmp_path / ("null.rrd" if what == "reach" else "null.csv")
+    os.mknod(dev, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    if what == "reach":
+        p = cli("reach", "--out", str(dev))
+        assert p.returncode == 0, p.stderr.decode()
+    else:
+        files.write_text(files.output_path(dev, "the table"), "x,y\n1,2\n")
+    assert stat.S_ISCHR(os.stat(dev).st_mode) and os.major(os.stat(dev).st_rdev) == 1
+    assert [p.name for p in tmp_path.iterdir()] == [dev.name]
+
+
+# --- the command line: one line, exit 2, before any work ---------------------------------------
+
+@pytest.mark.parametrize("args", [
+    ("reach", "--out", "a" * 300 + ".rrd"),
+    ("reach", "--out", "/tmp/" + "d/" * 2500 + "x.rrd"),
+    ("reach", "--out", b"/tmp/\xff\xfe.rrd"),
+    ("reach", "--csv", "/nonexistent/t.csv"),
+    ("compare", "--seed", "-1", "--n", "1"),
+    ("compare", "--n", "1", "--record", "/nonexistent/x.rrd"),
+    ("compare", "--n", "1", "--out", "/nonexistent/c.csv"),
+    ("bench", "--out", "/nonexistent/b.json"),
+    ("bench", "--seed", "-1"),
+])
+def test_cli_user_mistakes_are_one_line_and_exit_2(args):
+    t0 = time.perf_counter()
+    one_line_exit_2(cli(*args))
+    assert time.perf_counter() - t0 < 30  # start-up only: no work was done
+    assert not Path("/nonexistent").exists()
