@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -383,6 +384,23 @@ class Arm:
         """
         self.set_q(self.check_q(q))
         return self.jacobian_full()[0][: self.task_dims].copy()
+
+    def claim(self) -> threading.Lock:
+        """This arm's working data (`data`) for the calling thread, until it releases the returned lock.
+
+        An Arm is single-threaded: `solve` and `velocity_ik` work in `arm.data` and leave it at their
+        posture, so a second thread arriving meanwhile gets a clear error instead of a wrong answer.
+
+        Returns:
+            The arm's lock, acquired. Raises ArmikError when another thread holds it.
+        """
+        lock = self.__dict__.get("_busy")
+        if lock is None:
+            lock = self.__dict__.setdefault("_busy", threading.Lock())  # (setdefault: atomic under the GIL)
+        if not lock.acquire(blocking=False):
+            raise ArmikError(f"this Arm ({self.name}) is in use by another thread: an Arm is single-threaded; give "
+                             "each thread its own Arm.load(...), or use solve_many(..., workers=k) for parallel solves")
+        return lock
 
     # --- input checking ----------------------------------------------------------------
     def check_q(self, q: ArrayLike | None, name: str = "q", within_limits: bool = False) -> np.ndarray:

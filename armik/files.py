@@ -59,7 +59,7 @@ def output_path(path: Any, what: str) -> Path:
     except OSError as exc:
         raise ArmikError(f"cannot write {what} {text}: {exc.strerror or exc}") from None
     if stat.S_ISDIR(mode):
-        raise ArmikError(f"{what} {text} is a directory; give a file name")
+        raise ArmikError(f"cannot write {what} {text}: it is a directory; give a file name")
     if not (stat.S_ISREG(mode) or stat.S_ISCHR(mode)):
         raise ArmikError(f"cannot write {what} {text}: it is not a regular file (a FIFO, socket or block device)")
     if not os.access(target, os.W_OK):

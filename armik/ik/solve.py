@@ -98,8 +98,24 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
         time_limit: wall-clock seconds the solve may take (> 0; default None, no limit); when they run
             out, it stops with status "time_limit" at the best posture found (checked once per step).
     Returns:
-        An `IKResult`. Raises `ArmikError` for bad input, before any work is done.
+        An `IKResult`. Raises `ArmikError` for bad input, before any work is done, and when another thread
+        is using the same `arm` (an Arm is single-threaded: `Arm.claim`).
     """
+    busy = arm.claim()
+    try:
+        return _solve(arm, target, q0, method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search,
+                      orientation, orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters,
+                      posture, singular_tol, stall_window, stall_rtol, stall_qtol, fast, time_limit, method_options)
+    finally:
+        busy.release()
+
+
+def _solve(arm: Arm, target: Any, q0: Any, method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any,
+           seed: Any, step_cap: Any, clamp: Any, line_search: Any, orientation: Any, orientation_weight: Any,
+           orientation_tol: Any, secondary: Any, secondary_weight: Any, secondary_iters: Any, posture: Any,
+           singular_tol: Any, stall_window: Any, stall_rtol: Any, stall_qtol: Any, fast: Any, time_limit: Any,
+           method_options: dict[str, Any]) -> IKResult:
+    """`solve`'s work, with the arm claimed."""
     if method == "mink":
         from armik.ik import mink as mink_adapter  # mink loads only when asked for
 
@@ -192,6 +208,16 @@ def velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str = "dls", f
     """
     if method == "mink":
         raise ArmikError("velocity_ik takes the armik methods only: " + ", ".join(METHOD_INFO))
+    busy = arm.claim()
+    try:
+        return _velocity_ik(arm, q, endpoint_velocity, method, fast, method_options)
+    finally:
+        busy.release()
+
+
+def _velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str, fast: Any,
+                 method_options: dict[str, Any]) -> np.ndarray:
+    """`velocity_ik`'s work, with the arm claimed."""
     opts = options.check(method, 1e-4, None, True, 10, 0, None, None, True, None, 0.2, 1e-3, None, 0.1, 50, None,
                          None, 5, 1e-6, 1e-4, fast, method_options)
     qf = np.array(arm.check_q(q, "q"), dtype=np.float64)
