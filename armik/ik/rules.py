@@ -21,6 +21,7 @@ from __future__ import annotations
 import ctypes.util
 import math
 import sys
+from typing import Any
 
 import llvmlite.binding
 import numba
@@ -69,7 +70,7 @@ S_TIME_LIMIT = Status.TIME_LIMIT.code
 # The wall clock of `time_limit`: libc's clock_gettime on the clock Python's time.monotonic() reads
 # (CLOCK_MONOTONIC), so that the host's deadline and the compiled loop's agree.
 llvmlite.binding.load_library_permanently(ctypes.util.find_library("c"))
-_clock_gettime = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.intp))
+_clock_gettime: Any = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.intp))
 CLOCK_MONOTONIC = 6 if sys.platform == "darwin" else 1
 
 
