@@ -83,7 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--method", default="dls", choices=METHODS, metavar="METHOD",
                    help=f"IK method: {', '.join(METHODS)} (default: dls)")
     r.add_argument("--tol", type=_floats, default=1e-4, help="tolerance in metres (default: 1e-4)")
-    r.add_argument("--max-iter", type=int, default=None, help="step budget (default: 500)")
+    r.add_argument("--max-iter", type=int, default=None, help="step budget (default: 500; at most 1e15)")
+    r.add_argument("--time-limit", type=_floats, default=None, metavar="S",
+                   help="wall-clock seconds a solve may take (default: none); then it ends with status time_limit")
     r.add_argument("--secondary", choices=("posture", "limits", "manipulability"), default=None,
                    help="null-space objective for a redundant arm: posture, limits or manipulability")
     r.add_argument("--simulate", action="store_true",
@@ -265,6 +267,8 @@ def cmd_reach(args: argparse.Namespace) -> int:
     out = None if args.no_record else _check_output(args.out, "the recording")
     _check_extras(args)  # a missing matplotlib or an unwritable file is a usage error before the work
     kw = {} if args.max_iter is None else {"max_iter": args.max_iter}
+    if args.time_limit is not None:
+        kw["time_limit"] = args.time_limit
     run: IKResult | SimResult
     if args.simulate:
         from armik.simulate import simulate_reach
@@ -489,6 +493,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code: 0 success, 1 a reach that ended unconverged, 2 a usage error (one line on
         stderr), 130 interrupted.
     """
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # also during start-up (parsing, imports) and while reporting
+        sys.stderr.write("armik: interrupted (finished results, if any, were kept as reported above)\n")
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--verbose", "--version")):
@@ -508,9 +520,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `armik models | head`
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        sys.stderr.write("armik: interrupted (finished results, if any, were kept as reported above)\n")
-        return 130
 
 
 if __name__ == "__main__":

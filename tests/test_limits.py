@@ -247,3 +247,31 @@ def test_cli_user_mistakes_are_one_line_and_exit_2(args):
     one_line_exit_2(cli(*args))
     assert time.perf_counter() - t0 < 30  # start-up only: no work was done
     assert not Path("/nonexistent").exists()
+
+
+def test_ctrl_c_at_any_moment_exits_130(monkeypatch, capsys):
+    import armik.cli as cli_module
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    for where in ("build_parser", "cmd_reach"):
+        with monkeypatch.context() as m:
+            m.setattr(cli_module, where, interrupted)
+            if where == "cmd_reach":
+                parser = cli_module.build_parser
+                m.setattr(cli_module, "build_parser", lambda: _with_func(parser(), interrupted))
+            assert cli_module.main(["reach", "--no-record"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+
+def _with_func(parser, func):
+    parser._subparsers._group_actions[0].choices["reach"].set_defaults(func=func)
+    return parser
+
+
+def test_time_limit_on_the_command_line():
+    p = cli("reach", "--time-limit", "0", "--no-record")
+    assert "time_limit must be positive" in one_line_exit_2(p)
+    p = cli("reach", "--time-limit", "5", "--no-record")
+    assert p.returncode == 0 and b"converged" in p.stdout
