@@ -66,6 +66,8 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         The results in input order. Raises ArmikError for bad input (naming the row) before any solve;
         `SolveManyInterrupted` on Ctrl-C; `SolveManyFailed` when a chunk fails.
     """
+    if type(method) is not str:
+        options.method_options(method, {})  # raises: the method is a name
     opts = options.check_keywords(method, solve_options)
     T, Q0 = check_batch(arm, targets, q0, opts is None or opts.limits)
     k = _workers(workers)

@@ -9,7 +9,7 @@ import math
 from typing import Any
 
 from armik.arm import Arm
-from armik.errors import ArmikError, positive
+from armik.errors import ArmikError, positive, real_number
 
 MEMORY_BUDGET = 2 * 1024**3
 """Bytes a simulated reach may hold in its per-step arrays (2 GiB: a 1-hour reach of the human arm at 2 ms)."""
@@ -41,7 +41,9 @@ def simulation_bytes(arm: Arm, duration: Any, dt: Any, hold: Any) -> tuple[int, 
     """
     d = positive("duration", duration, "s")
     step = float(arm.model.opt.timestep) if dt is None else positive("dt", dt, "s")
-    h = 0.0 if hold == 0 else positive("hold", hold, "s")
+    h = real_number("hold", hold, "s")
+    if not (0.0 <= h < math.inf):
+        raise ArmikError(f"hold must be >= 0 and finite (s), got {hold!r}")
     steps = math.ceil((d + h) / step) + 1
     return steps, 8 * steps * floats_per_step(arm.n)
 

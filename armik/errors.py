@@ -7,6 +7,7 @@ It subclasses ValueError so that plain `except ValueError` works; the command li
 into one line on stderr and exit code 2.
 """
 
+import math
 from typing import Any
 
 import numpy as np
@@ -16,12 +17,33 @@ class ArmikError(ValueError):
     """A problem with what the user asked for; the message names it and how to fix it."""
 
 
+def real_number(name: str, value: Any, unit: str = "") -> float:
+    """value as a float, if it is one real number: an int or float (numpy's too), not a bool, complex,
+    string or array (which `float()` would take or coerce without a word).
+
+    Args:
+        name: what the value is, for the error message; value: anything; unit: its unit ("s", "m") or "".
+
+    Returns:
+        The value as a float, in the caller's unit (may be nan or inf: the caller checks its range).
+
+    Raises:
+        ArmikError: naming `name` (and `unit`) for anything but one real number.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ArmikError(f"{name} must be a number{' of ' + unit if unit else ''}, got {value!r}")
+    try:
+        return float(value)
+    except OverflowError:  # an int beyond float's range
+        return math.copysign(math.inf, value)
+
+
 def positive(name: str, value: Any, unit: str = "") -> float:
     """Check that a value is a positive finite number.
 
     Args:
         name: what the value is, for the error message.
-        value: anything `float()` takes.
+        value: one real number (`real_number`).
         unit: its unit (e.g. "s", "m") for the error message, or "".
 
     Returns:
@@ -30,10 +52,7 @@ def positive(name: str, value: Any, unit: str = "") -> float:
     Raises:
         ArmikError: naming `name` (and `unit`) if the value is not a positive finite number.
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ArmikError(f"{name} must be a number{' of ' + unit if unit else ''}, got {value!r}") from None
+    v = real_number(name, value, unit)
     if not (v > 0 and v != float("inf")):
         raise ArmikError(f"{name} must be positive and finite{' (' + unit + ')' if unit else ''}, got {value!r}")
     return v

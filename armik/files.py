@@ -36,8 +36,8 @@ def output_path(path: Any, what: str) -> Path:
     if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
         raise ArmikError(f"{what} must be a path given as text (str or pathlib.Path), got {type(path).__name__}")
     text = os.fspath(path)
-    if not isinstance(text, str) or not text:
-        raise ArmikError(f"{what} must be a non-empty path given as text, got {path!r}")
+    if not isinstance(text, str) or not text or "\0" in text:
+        raise ArmikError(f"{what} must be a non-empty path given as text (no NUL character), got {path!r}")
     try:
         raw = text.encode("utf-8")
     except UnicodeEncodeError:

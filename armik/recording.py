@@ -488,6 +488,8 @@ def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
     if isinstance(arm, Arm):
         return [arm] * len(items)
     if arm is not None:
+        if not isinstance(arm, Sequence):
+            raise ArmikError(f"arm must be one armik.Arm or one per run ({len(items)}), got {arm!r}")
         arm = list(arm)
         if len(arm) != len(items) or not all(isinstance(a, Arm) for a in arm):
             raise ArmikError(f"arm must be one armik.Arm or one per run ({len(items)}), got {len(arm)} items")
@@ -509,6 +511,8 @@ def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
 
 def _labels(items: list[Any], labels: Sequence[str] | None) -> list[str]:
     if labels is not None:
+        if isinstance(labels, (str, bytes)) or not isinstance(labels, Sequence):
+            raise ArmikError(f"labels must be a list of strings, one per run, got {labels!r}")
         labels = list(labels)
         if len(labels) != len(items):
             raise ArmikError(f"labels must have one entry per run: {len(items)} runs, {len(labels)} labels")

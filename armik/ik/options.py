@@ -14,7 +14,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from armik.errors import ArmikError
+from armik.errors import ArmikError, real_number
 from armik.ik import redundancy
 from armik.ik.methods import METHOD_INFO
 from armik.ik.rules import SINGULAR_TOL
@@ -129,12 +129,7 @@ def nonneg(name: str, value: Any, positive: bool = False) -> float:
     """value as a finite float ≥ 0 (> 0 when positive), or ArmikError naming `name`."""
     if type(value) is float and (value > 0.0 if positive else value >= 0.0) and value != math.inf:
         return value  # the common case, checked cheaply
-    if isinstance(value, (bool, np.bool_, complex, np.complexfloating, str, bytes)):
-        raise ArmikError(f"{name} must be a number (real, not {type(value).__name__}), got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ArmikError(f"{name} must be a number, got {value!r}") from None
+    v = real_number(name, value)
     if not math.isfinite(v) or v < 0 or (positive and v == 0):
         raise ArmikError(f"{name} must be {'positive' if positive else 'non-negative'} and finite, got {value!r}")
     return v
@@ -164,7 +159,7 @@ def method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
     Returns:
         Every option of the method, checked.
     """
-    if method not in METHOD_INFO:
+    if not isinstance(method, str) or method not in METHOD_INFO:
         raise ArmikError(f"unknown method {method!r}; choose one of: {', '.join((*METHOD_INFO, 'mink'))}")
     defaults = METHOD_INFO[method].options
     unknown = sorted(set(options) - set(defaults) - {"effectors"})

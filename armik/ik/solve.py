@@ -101,6 +101,8 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
         An `IKResult`. Raises `ArmikError` for bad input, before any work is done, and when another thread
         is using the same `arm` (an Arm is single-threaded: `Arm.claim`).
     """
+    if type(method) is not str:
+        options.method_options(method, {})  # raises: the method is a name
     busy = arm.claim()
     try:
         return _solve(arm, target, q0, method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search,
@@ -206,6 +208,8 @@ def velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str = "dls", f
     Returns:
         q̇ (n,) rad/s.
     """
+    if type(method) is not str:
+        options.method_options(method, {})  # raises: the method is a name
     if method == "mink":
         raise ArmikError("velocity_ik takes the armik methods only: " + ", ".join(METHOD_INFO))
     busy = arm.claim()
