@@ -26,6 +26,7 @@ import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
+from armik.files import exclusive
 from armik.ik.result import IKResult
 from armik.ik.solve import METHODS, solve
 
@@ -393,12 +394,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     _check_run_args(args)
     _check_extras(args)
     solves: list[compare.Solve] | None = [] if args.csv else None
-    rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
-                           out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
-                           record=args.record, solves=solves)
+    with exclusive(args.out):  # the CSV and the JSON come from one run
+        rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
+                               out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
+                               record=args.record, solves=solves)
     print(compare.format_table(rows))
     also = f" and {args.record}" if args.record else ""
-    print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}{also}")
+    print(f"\nwrote {args.out} and {compare.json_path(args.out)}{also}")
     if args.plot:
         from armik.plot import plot_comparison
 
@@ -424,7 +426,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from armik import bench
 
     _check_run_args(args)
-    return bench.run_from_args(args)
+    if args.out is None:
+        return bench.run_from_args(args)
+    with exclusive(args.out):
+        return bench.run_from_args(args)
 
 
 def cmd_models(args: argparse.Namespace) -> int:

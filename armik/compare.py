@@ -388,6 +388,21 @@ def partial_path(path: str | Path) -> Path:
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
+def json_path(out: str | Path) -> Path:
+    """The JSON written beside the CSV `out`: its suffix replaced by .json, or .json added (no suffix).
+
+    Args:
+        out: the CSV's path.
+    Returns:
+        The JSON's path. Raises ArmikError when it would be `out` itself (an --out ending in .json).
+    """
+    p = Path(out)
+    js = p.with_suffix(".json") if p.suffix else p.with_name(p.name + ".json")
+    if js == p:
+        raise ArmikError(f"--out {p} is the CSV table; the JSON goes beside it: give a .csv name")
+    return js
+
+
 def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, settings: dict[str, Any],
                   complete: bool) -> tuple[Path, Path]:
     """Write the CSV and the JSON (settings, versions, machine, rows) beside it, atomically.
@@ -401,18 +416,18 @@ def write_outputs(rows: Sequence[dict[str, Any]], out: str | Path, settings: dic
     Returns:
         (CSV path, JSON path) written.
     """
-    final = Path(out)
+    final, final_json = Path(out), json_path(out)
     csv_path = final if complete else partial_path(final)
-    json_path = csv_path.with_suffix(".json")
+    js = final_json if complete else partial_path(final_json)  # (not from csv_path: "x.partial" -> "x.json")
     _atomic_write(csv_path, csv_text(rows))
     doc = {"complete": complete, "written": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "settings": settings, "versions": versions(), "machine": machine(), "columns": COLUMNS,
            "suites": {s: _SUITE_DOC[s] for s in settings["suites"]}, "rows": list(rows)}
-    _atomic_write(json_path, json.dumps(doc, indent=1) + "\n")
+    _atomic_write(js, json.dumps(doc, indent=1) + "\n")
     if complete:
-        for p in (partial_path(final), partial_path(final.with_suffix(".json"))):
+        for p in (partial_path(final), partial_path(final_json)):
             p.unlink(missing_ok=True)
-    return csv_path, json_path
+    return csv_path, js
 
 
 _SUITE_DOC = {
@@ -555,6 +570,8 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     from tqdm import tqdm
 
     suites, methods = _check_choices(suites, methods, n, record)
+    if out is not None:
+        json_path(out)  # an --out whose JSON would overwrite it: before the work
     arm_objs = load_arms(arms)
     if not arm_objs:
         raise ArmikError("no arm to compare")
@@ -773,7 +790,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     rows = compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed, out=args.out,
                    tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress, record=args.record)
     print(format_table(rows))
-    print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}"
+    print(f"\nwrote {args.out} and {json_path(args.out)}"
           + (f" and {args.record}" if args.record else ""))
     return 0
 

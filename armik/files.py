@@ -5,15 +5,17 @@ valid UTF-8, a name over 255 bytes or a path over 4095 (the Linux limits), a mis
 directory (never created), a directory, a FIFO, socket or block device, a read-only file.
 `install` moves a finished temporary file into place: by rename over a regular file or nothing (a
 symlink's target is replaced, the link kept); a character device (/dev/null) is written in place,
-never replaced by a regular file.
+never replaced by a regular file. `exclusive` locks an output against a second run writing it at once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import stat
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -133,3 +135,44 @@ def write_text(path: Path, text: str) -> None:
         raise
     install(tmp, path)
 
+
+
+@contextlib.contextmanager
+def exclusive(path: Any, what: str = "--out") -> Iterator[None]:
+    """Hold a lock on the output `path` for a run that writes it (and its companions) several times: a
+    second run on the same output fails at once instead of mixing its files with this one's.
+
+    The lock is `flock` on a hidden file beside the output (`.<name>.lock`), removed at the end; a
+    stale one (its run killed) is free again, since the kernel drops the lock with the process.
+
+    Args:
+        path: the output; what: how the user named it (for the message).
+    Yields:
+        None, while the lock is held.
+    Raises:
+        ArmikError: when another run holds it.
+    """
+    import fcntl
+
+    target = Path(os.path.realpath(path))
+    lock = target.with_name(f".{target.name[:200]}.lock")
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise ArmikError(f"another run is writing {what} {path} (it holds {lock}); wait for it to finish, or "
+                             "choose another output") from None
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino  # not unlinked by a finishing run meanwhile
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+        os.close(fd)

@@ -275,3 +275,36 @@ def test_time_limit_on_the_command_line():
     assert "time_limit must be positive" in one_line_exit_2(p)
     p = cli("reach", "--time-limit", "5", "--no-record")
     assert p.returncode == 0 and b"converged" in p.stdout
+
+
+# --- outputs of several files: replaced as a set, one run at a time ------------------------------
+
+def test_an_interrupted_run_never_replaces_the_complete_json_of_an_unsuffixed_out(tmp_path):
+    from armik.compare import json_path, write_outputs
+
+    out = tmp_path / "results"
+    settings = {"suites": [], "arms": []}
+    write_outputs([], out, settings, complete=True)
+    complete = json_path(out).read_text()
+    assert json_path(out) == tmp_path / "results.json"
+    csv_part, json_part = write_outputs([], out, settings, complete=False)
+    assert (csv_part.name, json_part.name) == ("results.partial", "results.partial.json")
+    assert json_path(out).read_text() == complete
+
+
+def test_a_json_out_is_refused_before_any_work(tmp_path):
+    err = one_line_exit_2(cli("compare", "--n", "1", "--out", str(tmp_path / "x.json")))
+    assert "give a .csv name" in err and list(tmp_path.iterdir()) == []
+
+
+def test_a_second_run_on_the_same_out_is_refused(tmp_path):
+    out = tmp_path / "c.csv"
+    with files.exclusive(out):
+        with pytest.raises(ArmikError, match="another run is writing"):
+            with files.exclusive(out):
+                pass
+        err = one_line_exit_2(cli("compare", "--n", "1", "--suite", "lecture", "--out", str(out)))
+        assert "another run is writing" in err
+    assert list(tmp_path.iterdir()) == []  # the lock file goes with the run
+    with files.exclusive(out):  # free again
+        pass
