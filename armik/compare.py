@@ -61,10 +61,7 @@ COLUMNS: dict[str, str] = {
     "method": "IK method",
     "n": "number of tasks",
     "success_rate": "fraction of tasks solved as the suite asks (see the suite), in [0, 1]",
-    "converged": "tasks that ended converged",
-    "unreachable": "tasks that ended unreachable",
-    "singular": "tasks that ended singular",
-    "max_iter": "tasks that ended max_iter",
+    **{s.value: f"tasks that ended {s.value}" for s in Status},  # (every status: its one home)
     "iter_median": "steps taken (IKResult.iterations), median",
     "iter_p95": "steps taken, 95th percentile",
     "time_ms_median": "wall-clock time of one solve (ms), median",

@@ -308,3 +308,60 @@ def test_a_second_run_on_the_same_out_is_refused(tmp_path):
     assert list(tmp_path.iterdir()) == []  # the lock file goes with the run
     with files.exclusive(out):  # free again
         pass
+
+
+def _dev_copy(folder: Path) -> Path:
+    """A copy of the device nodes a Python process needs, to bind-mount over /dev in a private namespace."""
+    dev = folder / "dev"
+    dev.mkdir()
+    for name, minor in (("null", 3), ("zero", 5), ("full", 7), ("random", 8), ("urandom", 9)):
+        os.mknod(dev / name, 0o666 | stat.S_IFCHR, os.makedev(1, minor))
+    (dev / "fd").symlink_to("/proc/self/fd")
+    (dev / "shm").mkdir()
+    return dev
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or not Path("/usr/bin/unshare").exists(),
+                    reason="needs root and unshare for a private mount namespace")
+@pytest.mark.parametrize("device", ["null", "full"])
+def test_reach_out_dev_null_in_a_private_namespace_leaves_a_device(tmp_path, device):
+    # /dev in a private mount namespace is a bind-mounted copy: the host's /dev is never touched
+    dev = _dev_copy(tmp_path)
+    script = (f"mount --make-rprivate / && mount --bind {dev} /dev && "
+              f"{sys.executable} -m armik.cli reach --out /dev/{device}; echo rc=$?; stat -c %F /dev/{device}")
+    p = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=300,
+                       cwd=ROOT)
+    assert "character special file" in p.stdout.splitlines()[-1], p.stdout + p.stderr
+    assert stat.S_ISCHR(os.stat(dev / device).st_mode)
+    assert sorted(x.name for x in dev.iterdir()) == ["fd", "full", "null", "random", "shm", "urandom", "zero"]
+    rc = int(p.stdout.split("rc=")[1].split()[0])
+    assert rc == 0 if device == "null" else rc == 2, p.stdout + p.stderr  # /dev/full: ENOSPC, one line
+    assert "Traceback" not in p.stderr
+
+
+def test_a_killed_caller_leaves_no_process_behind(tmp_path):
+    code = ("import sys, numpy as np, armik\n"
+            "arm = armik.Arm.load('planar')\n"
+            "print('started', flush=True)\n"
+            "armik.solve_many(arm, np.tile([0.3, 0.4], (10**6, 1)), workers=2)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, cwd=ROOT)
+    assert proc.stdout is not None and proc.stdout.readline().strip() == b"started"
+    time.sleep(1.0)  # mid-batch
+
+    def children(pid: int) -> set[int]:
+        out = set()
+        for d in Path("/proc").iterdir():
+            try:
+                if d.name.isdigit() and int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.add(int(d.name))
+            except (OSError, IndexError, ValueError):
+                continue
+        return out
+
+    kids = children(proc.pid)
+    proc.kill()
+    proc.wait(timeout=30)
+    time.sleep(0.5)
+    alive = [k for k in kids if Path(f"/proc/{k}").exists()]
+    assert alive == [], f"processes outlived their caller: {alive}"
+    assert kids == set()  # solve_many runs on threads: there is no worker process at all
