@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from armik import files
 from armik.errors import ArmikError
 
 
@@ -28,22 +29,20 @@ def _pyplot() -> Any:
 
 
 def _check_out(path: str | os.PathLike) -> Path:
-    path = Path(path)
+    path = files.output_path(path, "the plot")
     if path.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg", ".jpeg"):
         raise ArmikError(f"plot file must end in .png, .pdf, .svg or .jpg, got {path.name!r}")
-    if not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
-        raise ArmikError(f"cannot write the plot: {path.parent} is not a writable directory")
     return path
 
 
 def _save(fig: Any, path: Path) -> Path:
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    tmp = files.temp_for(path, suffix=path.suffix)  # (matplotlib picks the format by the suffix)
     try:
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    files.install(tmp, path)
     return path
 
 
