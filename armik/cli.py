@@ -323,9 +323,14 @@ def _check_run_args(args: argparse.Namespace) -> None:
 
     if getattr(args, "seed", None) is not None:
         whole("--seed", args.seed, 0)
+    from armik import files
+
     for flag, what in (("out", "the output"), ("record", "the recording")):
         if getattr(args, flag, None) is not None:
-            _check_output(getattr(args, flag), what)
+            path = _check_output(getattr(args, flag), what)
+            if flag == "out" and files.is_device(path):  # its partial files and JSON would land beside it
+                raise ArmikError(f"--out {path} is a device: {args.command} writes partial files (and compare a JSON) "
+                                 "beside its output; give a file in a writable directory")
 
 
 def package_version() -> str:

@@ -365,3 +365,12 @@ def test_a_killed_caller_leaves_no_process_behind(tmp_path):
     alive = [k for k in kids if Path(f"/proc/{k}").exists()]
     assert alive == [], f"processes outlived their caller: {alive}"
     assert kids == set()  # solve_many runs on threads: there is no worker process at all
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="making a device node needs root")
+@pytest.mark.parametrize("command", ["compare", "bench"])
+def test_compare_and_bench_refuse_a_device_out(tmp_path, command):
+    dev = tmp_path / "null"
+    os.mknod(dev, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+    assert "is a device" in one_line_exit_2(cli(command, "--out", str(dev)))
+    assert [p.name for p in tmp_path.iterdir()] == ["null"] and stat.S_ISCHR(os.stat(dev).st_mode)
