@@ -48,17 +48,19 @@ def simulation_bytes(arm: Arm, duration: Any, dt: Any, hold: Any) -> tuple[int, 
     return steps, 8 * steps * floats_per_step(arm.n)
 
 
-def check_simulation(arm: Arm, duration: Any, dt: Any, hold: Any, budget: int = MEMORY_BUDGET) -> None:
+def check_simulation(arm: Arm, duration: Any, dt: Any, hold: Any, budget: int | None = None) -> None:
     """Refuse a simulated reach whose arrays would exceed the memory budget, before anything is allocated.
 
     Args:
-        arm, duration, dt, hold: as `simulation_bytes`; budget: bytes allowed (default `MEMORY_BUDGET`).
+        arm, duration, dt, hold: as `simulation_bytes`; budget: bytes allowed (default `MEMORY_BUDGET`, read
+            at the call: a program may change it).
     Returns:
         None.
     Raises:
         ArmikError: saying how many steps and how much memory it needs, and what to do instead.
     """
     steps, need = simulation_bytes(arm, duration, dt, hold)
+    budget = MEMORY_BUDGET if budget is None else budget
     if need > budget:
         step = float(arm.model.opt.timestep) if dt is None else float(dt)
         longest = budget / (8 * floats_per_step(arm.n)) * step

@@ -90,9 +90,15 @@ def expect_result_or_armik_error(call):
 
 @pytest.fixture(scope="module", autouse=True)
 def memory_budget():
-    """The fuzz examples may not grow the process's peak memory beyond MEMORY_BUDGET_MB."""
+    """The fuzz examples may not grow the process's peak memory beyond MEMORY_BUDGET_MB; a simulated
+    reach gets a budget of 1 MB (about 4 s of the planar arm at 2 ms: a drawn duration of 1000 s is
+    refused at once rather than simulated for minutes), which also exercises the refusal."""
+    import armik.budget
+
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    saved, armik.budget.MEMORY_BUDGET = armik.budget.MEMORY_BUDGET, 2**20
     yield
+    armik.budget.MEMORY_BUDGET = saved
     grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - before
     assert grown < MEMORY_BUDGET_MB, f"peak memory grew {grown:.0f} MB"
 
