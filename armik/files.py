@@ -105,6 +105,8 @@ def install(tmp: Path, path: Path) -> None:
         tmp: from `temp_for(path)`; path: the output.
     Returns:
         None.
+    Raises:
+        ArmikError: when the file system refuses (full, read-only, gone), with its reason.
     """
     target = Path(os.path.realpath(path))
     try:
@@ -115,6 +117,8 @@ def install(tmp: Path, path: Path) -> None:
         mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
         os.chmod(tmp, mode)
         os.replace(tmp, target)
+    except OSError as exc:
+        raise ArmikError(f"cannot write {path}: {exc.strerror or exc}") from None
     finally:
         tmp.unlink(missing_ok=True)
 
@@ -130,6 +134,9 @@ def write_text(path: Path, text: str) -> None:
     tmp = temp_for(path)
     try:
         tmp.write_text(text, newline="")
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ArmikError(f"cannot write {path}: {exc.strerror or exc}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -334,6 +334,10 @@ def test_reach_out_dev_null_in_a_private_namespace_leaves_a_device(tmp_path, dev
     assert "character special file" in p.stdout.splitlines()[-1], p.stdout + p.stderr
     assert stat.S_ISCHR(os.stat(dev / device).st_mode)
     assert sorted(x.name for x in dev.iterdir()) == ["fd", "full", "null", "random", "shm", "urandom", "zero"]
+    csv = subprocess.run(["unshare", "-m", "sh", "-c", script.replace("--out", "--no-record --csv")],
+                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert "character special file" in csv.stdout.splitlines()[-1] and "Traceback" not in csv.stderr
+    assert int(csv.stdout.split("rc=")[1].split()[0]) == (0 if device == "null" else 2), csv.stdout + csv.stderr
     rc = int(p.stdout.split("rc=")[1].split()[0])
     assert rc == 0 if device == "null" else rc == 2, p.stdout + p.stderr  # /dev/full: ENOSPC, one line
     assert "Traceback" not in p.stderr
