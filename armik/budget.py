@@ -44,7 +44,11 @@ def simulation_bytes(arm: Arm, duration: Any, dt: Any, hold: Any) -> tuple[int, 
     h = real_number("hold", hold, "s")
     if not (0.0 <= h < math.inf):
         raise ArmikError(f"hold must be >= 0 and finite (s), got {hold!r}")
-    steps = math.ceil((d + h) / step) + 1
+    ratio = (d + h) / step
+    if not ratio < 2**53:  # (also inf: a dt of 5e-324 s) more steps than a float counts, let alone memory holds
+        raise ArmikError(f"a {d:g} s reach at dt = {step:g} s is about {ratio:.3g} steps: give a larger dt "
+                         f"(the model's is {float(arm.model.opt.timestep):g} s)")
+    steps = math.ceil(ratio) + 1
     return steps, 8 * steps * floats_per_step(arm.n)
 
 

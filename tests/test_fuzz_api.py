@@ -26,7 +26,11 @@ from conftest_hypothesis import examples
 PLANAR = armik.Arm.load("planar")
 EXAMPLES = examples(500)
 MEMORY_BUDGET_MB = 1024
-"""Growth of the process's peak memory allowed across one entry point's examples."""
+"""Growth of the process's peak memory allowed across the examples of all entry points."""
+RECORD_GROWTH_MB = 3
+"""And per recording written: rerun-sdk 0.41 keeps about 0.5 MB per RecordingStream after it is closed
+(measured: 400 streams of 10 points each, +230 MB), and `record` about 2 MB per call."""
+WRITES = [0]
 
 # --- values of every kind -----------------------------------------------------------------------
 
@@ -100,7 +104,8 @@ def memory_budget():
     yield
     armik.budget.MEMORY_BUDGET = saved
     grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - before
-    assert grown < MEMORY_BUDGET_MB, f"peak memory grew {grown:.0f} MB"
+    allowed = MEMORY_BUDGET_MB + RECORD_GROWTH_MB * WRITES[0]
+    assert grown < allowed, f"peak memory grew {grown:.0f} MB ({WRITES[0]} recordings written)"
 
 
 def check_ik(r: armik.IKResult, arm: armik.Arm, max_iter) -> None:
@@ -193,4 +198,5 @@ def test_record(tmp_path_factory, runs, name, labels, valid):
         return
     out = expect_result_or_armik_error(lambda: armik.record(runs, path, labels=labels))
     if out is not None:
+        WRITES[0] += 1
         assert out.is_file() and out.stat().st_size > 0

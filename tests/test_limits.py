@@ -378,3 +378,9 @@ def test_compare_and_bench_refuse_a_device_out(tmp_path, command):
     os.mknod(dev, 0o666 | stat.S_IFCHR, os.makedev(1, 3))
     assert "is a device" in one_line_exit_2(cli(command, "--out", str(dev)))
     assert [p.name for p in tmp_path.iterdir()] == ["null"] and stat.S_ISCHR(os.stat(dev).st_mode)
+
+
+@pytest.mark.parametrize("dt", [5e-324, 1e-300])
+def test_a_vanishing_dt_is_refused_before_any_work(planar, dt):
+    with pytest.raises(ArmikError, match="give a larger dt"):
+        armik.simulate_reach(planar, (0.3, 0.4), duration=0.02, dt=dt)
