@@ -384,3 +384,12 @@ def test_compare_and_bench_refuse_a_device_out(tmp_path, command):
 def test_a_vanishing_dt_is_refused_before_any_work(planar, dt):
     with pytest.raises(ArmikError, match="give a larger dt"):
         armik.simulate_reach(planar, (0.3, 0.4), duration=0.02, dt=dt)
+
+
+@pytest.mark.parametrize("name, good, bad", [("limits", False, 0.0), ("max_iter", 1, True), ("tol", 1, 1 + 0j),
+                                             ("fast", True, 1), ("damping", 1, True)])
+def test_a_checked_value_does_not_pass_a_look_alike_of_another_type(planar, name, good, bad):
+    # the options cache once returned the record of `good` for an equal `bad` (0.0 == False, hash alike)
+    armik.solve(planar, (0.3, 0.4), **{name: good})
+    with pytest.raises(ArmikError, match=name):
+        armik.solve(planar, (0.3, 0.4), **{name: bad})
