@@ -108,16 +108,16 @@ def memory_budget():
     assert grown < allowed, f"peak memory grew {grown:.0f} MB ({WRITES[0]} recordings written)"
 
 
-def check_ik(r: armik.IKResult, arm: armik.Arm, max_iter) -> None:
-    """The invariants of any IKResult."""
+def check_ik(r: armik.IKResult, arm: armik.Arm, max_iter, limits=True) -> None:
+    """The invariants of any IKResult (within the ranges unless limits=False)."""
     assert isinstance(r, armik.IKResult) and r.status in set(Status)
     assert np.all(np.isfinite(r.q)) and r.q.shape == (arm.n,)
-    assert np.all(r.q >= arm.lower) and np.all(r.q <= arm.upper)
+    if limits is not False:
+        assert np.all(r.q >= arm.lower) and np.all(r.q <= arm.upper)
     assert math.isfinite(r.error) and r.error >= 0 and r.error == r.history.distance[-1]
     assert np.array_equal(r.history.q[-1], r.q) and len(r.history) >= 1
     assert r.iterations <= (max_iter if isinstance(max_iter, int) else armik.DEFAULT_MAX_ITER)
     assert (r.status is Status.CONVERGED) == (r.error <= r.tol)
-    assert r.q0 is not r.history.q[0] or True  # a copy: checked in tests/test_limits.py
 
 
 # --- the entry points ----------------------------------------------------------------------------
@@ -132,7 +132,7 @@ def test_solve(target, q0, method, max_iter, tol, extra):
     r = expect_result_or_armik_error(lambda: armik.solve(PLANAR, target, q0=q0, method=method, tol=tol,
                                                          max_iter=max_iter, **extra))
     if r is not None:
-        check_ik(r, PLANAR, max_iter)
+        check_ik(r, PLANAR, max_iter, extra.get("limits", True))
 
 
 @EXAMPLES
