@@ -123,25 +123,41 @@ def install(tmp: Path, path: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
+@contextlib.contextmanager
+def writing(path: Path, what: str = "", suffix: str = ".tmp") -> Iterator[Path]:
+    """A temporary file (`temp_for`) to write `path`'s contents into; moved into place (`install`) when
+    the block ends, removed when it raises: never a half-written output.
+
+    Args:
+        path: the output (checked with `output_path` first); what: how to name it in a message (default the
+            path); suffix: the temporary file's.
+    Yields:
+        The temporary file's path.
+    Raises:
+        ArmikError: when the file system refuses (full, read-only), with its reason.
+    """
+    tmp = temp_for(path, suffix)
+    try:
+        yield tmp
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ArmikError(f"cannot write {what or path}: {exc.strerror or exc}") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    install(tmp, path)
+
+
 def write_text(path: Path, text: str) -> None:
-    """Write text to `path` through a temporary file (`temp_for`, `install`): never a half-written file.
+    """Write text to `path` through a temporary file (`writing`).
 
     Args:
         path: the output (checked with `output_path` first); text: its contents.
     Returns:
         None.
     """
-    tmp = temp_for(path)
-    try:
+    with writing(path) as tmp:
         tmp.write_text(text, newline="")
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise ArmikError(f"cannot write {path}: {exc.strerror or exc}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    install(tmp, path)
-
 
 
 @contextlib.contextmanager

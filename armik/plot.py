@@ -36,13 +36,8 @@ def _check_out(path: str | os.PathLike) -> Path:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    tmp = files.temp_for(path, suffix=path.suffix)  # (matplotlib picks the format by the suffix)
-    try:
+    with files.writing(path, f"the plot {path}", suffix=path.suffix) as tmp:  # (matplotlib: format by suffix)
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    files.install(tmp, path)
     return path
 
 

@@ -602,8 +602,7 @@ def _check_writable(path: Any) -> Path:
 
 def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> None:
     """Write the recording to a temporary file beside `path`, check it, then rename it into place."""
-    tmp = files.temp_for(path)
-    try:
+    with files.writing(path, f"the recording to {path}") as tmp:
         rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
         if not rr.is_enabled(rec):
             raise ArmikError("Rerun logging is switched off in this environment (RERUN=off?): "
@@ -613,13 +612,6 @@ def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> Non
         rec.flush()
         rec.disconnect()  # closes the file sink: writes the footer
         _check_file(tmp)
-        files.install(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise ArmikError(f"cannot write the recording to {path}: {exc.strerror or exc}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _check_file(path: Path) -> None:
