@@ -109,18 +109,21 @@ class Arm:
     @classmethod
     def load(cls, name_or_path: str | Path | mujoco.MjSpec | mujoco.MjModel = "planar", site: str | None = None,
              joints: Sequence[str] | None = None, **options: Any) -> Arm:
-        """Load a bundled arm by name ("planar", "human"; "myoarm", "myoelbow" with `armik[myo]`), any
+        """Load a bundled arm by name ("planar", "human", "planar_muscles"; "myoarm", "myoelbow" with
+        `armik[myo]`), any
         MJCF file, or a model you hold (a `mujoco.MjSpec` or `mujoco.MjModel`).
 
         Args:
-            name_or_path: a name of `armik.models.BUNDLED` or `armik.myo.MODELS`, the path of an MJCF file, an MjSpec
+            name_or_path: a name of `armik.models.BUNDLED`, `armik.models.VARIANTS` or `armik.myo.MODELS`, the
+                path of an MJCF file, an MjSpec
                 (compiled here) or an MjModel.
             site: the endpoint site's name (default "hand"; for the myo models their documented site,
                 see `armik.myo`).
             joints: the joints the IK may move (default: the independent hinge and slide joints that
                 move the site; the myo models' own list).
             **options: for "planar", `lengths` (m) and `ranges` (deg) for an arbitrary chain, or
-                `height` (m) and `mass` (kg) for the human arm of another subject (see
+                `height` (m) and `mass` (kg) for the human arm of another subject, `muscles=True` for
+                its muscle-driven variant (see
                 `armik.models.build_planar`); for "human", `height` (m), `mass` (kg), `sex`, `side`
                 (see `armik.models.build_human`). None otherwise.
 
@@ -145,6 +148,9 @@ class Arm:
             arm.source = ("builder", name, {})
             return arm
         site = site or "hand"
+        if name in models.VARIANTS:  # a bundled arm built with options, by its own name
+            base, preset = models.VARIANTS[name]
+            return cls._from_builder(base, site, joints, {**preset, **options})
         if name in models.BUNDLED:
             if options:
                 return cls._from_builder(name, site, joints, options)
@@ -169,7 +175,8 @@ class Arm:
             raise ArmikError(f"bad options for model {name!r}: {exc}") from None
         except ValueError as exc:
             raise ArmikError(str(exc)) from None
-        arm = cls(_compile_spec(spec, f"model {name!r}"), site=site, joints=joints, name=name)
+        label = f"{name}_muscles" if options.get("muscles") else name  # the bundled muscle arm is another arm
+        arm = cls(_compile_spec(spec, f"model {name!r}"), site=site, joints=joints, name=label)
         arm.source = ("builder", name, copy.deepcopy(options))
         return arm
 
@@ -493,9 +500,30 @@ class Arm:
         return (np.where(np.isfinite(self.lower), self.lower, -default),
                 np.where(np.isfinite(self.upper), self.upper, default))
 
+    @property
+    def muscles(self) -> tuple[str, ...]:
+        """The names of the model's muscle actuators (empty for a torque-driven arm)."""
+        return tuple(mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, int(a)) or f"actuator{a}"
+                     for a in muscle_actuators(self.model))
+
     def __repr__(self) -> str:
         return (f"Arm({self.name!r}, joints={list(self.joint_names)}, site={self.site!r}, "
                 f"max_reach={self.max_reach:.3f} m)")
+
+
+def muscle_actuators(model: mujoco.MjModel) -> np.ndarray:
+    """The ids of a model's muscle actuators: MuJoCo's muscle gain (force-length-velocity) or its
+    muscle activation dynamics.
+
+    Args:
+        model: the model.
+
+    Returns:
+        Actuator ids (k,), in model order.
+    """
+    muscle = ((model.actuator_gaintype == mujoco.mjtGain.mjGAIN_MUSCLE)
+              | (model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE))
+    return np.flatnonzero(muscle)
 
 
 def _jname(model: mujoco.MjModel, j: int) -> str:

@@ -15,17 +15,18 @@ MEMORY_BUDGET = 2 * 1024**3
 """Bytes a simulated reach may hold in its per-step arrays (2 GiB: a 1-hour reach of the human arm at 2 ms)."""
 
 
-def floats_per_step(n: int) -> int:
+def floats_per_step(n: int, actuators: int = 0) -> int:
     """Float64 values `simulate_reach` holds per control step for n joints (an upper estimate).
 
     Args:
-        n: the arm's joints.
+        n: the arm's joints; actuators: the model's actuators (muscles log their own rows).
     Returns:
         The hand path (time, position, velocity, acceleration, and their planning temporaries: 20), the
         joint trajectory (q, q̇, q̈ and np.gradient's temporaries: 5n; hand 3, error 1), the tracked
-        states (q, q̇, torque: 3n; endpoint 3) and the result's distance (1), with 2n of slack: 10n + 28.
+        states (q, q̇, torque: 3n; endpoint 3) and the result's distance (1), with 2n of slack: 10n + 28;
+        and per actuator 4 (a muscle's activation, excitation and force, a reserve).
     """
-    return 10 * n + 28
+    return 10 * n + 28 + 4 * actuators
 
 
 def simulation_bytes(arm: Arm, duration: Any, dt: Any, hold: Any) -> tuple[int, int]:
@@ -49,7 +50,7 @@ def simulation_bytes(arm: Arm, duration: Any, dt: Any, hold: Any) -> tuple[int, 
         raise ArmikError(f"a {d:g} s reach at dt = {step:g} s is about {ratio:.3g} steps: give a larger dt "
                          f"(the model's is {float(arm.model.opt.timestep):g} s)")
     steps = math.ceil(ratio) + 1
-    return steps, 8 * steps * floats_per_step(arm.n)
+    return steps, 8 * steps * floats_per_step(arm.n, arm.model.nu)
 
 
 def check_simulation(arm: Arm, duration: Any, dt: Any, hold: Any, budget: int | None = None) -> None:
@@ -67,7 +68,7 @@ def check_simulation(arm: Arm, duration: Any, dt: Any, hold: Any, budget: int | 
     budget = MEMORY_BUDGET if budget is None else budget
     if need > budget:
         step = float(arm.model.opt.timestep) if dt is None else float(dt)
-        longest = budget / (8 * floats_per_step(arm.n)) * step
+        longest = budget / (8 * floats_per_step(arm.n, arm.model.nu)) * step
         raise ArmikError(f"a {float(duration):g} s reach at dt = {step:g} s is {steps:,} steps and needs about "
                          f"{need / 1024**3:.3g} GiB of memory, more than the budget of {budget / 1024**3:.3g} GiB: "
                          f"give a duration (with the hold) of at most {longest:.4g} s, or a larger dt")
