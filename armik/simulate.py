@@ -504,12 +504,7 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         ArmikError: for bad input, before anything is simulated.
     """
     # --- check everything first ---
-    check_keywords(method, {**STEP_IK_DEFAULTS, **ik_options})  # the IK options as solve checks them
-    check_simulation(arm, duration, dt, hold)  # the memory it will hold, before any array is made
-    for name, m in (("method", method), ("velocity_method", velocity_method)):
-        if m not in METHOD_INFO:
-            raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
-                             f"{', '.join(METHOD_INFO)}")
+    _check_methods_and_budget(arm, method, velocity_method, duration, dt, hold, ik_options)
     ctrl = control.make_controller(controller if controller is not None else
                                    "muscles" if arm.muscles else "computed_torque")
     duration, dt = _movement_time(arm, duration, dt)
@@ -565,6 +560,18 @@ def _muscle_fields(sim: Tracked, n: int) -> dict[str, Any]:
                 "reserve": np.zeros((N, n))}
     return {"muscles": log.muscles, "activation": log.activation, "excitation": log.excitation,
             "muscle_force": log.force, "reserve": log.reserve}
+
+
+def _check_methods_and_budget(arm: Arm, method: Any, velocity_method: Any, duration: Any, dt: Any, hold: Any,
+                              ik_options: dict[str, Any]) -> None:
+    """The methods, the IK options (as `solve` checks them) and the memory the reach will hold
+    (`armik.budget`), before any array is made; ArmikError naming the first problem."""
+    for name, m in (("method", method), ("velocity_method", velocity_method)):
+        if not isinstance(m, str) or m not in METHOD_INFO:
+            raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
+                             f"{', '.join(METHOD_INFO)}")
+    check_keywords(method, {**STEP_IK_DEFAULTS, **ik_options})
+    check_simulation(arm, duration, dt, hold)
 
 
 def _movement_time(arm: Arm, duration: float, dt: float | None) -> tuple[float, float]:
