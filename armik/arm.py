@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from armik import models, myo
 from armik.couplings import Couplings, check_other_equalities, dependent_message, driver_interval
-from armik.errors import ArmikError
+from armik.errors import ArmikError, real_array
 
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 _BALL, _FREE = int(mujoco.mjtJoint.mjJNT_BALL), int(mujoco.mjtJoint.mjJNT_FREE)
@@ -391,6 +392,23 @@ class Arm:
         self.set_q(self.check_q(q))
         return self.jacobian_full()[0][: self.task_dims].copy()
 
+    def claim(self) -> threading.Lock:
+        """This arm's working data (`data`) for the calling thread, until it releases the returned lock.
+
+        An Arm is single-threaded: `solve` and `velocity_ik` work in `arm.data` and leave it at their
+        posture, so a second thread arriving meanwhile gets a clear error instead of a wrong answer.
+
+        Returns:
+            The arm's lock, acquired. Raises ArmikError when another thread holds it.
+        """
+        lock = self.__dict__.get("_busy")
+        if lock is None:
+            lock = self.__dict__.setdefault("_busy", threading.Lock())  # (setdefault: atomic under the GIL)
+        if not lock.acquire(blocking=False):
+            raise ArmikError(f"this Arm ({self.name}) is in use by another thread: an Arm is single-threaded; give "
+                             "each thread its own Arm.load(...), or use solve_many(..., workers=k) for parallel solves")
+        return lock
+
     # --- input checking ----------------------------------------------------------------
     def check_q(self, q: ArrayLike | None, name: str = "q", within_limits: bool = False) -> np.ndarray:
         """Check joint angles and return them as a float array.
@@ -409,10 +427,7 @@ class Arm:
         """
         if q is None:
             return self.q_home.copy()
-        try:
-            v = np.asarray(q, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ArmikError(f"{name} must be {self.n} numbers (rad), got {q!r}") from None
+        v = real_array(q, name, f"{self.n} numbers (rad)").reshape(-1)
         if v.shape != (self.n,):
             raise ArmikError(f"{name} must have {self.n} values (one per joint: {', '.join(self.joint_names)}), "
                              f"got {v.size}")
@@ -441,10 +456,7 @@ class Arm:
             ArmikError: for anything but 3 (or, planar, 2) finite numbers, a target off a planar
                 arm's plane, or one more than `MAX_TARGET_REACHES` reaches away.
         """
-        try:
-            t = np.asarray(target, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ArmikError(f"target must be numbers (m), got {target!r}") from None
+        t = real_array(target, "target", "numbers (m)").reshape(-1)
         if self.task_dims == 2 and t.shape == (2,):
             t = np.array([t[0], t[1], self.plane_z])
         if t.shape != (3,):

@@ -15,7 +15,6 @@ Exit codes: 0 success (a reach that converged), 1 a solve that ended with anothe
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import traceback
@@ -27,6 +26,7 @@ import numpy as np
 
 from armik.arm import Arm
 from armik.errors import ArmikError
+from armik.files import exclusive
 from armik.ik.result import IKResult
 from armik.ik.solve import METHODS, solve
 
@@ -87,7 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--method", default="dls", choices=METHODS, metavar="METHOD",
                    help=f"IK method: {', '.join(METHODS)} (default: dls)")
     r.add_argument("--tol", type=_floats, default=1e-4, help="tolerance in metres (default: 1e-4)")
-    r.add_argument("--max-iter", type=int, default=None, help="step budget (default: 500)")
+    r.add_argument("--max-iter", type=int, default=None, help="step budget (default: 500; at most 1e15)")
+    r.add_argument("--time-limit", type=_floats, default=None, metavar="S",
+                   help="wall-clock seconds a solve may take (default: none); then it ends with status time_limit")
     r.add_argument("--secondary", choices=("posture", "limits", "manipulability"), default=None,
                    help="null-space objective for a redundant arm: posture, limits or manipulability")
     r.add_argument("--simulate", action="store_true",
@@ -264,14 +266,10 @@ def _muscle_lines(sim: SimResult) -> list[str]:
 
 
 def _check_output(path: str, what: str) -> Path:
-    """Fail before the work if `path` cannot be written (its directory must exist and be writable)."""
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        raise ArmikError(f"{what} {p} is a directory; give a file name")
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
-        raise ArmikError(f"cannot write {what} {p}: {parent} is not a writable directory")
-    return p
+    """Fail before the work if `path` cannot be written (`armik.files.output_path`: never creates a directory)."""
+    from armik import files
+
+    return files.output_path(path, what)
 
 
 def cmd_reach(args: argparse.Namespace) -> int:
@@ -293,6 +291,8 @@ def cmd_reach(args: argparse.Namespace) -> int:
     out = None if args.no_record else _check_output(args.out, "the recording")
     _check_extras(args)  # a missing matplotlib or an unwritable file is a usage error before the work
     kw = {} if args.max_iter is None else {"max_iter": args.max_iter}
+    if args.time_limit is not None:
+        kw["time_limit"] = args.time_limit
     run: IKResult | SimResult
     if args.simulate:
         from armik.simulate import simulate_reach
@@ -332,6 +332,28 @@ def _check_extras(args: argparse.Namespace) -> None:
         _pyplot()
     if getattr(args, "csv", None):
         _check_output(args.csv, "the table")
+
+
+def _check_run_args(args: argparse.Namespace) -> None:
+    """compare's and bench's --seed, --out and --record checked before the work (ArmikError: exit 2).
+
+    Args:
+        args: the parsed command line.
+    Returns:
+        None.
+    """
+    from armik.ik.options import whole
+
+    if getattr(args, "seed", None) is not None:
+        whole("--seed", args.seed, 0)
+    from armik import files
+
+    for flag, what in (("out", "the output"), ("record", "the recording")):
+        if getattr(args, flag, None) is not None:
+            path = _check_output(getattr(args, flag), what)
+            if flag == "out" and files.is_device(path):  # its partial files and JSON would land beside it
+                raise ArmikError(f"--out {path} is a device: {args.command} writes partial files (and compare a JSON) "
+                                 "beside its output; give a file in a writable directory")
 
 
 def package_version() -> str:
@@ -397,15 +419,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """
     import armik.compare as compare
 
-    _check_output(args.out, "the table")
+    _check_run_args(args)
     _check_extras(args)
     solves: list[compare.Solve] | None = [] if args.csv else None
-    rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
-                           out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
-                           record=args.record, solves=solves)
+    with exclusive(args.out):  # the CSV and the JSON come from one run
+        rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
+                               out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
+                               record=args.record, solves=solves)
     print(compare.format_table(rows))
     also = f" and {args.record}" if args.record else ""
-    print(f"\nwrote {args.out} and {Path(args.out).with_suffix('.json')}{also}")
+    print(f"\nwrote {args.out} and {compare.json_path(args.out)}{also}")
     if args.plot:
         from armik.plot import plot_comparison
 
@@ -430,7 +453,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise ArmikError("this armik has no benchmark module yet")
     from armik import bench
 
-    return bench.run_from_args(args)
+    _check_run_args(args)
+    if args.out is None:
+        return bench.run_from_args(args)
+    with exclusive(args.out):
+        return bench.run_from_args(args)
 
 
 def cmd_models(args: argparse.Namespace) -> int:
@@ -501,6 +528,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code: 0 success, 1 a reach that ended unconverged, 2 a usage error (one line on
         stderr), 130 interrupted.
     """
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # also during start-up (parsing, imports) and while reporting
+        sys.stderr.write("armik: interrupted (finished results, if any, were kept as reported above)\n")
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--verbose", "--version")):
@@ -520,9 +555,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `armik models | head`
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        sys.stderr.write("armik: interrupted (finished results, if any, were kept as reported above)\n")
-        return 130
 
 
 if __name__ == "__main__":

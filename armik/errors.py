@@ -1,15 +1,41 @@
-"""The one exception type for a user's mistake (bad input, unknown name, missing file), a check, and the
-exceptions of an interrupted or failed batch (`solve_many`), which keep the finished results.
+"""The one exception type for a user's mistake (bad input, unknown name, missing file), the input checks
+every entry point shares (`positive`, `real_array`; the solve options' in `armik.ik.options`, output
+paths in `armik.files`), and the exceptions of an interrupted or failed batch (`solve_many`), which
+keep the finished results.
 
 It subclasses ValueError so that plain `except ValueError` works; the command line turns it
 into one line on stderr and exit code 2.
 """
 
+import math
 from typing import Any
+
+import numpy as np
 
 
 class ArmikError(ValueError):
     """A problem with what the user asked for; the message names it and how to fix it."""
+
+
+def real_number(name: str, value: Any, unit: str = "") -> float:
+    """value as a float, if it is one real number: an int or float (numpy's too), not a bool, complex,
+    string or array (which `float()` would take or coerce without a word).
+
+    Args:
+        name: what the value is, for the error message; value: anything; unit: its unit ("s", "m") or "".
+
+    Returns:
+        The value as a float, in the caller's unit (may be nan or inf: the caller checks its range).
+
+    Raises:
+        ArmikError: naming `name` (and `unit`) for anything but one real number.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ArmikError(f"{name} must be a number{' of ' + unit if unit else ''}, got {value!r}")
+    try:
+        return float(value)
+    except OverflowError:  # an int beyond float's range
+        return math.copysign(math.inf, value)
 
 
 def positive(name: str, value: Any, unit: str = "") -> float:
@@ -17,7 +43,7 @@ def positive(name: str, value: Any, unit: str = "") -> float:
 
     Args:
         name: what the value is, for the error message.
-        value: anything `float()` takes.
+        value: one real number (`real_number`).
         unit: its unit (e.g. "s", "m") for the error message, or "".
 
     Returns:
@@ -26,13 +52,32 @@ def positive(name: str, value: Any, unit: str = "") -> float:
     Raises:
         ArmikError: naming `name` (and `unit`) if the value is not a positive finite number.
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ArmikError(f"{name} must be a number{' of ' + unit if unit else ''}, got {value!r}") from None
+    v = real_number(name, value, unit)
     if not (v > 0 and v != float("inf")):
         raise ArmikError(f"{name} must be positive and finite{' (' + unit + ')' if unit else ''}, got {value!r}")
     return v
+
+
+def real_array(value: Any, name: str, want: str) -> np.ndarray:
+    """value as a new float64 array of real numbers: no complex, bool, object or string arrays (numpy
+    would drop an imaginary part or read True as 1 without a word).
+
+    Args:
+        value: an array-like; name: what it is, for the message; want: what it must be ("3 numbers (m)").
+
+    Returns:
+        The values as a float64 array of value's shape (a copy: the caller's array is never aliased).
+
+    Raises:
+        ArmikError: naming `name` and `want` for anything but real numbers (an empty array passes).
+    """
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ArmikError(f"{name} must be {want}") from None
+    if a.dtype.kind not in "fiu" and not (a.size == 0 and a.dtype.kind in "fiub"):
+        raise ArmikError(f"{name} must be {want} (real numbers), got {a.dtype} of shape {a.shape}")
+    return np.array(a, dtype=np.float64)
 
 
 class SolveManyInterrupted(KeyboardInterrupt):

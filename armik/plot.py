@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from armik import files
 from armik.errors import ArmikError
 
 
@@ -28,22 +29,15 @@ def _pyplot() -> Any:
 
 
 def _check_out(path: str | os.PathLike) -> Path:
-    path = Path(path)
+    path = files.output_path(path, "the plot")
     if path.suffix.lower() not in (".png", ".pdf", ".svg", ".jpg", ".jpeg"):
         raise ArmikError(f"plot file must end in .png, .pdf, .svg or .jpg, got {path.name!r}")
-    if not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
-        raise ArmikError(f"cannot write the plot: {path.parent} is not a writable directory")
     return path
 
 
 def _save(fig: Any, path: Path) -> Path:
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    try:
+    with files.writing(path, f"the plot {path}", suffix=path.suffix) as tmp:  # (matplotlib: format by suffix)
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 

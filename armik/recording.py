@@ -60,6 +60,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from armik import files
 from armik.arm import Arm
 from armik.errors import ArmikError
 
@@ -160,7 +161,7 @@ def record(runs: Any, path: str | os.PathLike | None = None, labels: Sequence[st
         os.close(fd)
         out = Path(tmp)
     else:
-        out = _check_writable(Path(path))
+        out = _check_writable(path)
     blueprint = _blueprint(prepared)
     _write_atomic(out, prepared, blueprint)
     if spawn:
@@ -489,6 +490,8 @@ def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
     if isinstance(arm, Arm):
         return [arm] * len(items)
     if arm is not None:
+        if not isinstance(arm, Sequence):
+            raise ArmikError(f"arm must be one armik.Arm or one per run ({len(items)}), got {arm!r}")
         arm = list(arm)
         if len(arm) != len(items) or not all(isinstance(a, Arm) for a in arm):
             raise ArmikError(f"arm must be one armik.Arm or one per run ({len(items)}), got {len(arm)} items")
@@ -510,6 +513,8 @@ def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
 
 def _labels(items: list[Any], labels: Sequence[str] | None) -> list[str]:
     if labels is not None:
+        if isinstance(labels, (str, bytes)) or not isinstance(labels, Sequence):
+            raise ArmikError(f"labels must be a list of strings, one per run, got {labels!r}")
         labels = list(labels)
         if len(labels) != len(items):
             raise ArmikError(f"labels must have one entry per run: {len(items)} runs, {len(labels)} labels")
@@ -595,30 +600,15 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
                 muscles=tuple(str(m) for m in getattr(run, "muscles", ()) or ()) if kind == "sim" else ())
 
 
-def _check_writable(path: Path) -> Path:
-    if path.is_dir():
-        raise ArmikError(f"cannot write the recording to {path}: it is a directory")
-    parent = path.parent
-    if not parent.is_dir():
-        raise ArmikError(f"cannot write the recording to {path}: directory {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ArmikError(f"cannot write the recording to {path}: directory {parent} is not writable")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise ArmikError(f"cannot write the recording to {path}: the file is read-only")
-    return path
+def _check_writable(path: Any) -> Path:
+    return files.output_path(path, "the recording")
 
 
 # --- writing -------------------------------------------------------------------------------
 
 def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> None:
     """Write the recording to a temporary file beside `path`, check it, then rename it into place."""
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise ArmikError(f"cannot write the recording to {path}: {exc.strerror or exc}") from None
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with files.writing(path, f"the recording to {path}") as tmp:
         rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
         if not rr.is_enabled(rec):
             raise ArmikError("Rerun logging is switched off in this environment (RERUN=off?): "
@@ -628,15 +618,6 @@ def _write_atomic(path: Path, runs: list[_Run], blueprint: rrb.Blueprint) -> Non
         rec.flush()
         rec.disconnect()  # closes the file sink: writes the footer
         _check_file(tmp)
-        mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise ArmikError(f"cannot write the recording to {path}: {exc.strerror or exc}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _check_file(path: Path) -> None:

@@ -40,9 +40,10 @@ from numpy.typing import ArrayLike
 
 from armik import control
 from armik.arm import Arm, muscle_actuators
-from armik.errors import ArmikError, positive
+from armik.budget import check_simulation
+from armik.errors import ArmikError, positive, real_array
 from armik.ik.methods import METHOD_INFO
-from armik.ik.options import method_options
+from armik.ik.options import check_keywords, method_options
 from armik.ik.result import IKResult, Status
 from armik.ik.solve import solve, velocity_ik
 from armik.muscle_drive import MuscleDrive, MuscleLog
@@ -503,10 +504,7 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         ArmikError: for bad input, before anything is simulated.
     """
     # --- check everything first ---
-    for name, m in (("method", method), ("velocity_method", velocity_method)):
-        if m not in METHOD_INFO:
-            raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
-                             f"{', '.join(METHOD_INFO)}")
+    _check_methods_and_budget(arm, method, velocity_method, duration, dt, hold, ik_options)
     ctrl = control.make_controller(controller if controller is not None else
                                    "muscles" if arm.muscles else "computed_torque")
     duration, dt = _movement_time(arm, duration, dt)
@@ -562,6 +560,18 @@ def _muscle_fields(sim: Tracked, n: int) -> dict[str, Any]:
                 "reserve": np.zeros((N, n))}
     return {"muscles": log.muscles, "activation": log.activation, "excitation": log.excitation,
             "muscle_force": log.force, "reserve": log.reserve}
+
+
+def _check_methods_and_budget(arm: Arm, method: Any, velocity_method: Any, duration: Any, dt: Any, hold: Any,
+                              ik_options: dict[str, Any]) -> None:
+    """The methods, the IK options (as `solve` checks them) and the memory the reach will hold
+    (`armik.budget`), before any array is made; ArmikError naming the first problem."""
+    for name, m in (("method", method), ("velocity_method", velocity_method)):
+        if not isinstance(m, str) or m not in METHOD_INFO:
+            raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
+                             f"{', '.join(METHOD_INFO)}")
+    check_keywords(method, {**STEP_IK_DEFAULTS, **ik_options})
+    check_simulation(arm, duration, dt, hold)
 
 
 def _movement_time(arm: Arm, duration: float, dt: float | None) -> tuple[float, float]:
@@ -680,10 +690,11 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
     Raises:
         ArmikError: for arrays of the wrong shape or non-finite values.
     """
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    qvel = np.zeros_like(q) if qvel is None else np.atleast_2d(np.asarray(qvel, dtype=float))
-    qacc = np.zeros_like(q) if qacc is None else np.atleast_2d(np.asarray(qacc, dtype=float))
-    if q.shape[1] != arm.n or qvel.shape != q.shape or qacc.shape != q.shape:
+    want = f"joint values, (N, {arm.n}) or ({arm.n},)"
+    q = np.atleast_2d(real_array(q, "q", want))
+    qvel = np.zeros_like(q) if qvel is None else np.atleast_2d(real_array(qvel, "qvel", want))
+    qacc = np.zeros_like(q) if qacc is None else np.atleast_2d(real_array(qacc, "qacc", want))
+    if q.ndim != 2 or q.shape[1] != arm.n or qvel.shape != q.shape or qacc.shape != q.shape:
         raise ArmikError(f"q, qvel and qacc must all be (N, {arm.n}) arrays (one column per joint), got "
                          f"{q.shape}, {qvel.shape}, {qacc.shape}")
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qvel)) and np.all(np.isfinite(qacc))):
