@@ -35,6 +35,8 @@ _LAZY = {
     "JointPD": "armik.control",
     "CONTROLLERS": "armik.control",
     "solve_many": "armik.batch",
+    "muscle_activations": "armik.muscles",
+    "MuscleSolution": "armik.muscles",
 }
 
 __all__ = [  # the eager names, sorted; then the lazy ones

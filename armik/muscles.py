@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike
 from armik import control
 from armik.arm import Arm, muscle_actuators
 from armik.control import _as_slice
-from armik.errors import ArmikError
+from armik.errors import ArmikError, real_number
 from armik.ik.rules import njit
 
 RESERVE_WEIGHT = 1e4
@@ -97,7 +97,7 @@ class MuscleSet:
                              "load a muscle model, e.g. Arm.load('planar', muscles=True) or 'myoarm'")
         if np.any(model.actuator_actnum[self.ids] != 1):
             raise ArmikError("each muscle needs one activation state (MuJoCo's muscle dynamics)")
-        p, w = float(exponent), float(reserve_weight)
+        p, w = real_number("exponent", exponent), real_number("reserve_weight", reserve_weight, "per (N·m)²")
         if not (np.isfinite(p) and p >= 2):
             raise ArmikError(f"exponent must be a number >= 2 (the effort criterion Σ a^p), got {exponent!r}")
         if not (np.isfinite(w) and w > 0):

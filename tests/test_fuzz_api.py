@@ -1,5 +1,5 @@
 """Issue 19: a fuzz test over the public API's argument types. Every call of `solve`, `solve_many`,
-`velocity_ik`, `simulate_reach`, `inverse_dynamics` and `record` with arguments drawn from every kind
+`velocity_ik`, `simulate_reach`, `inverse_dynamics`, `muscle_activations` and `record` with arguments drawn from every kind
 of Python and numpy value (shapes, dtypes: bool, complex, object, strings; nan, inf, huge and tiny
 numbers; odd paths) either returns a result that keeps its invariants or raises `ArmikError`: never
 another exception type, and the process stays within a memory budget.
@@ -179,6 +179,19 @@ def test_inverse_dynamics(q, qvel, qacc):
     if tau is not None:
         assert tau.total.shape[1] == PLANAR.n and np.all(np.isfinite(tau.total))
         np.testing.assert_allclose(tau.total, tau.gravity + tau.dynamic)
+
+
+MUSCLES = armik.Arm.load("planar_muscles")
+
+
+@EXAMPLES
+@given(q=maybe(anything(), st.just(MUSCLES.q_home)), qvel=maybe(anything(), st.just(None)),
+       qacc=maybe(anything(), st.just(None)), exponent=maybe(anything(), st.sampled_from([2.0, 2, 3.0])))
+def test_muscle_activations(q, qvel, qacc, exponent):
+    sol = expect_result_or_armik_error(lambda: armik.muscle_activations(MUSCLES, q, qvel, qacc, exponent=exponent))
+    if sol is not None:
+        assert np.all((sol.activation >= 0) & (sol.activation <= 1)) and np.all(np.isfinite(sol.torque))
+        np.testing.assert_allclose(sol.torque + sol.reserve, sol.required, atol=1e-6)
 
 
 RESULT = armik.solve(PLANAR, (0.3, 0.4))
