@@ -11,8 +11,21 @@ Angles are radians in the API (degrees where people read them: the command line,
 plots). Lengths are metres, torques N·m, times seconds.
 """
 
+import os as _os
+import signal as _signal
+import sys as _sys
 from importlib import import_module
 from typing import Any
+
+if _os.path.basename(_sys.argv[0] if _sys.argv else "") == "armik" and (
+        _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler):
+    # The command line's own process: Ctrl-C while the package still loads (about a second) exits 130,
+    # as it does later (armik.cli.main takes it over). A Python session importing armik is not touched.
+    def _interrupted_loading(signum: int, frame: Any) -> None:
+        _os.write(2, b"armik: interrupted\n")
+        _os._exit(130)
+
+    _signal.signal(_signal.SIGINT, _interrupted_loading)
 
 from armik.arm import Arm
 from armik.errors import ArmikError

@@ -528,6 +528,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code: 0 success, 1 a reach that ended unconverged, 2 a usage error (one line on
         stderr), 130 interrupted.
     """
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on Ctrl-C is a KeyboardInterrupt
     try:
         return _main(argv)
     except KeyboardInterrupt:  # also during start-up (parsing, imports) and while reporting

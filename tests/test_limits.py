@@ -393,3 +393,22 @@ def test_a_checked_value_does_not_pass_a_look_alike_of_another_type(planar, name
     armik.solve(planar, (0.3, 0.4), **{name: good})
     with pytest.raises(ArmikError, match=name):
         armik.solve(planar, (0.3, 0.4), **{name: bad})
+
+
+def test_ctrl_c_while_the_command_line_loads_exits_130():
+    """SIGINT a fresh `armik` process early, while the package still loads (or just after): 130, no traceback."""
+    import shutil
+    import signal
+    import subprocess
+    import sys
+
+    exe = shutil.which("armik") or str(Path(sys.executable).parent / "armik")
+    if not Path(exe).exists():
+        pytest.skip("the armik console script is not installed here")
+    for delay in (0.05, 0.3):
+        p = subprocess.Popen([exe, "reach", "--no-record"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 130, (delay, p.returncode, err[-500:])
+        assert "Traceback" not in err and "interrupted" in err
