@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 import numpy as np
 
 from armik.arm import Arm
-from armik.errors import ArmikError
+from armik.errors import ArmikError, SimulationInterrupted
 from armik.files import exclusive
 from armik.ik.result import IKResult
 from armik.ik.solve import METHODS, solve
@@ -294,12 +294,9 @@ def cmd_reach(args: argparse.Namespace) -> int:
     if args.time_limit is not None:
         kw["time_limit"] = args.time_limit
     run: IKResult | SimResult
+    interrupted = False
     if args.simulate:
-        from armik.simulate import simulate_reach
-
-        sim = simulate_reach(arm, target, duration=args.duration, q0=q0, method=args.method,
-                             controller=args.controller, hold=args.hold, dt=args.dt,
-                             **({"secondary": args.secondary} if args.secondary else {}))
+        sim, interrupted = _simulate(args, arm, target, q0)
         print(sim_summary(sim))
         ok, run = sim.status.value == "converged", sim
     else:
@@ -320,7 +317,24 @@ def cmd_reach(args: argparse.Namespace) -> int:
 
         columns = run.to_columns()
         print(f"table       {write_columns(columns, args.csv)}  ({len(columns['status'])} rows)")
-    return 0 if ok else 1
+    return 130 if interrupted else 0 if ok else 1
+
+
+def _simulate(args: argparse.Namespace, arm: Arm, target: np.ndarray, q0: np.ndarray) -> tuple[SimResult, bool]:
+    """`armik reach --simulate`'s reach, and whether Ctrl-C stopped it (then the part simulated, which
+    is reported and recorded as a whole reach would be, before exit 130)."""
+    from armik.simulate import simulate_reach
+
+    try:
+        sim = simulate_reach(arm, target, duration=args.duration, q0=q0, method=args.method,
+                             controller=args.controller, hold=args.hold, dt=args.dt,
+                             **({"secondary": args.secondary} if args.secondary else {}))
+    except SimulationInterrupted as stop:
+        if stop.result is None or len(stop.result.time) < 3:
+            raise KeyboardInterrupt from None
+        print(f"interrupted after {stop.steps} of {stop.total} steps; the part simulated:")
+        return stop.result, True
+    return sim, False
 
 
 def _check_extras(args: argparse.Namespace) -> None:

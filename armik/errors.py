@@ -93,6 +93,15 @@ class SolveManyInterrupted(KeyboardInterrupt):
         return sum(r is not None for r in self.results)
 
 
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during `simulate_reach`; `result` is the part simulated (a `SimResult` of the steps done,
+    status `max_iter` unless it already converged), or None when it came before the physics."""
+
+    def __init__(self, result: Any, steps: int, total: int):
+        self.result, self.steps, self.total = result, steps, total
+        super().__init__(f"simulate_reach interrupted after {steps} of {total} steps")
+
+
 class SolveManyFailed(ArmikError):
     """A chunk of `solve_many` failed; `results` holds what finished (None elsewhere), `span` the
     (start, stop) indices of the chunk that failed."""

@@ -61,6 +61,11 @@ class MuscleLog:
     feasible: np.ndarray
     muscles: tuple[str, ...]
 
+    def rows(self, k: int) -> MuscleLog:
+        """The first k rows (a simulation interrupted after k steps)."""
+        return MuscleLog(self.activation[:k], self.excitation[:k], self.force[:k], self.reserve[:k],
+                         self.feasible[:k], self.muscles)
+
 
 class MuscleDrive:
     """Joint torques -> muscle excitations in a simulation (the "muscles" controller's actuation).

@@ -29,7 +29,9 @@ and the rest. Units: m, s, rad, N·m.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import math
+import sys
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,7 +43,7 @@ from numpy.typing import ArrayLike
 from armik import control
 from armik.arm import Arm, muscle_actuators
 from armik.budget import check_simulation
-from armik.errors import ArmikError, positive, real_array
+from armik.errors import ArmikError, SimulationInterrupted, positive, real_array
 from armik.ik.methods import METHOD_INFO
 from armik.ik.options import check_keywords, method_options
 from armik.ik.result import IKResult, Status
@@ -63,6 +65,11 @@ VELOCITY_METHOD = "adaptive_dls"
 singularities and damped near them. Plain DLS (λ = 0.05 m) delivers only σ²/(σ² + λ²) of the
 hand velocity along each singular direction; as feed-forward that costs 1-2 mm of tracking
 (measured: 1.6-2.0 mm largest tracking error with "dls", 0.1-0.25 mm with "adaptive_dls")."""
+
+PROGRESS_STEPS = 50_000
+"""Runs of this many steps or more (100 s at 2 ms) show a progress bar by default (on a terminal)."""
+TICK = 1000
+"""Steps between progress-bar updates."""
 
 HELD_ARMATURE = 1e4
 """Armature (kg·m²) the muscles controller gives the joints it holds still (outside the arm and its couplings)."""
@@ -275,7 +282,8 @@ def line_deviation(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarr
 # --- the steps ---------------------------------------------------------------------------
 
 def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dls", hold_steps: int = 0,
-                     velocity_method: str = VELOCITY_METHOD, **ik_options: Any) -> JointTrajectory:
+                     velocity_method: str = VELOCITY_METHOD, tick: Callable[[int], Any] | None = None,
+                     **ik_options: Any) -> JointTrajectory:
     """Desired joint states for a hand path (3-D positions): IK at every step, then `hold_steps` rows held.
 
     Each step: q = solve(arm, x(t), q0=guess, method, tol, max_iter,
@@ -300,6 +308,7 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
         method: the position IK's method.
         hold_steps: rows held at the end posture, at rest, after the path.
         velocity_method: the velocity IK's method.
+        tick: called with `TICK` every `TICK` steps (a progress bar's update), or None.
         **ik_options: method and `solve` options (tol in m).
 
     Returns:
@@ -335,6 +344,8 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
         v[pinned] = 0.0
         q[k], qvel[k], err[k] = qk, v, ek
         q_prev, v_prev, v_prev2 = qk, v, v_prev
+        if tick is not None and k % TICK == TICK - 1:
+            tick(TICK)
     q[n_move:] = q[n_move - 1]
     qvel[n_move:] = 0.0  # the hold: at rest at the end posture
     err[n_move:] = err[n_move - 1]
@@ -345,7 +356,7 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
 
 
 def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Controller = "computed_torque",
-          q0: np.ndarray | None = None) -> Tracked:
+          q0: np.ndarray | None = None, tick: Callable[[int], Any] | None = None) -> Tracked:
     """Simulate the arm following `trajectory` with `controller`, from rest at q0 (default its first row).
 
     The physics runs on its own `MjData`, the model set up by `simulation_settings` (the
@@ -358,6 +369,7 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
         trajectory: the desired joint states, one row per control step (s, rad, rad/s, rad/s²).
         controller: a name from `armik.control.CONTROLLERS` or a controller object.
         q0: the start posture (n,) rad, at rest; default the trajectory's first row.
+        tick: called with `TICK` every `TICK` steps (a progress bar's update), or None.
 
     Returns:
         The `Tracked` states, one row per trajectory row: q (rad), qvel (rad/s), endpoint (m) and
@@ -372,7 +384,7 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
     with simulation_settings(arm.model, trajectory.dt, mus is not None, hv) as model:
         drive = (MuscleDrive(arm, model, mus.exponent, mus.reserve_weight) if mus is not None
                  else control.Motors(arm, model))
-        return _track(arm, model, trajectory, ctrl, drive, q0, hq, hv)
+        return _track(arm, model, trajectory, ctrl, drive, q0, hq, hv, tick)
 
 
 @contextmanager
@@ -408,9 +420,10 @@ def simulation_settings(model: mujoco.MjModel, dt: float, muscles: bool, held: n
 
 
 def _track(arm: Arm, model: mujoco.MjModel, trajectory: JointTrajectory, ctrl: control.Controller,
-           drive: control.Motors | MuscleDrive, q0: np.ndarray | None, hq: np.ndarray, hv: np.ndarray) -> Tracked:
+           drive: control.Motors | MuscleDrive, q0: np.ndarray | None, hq: np.ndarray, hv: np.ndarray,
+           tick: Callable[[int], Any] | None) -> Tracked:
     """`track`'s loop, on the model as `simulation_settings` set it; hq, hv: the held joints' qpos and dof
-    addresses."""
+    addresses. Ctrl-C raises `_PartialTrack` with the rows done."""
     N = len(trajectory.time)
     q0 = trajectory.q[0] if q0 is None else np.asarray(q0, dtype=float)
     data = mujoco.MjData(model)
@@ -427,17 +440,24 @@ def _track(arm: Arm, model: mujoco.MjModel, trajectory: JointTrajectory, ctrl: c
     E, T = np.empty((N, 3)), np.empty((N, arm.n))
     qd, vd, ad = trajectory.q, trajectory.qvel, trajectory.qacc
     step1, step2, apply = mujoco.mj_step1, mujoco.mj_step2, drive.apply
-    for k in range(N):
-        step1(model, data)
-        Q[k] = data.qpos[qa]
-        V[k] = data.qvel[da]
-        E[k] = hand
-        T[k] = apply(data, law(Q[k], V[k], qd[k], vd[k], ad[k]))
-        if k < N - 1:
-            step2(model, data)
-            if hq.size:  # joints outside the arm and its couplings stay where they are, as in the IK
-                data.qpos[hq] = held
-                data.qvel[hv] = 0.0
+    k = 0
+    try:
+        for k in range(N):
+            step1(model, data)
+            Q[k] = data.qpos[qa]
+            V[k] = data.qvel[da]
+            E[k] = hand
+            T[k] = apply(data, law(Q[k], V[k], qd[k], vd[k], ad[k]))
+            if k < N - 1:
+                step2(model, data)
+                if hq.size:  # joints outside the arm and its couplings stay where they are, as in the IK
+                    data.qpos[hq] = held
+                    data.qvel[hv] = 0.0
+            if tick is not None and k % TICK == TICK - 1:
+                tick(TICK)
+    except KeyboardInterrupt:
+        log = drive.log.rows(k) if isinstance(drive, MuscleDrive) else None
+        raise _PartialTrack(Tracked(Q[:k], V[:k], E[:k], T[:k], log)) from None
     bad = [w for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                        mujoco.mjtWarning.mjWARN_BADQACC) if data.warning[w].number > 0]
     if bad or not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V))):
@@ -466,7 +486,8 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
                    method: str = "dls", controller: str | control.Controller | None = None,
                    dt: float | None = None, hold: float = HOLD_S, path: PathLike | None = None,
                    via: ArrayLike | None = None, settle_tol: float = SETTLE_TOL_M,
-                   velocity_method: str = VELOCITY_METHOD, **ik_options: Any) -> SimResult:
+                   velocity_method: str = VELOCITY_METHOD, progress: bool | None = None,
+                   **ik_options: Any) -> SimResult:
     """Simulate a reach in MuJoCo: plan, IK at every control step, control, `mj_step`.
 
     The planar arm moves in a horizontal plane: gravity does no work on it. The human arm moves
@@ -493,6 +514,8 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         settle_tol: final distance (m) to a reachable target that counts as converged.
         velocity_method: the method of the feed-forward velocity IK (default "adaptive_dls", see
             `VELOCITY_METHOD`).
+        progress: a progress bar on stderr (IK steps, then physics steps); None: on runs of
+            `PROGRESS_STEPS` steps or more when stderr is a terminal.
         **ik_options: method options (e.g. damping=0.05 (m) for "dls") and `solve` options
             (limits, step_cap, ...) for all IK; tol (m), max_iter, restarts only for the per-step
             IK (defaults `STEP_IK_DEFAULTS`).
@@ -502,6 +525,7 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
 
     Raises:
         ArmikError: for bad input, before anything is simulated.
+        SimulationInterrupted: on Ctrl-C, with the part simulated (`.result`).
     """
     # --- check everything first ---
     _check_methods_and_budget(arm, method, velocity_method, duration, dt, hold, ik_options)
@@ -527,18 +551,62 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         hand_path = user_path
         reach_point = hand_path.end.copy()
 
-    # --- joint targets by IK at every step, then physics ---
-    traj = joint_trajectory(arm, hand_path, q0, method=method, hold_steps=hold_steps,
-                            velocity_method=velocity_method, **ik_options)
-    sim = track(arm, traj, ctrl, q0=q0)
+    # --- joint targets by IK at every step, then physics (a bar on long runs; Ctrl-C keeps the physics done) ---
+    bar = _progress(2 * (len(hand_path) + hold_steps), progress)
+    try:
+        traj = joint_trajectory(arm, hand_path, q0, method=method, hold_steps=hold_steps,
+                                velocity_method=velocity_method, tick=bar.update if bar is not None else None,
+                                **ik_options)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        raise SimulationInterrupted(None, 0, len(hand_path) + hold_steps) from None
+    total = len(traj.time)
+    try:
+        sim = track(arm, traj, ctrl, q0=q0, tick=bar.update if bar is not None else None)
+    except _PartialTrack as partial:  # Ctrl-C: the part simulated, as a SimResult of its own
+        done = _result(arm, traj, partial.tracked, ik, target, reach_point, hand_path, settle_tol, ctrl.name,
+                       method, duration, hold_steps * dt, dt, limits)
+        raise SimulationInterrupted(done, len(partial.tracked.q), total) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    return _result(arm, traj, sim, ik, target, reach_point, hand_path, settle_tol, ctrl.name, method, duration,
+                   hold_steps * dt, dt, limits)
+
+
+def _result(arm: Arm, traj: JointTrajectory, sim: Tracked, ik: IKResult, target: np.ndarray, reach_point: Any,
+            path: HandPath, settle_tol: float, controller: str, method: str, duration: float, hold: float,
+            dt: float, limits: tuple[np.ndarray, np.ndarray]) -> SimResult:
+    """The SimResult of a simulation (its first len(sim.q) rows of the trajectory: all, or the part done)."""
+    k = len(sim.q)
     distance = np.linalg.norm(sim.endpoint - target, axis=1)
+    final = float(distance[-1]) if k else math.inf
     return SimResult(
-        time=traj.time, q=sim.q, qvel=sim.qvel, q_desired=traj.q, qvel_desired=traj.qvel,
-        qacc_desired=traj.qacc, endpoint=sim.endpoint, endpoint_desired=traj.hand, distance=distance,
-        torque=sim.torque, status=_reach_status(ik.status, float(distance[-1]), settle_tol), method=method,
-        controller=ctrl.name, target=target, reach_point=np.asarray(reach_point, dtype=float),
-        joint_names=arm.joint_names, arm=arm.name, duration=duration, hold=hold_steps * dt, dt=dt, path=hand_path,
+        time=traj.time[:k], q=sim.q, qvel=sim.qvel, q_desired=traj.q[:k], qvel_desired=traj.qvel[:k],
+        qacc_desired=traj.qacc[:k], endpoint=sim.endpoint, endpoint_desired=traj.hand[:k], distance=distance,
+        torque=sim.torque, status=_reach_status(ik.status, final, settle_tol), method=method,
+        controller=controller, target=target, reach_point=np.asarray(reach_point, dtype=float),
+        joint_names=arm.joint_names, arm=arm.name, duration=duration, hold=hold, dt=dt, path=path,
         torque_low=limits[0], torque_high=limits[1], ik=ik, **_muscle_fields(sim, arm.n))
+
+
+class _PartialTrack(KeyboardInterrupt):
+    """Ctrl-C inside `track`'s loop: `tracked`, the rows simulated so far."""
+
+    def __init__(self, tracked: Tracked):
+        self.tracked = tracked
+        super().__init__()
+
+
+def _progress(steps: int, progress: bool | None) -> Any:
+    """A tqdm bar of `steps` on stderr, or None (see `simulate_reach`'s `progress`)."""
+    show = progress if progress is not None else (steps >= 2 * PROGRESS_STEPS and sys.stderr.isatty())
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=steps, desc="simulate_reach", unit="step", file=sys.stderr, smoothing=0.1)
 
 
 def _torque_limits(arm: Arm, ctrl: control.Controller) -> tuple[np.ndarray, np.ndarray]:

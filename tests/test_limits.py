@@ -412,3 +412,47 @@ def test_ctrl_c_while_the_command_line_loads_exits_130():
         out, err = p.communicate(timeout=120)
         assert p.returncode == 130, (delay, p.returncode, err[-500:])
         assert "Traceback" not in err and "interrupted" in err
+
+
+def _interrupt_physics_after(monkeypatch, steps: int) -> None:
+    """Ctrl-C (KeyboardInterrupt) at the `steps`-th physics step of the next simulation."""
+    import mujoco
+
+    real, count = mujoco.mj_step2, [0]
+
+    def step2(m, d):
+        count[0] += 1
+        if count[0] == steps:
+            raise KeyboardInterrupt
+        real(m, d)
+
+    monkeypatch.setattr(mujoco, "mj_step2", step2)
+
+
+def test_ctrl_c_keeps_the_part_simulated(monkeypatch):
+    arm = armik.Arm.load("planar")
+    target = arm.forward(arm.q_home)[:2] + [0.1, 0.05]
+    whole = armik.simulate_reach(arm, target, duration=0.5, hold=0.1)
+    _interrupt_physics_after(monkeypatch, 200)
+    with pytest.raises(armik.errors.SimulationInterrupted) as stop:
+        armik.simulate_reach(arm, target, duration=0.5, hold=0.1)
+    part = stop.value.result
+    assert stop.value.steps == len(part.time) == 199 and stop.value.total == len(whole.time)
+    for name in ("time", "q", "qvel", "endpoint", "torque", "distance", "q_desired"):
+        np.testing.assert_array_equal(getattr(part, name), getattr(whole, name)[:199])
+
+
+def test_ctrl_c_on_the_command_line_reports_and_records_the_part(monkeypatch, tmp_path, capsys):
+    import armik.cli as cli_module
+
+    _interrupt_physics_after(monkeypatch, 300)
+    out = tmp_path / "part.rrd"
+    assert cli_module.main(["reach", "--simulate", "--out", str(out)]) == 130
+    printed = capsys.readouterr().out
+    assert "interrupted after 299 of" in printed and "status" in printed and out.is_file()
+
+
+def test_a_long_simulation_shows_a_progress_bar(capsys):
+    arm = armik.Arm.load("planar")
+    armik.simulate_reach(arm, arm.forward(arm.q_home)[:2] + [0.1, 0.05], duration=0.5, progress=True)
+    assert "simulate_reach" in capsys.readouterr().err
