@@ -552,27 +552,33 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
         reach_point = hand_path.end.copy()
 
     # --- joint targets by IK at every step, then physics (a bar on long runs; Ctrl-C keeps the physics done) ---
-    bar = _progress(2 * (len(hand_path) + hold_steps), progress)
+    def result(traj: JointTrajectory, sim: Tracked) -> SimResult:
+        return _result(arm, traj, sim, ik, target, reach_point, hand_path, settle_tol, ctrl.name, method,
+                       duration, hold_steps * dt, dt, limits)
+
+    return _ik_and_physics(arm, hand_path, q0, method, hold_steps, velocity_method, ctrl, progress, result,
+                           ik_options)
+
+
+def _ik_and_physics(arm: Arm, hand_path: HandPath, q0: np.ndarray, method: str, hold_steps: int,
+                    velocity_method: str, ctrl: control.Controller, progress: bool | None,
+                    result: Callable[[JointTrajectory, Tracked], SimResult], ik_options: dict[str, Any]) -> SimResult:
+    """`simulate_reach`'s two halves, `joint_trajectory` then `track`, under a progress bar on long runs;
+    Ctrl-C raises `SimulationInterrupted` with the part simulated (`result` of the rows done)."""
+    total = len(hand_path) + hold_steps
+    bar = _progress(2 * total, progress)
+    tick = bar.update if bar is not None else None
     try:
         traj = joint_trajectory(arm, hand_path, q0, method=method, hold_steps=hold_steps,
-                                velocity_method=velocity_method, tick=bar.update if bar is not None else None,
-                                **ik_options)
-    except KeyboardInterrupt:
-        if bar is not None:
-            bar.close()
-        raise SimulationInterrupted(None, 0, len(hand_path) + hold_steps) from None
-    total = len(traj.time)
-    try:
-        sim = track(arm, traj, ctrl, q0=q0, tick=bar.update if bar is not None else None)
-    except _PartialTrack as partial:  # Ctrl-C: the part simulated, as a SimResult of its own
-        done = _result(arm, traj, partial.tracked, ik, target, reach_point, hand_path, settle_tol, ctrl.name,
-                       method, duration, hold_steps * dt, dt, limits)
-        raise SimulationInterrupted(done, len(partial.tracked.q), total) from None
+                                velocity_method=velocity_method, tick=tick, **ik_options)
+        return result(traj, track(arm, traj, ctrl, q0=q0, tick=tick))
+    except _PartialTrack as partial:  # Ctrl-C in the physics: the part simulated, as a SimResult of its own
+        raise SimulationInterrupted(result(traj, partial.tracked), len(partial.tracked.q), total) from None
+    except KeyboardInterrupt:  # in the IK, before any physics
+        raise SimulationInterrupted(None, 0, total) from None
     finally:
         if bar is not None:
             bar.close()
-    return _result(arm, traj, sim, ik, target, reach_point, hand_path, settle_tol, ctrl.name, method, duration,
-                   hold_steps * dt, dt, limits)
 
 
 def _result(arm: Arm, traj: JointTrajectory, sim: Tracked, ik: IKResult, target: np.ndarray, reach_point: Any,
