@@ -219,7 +219,8 @@ class SimResult:
         (simulated velocity, deg/s), `<joint>_torque_Nm` (the applied torque, N·m, from this row to
         the next); `endpoint_x_m`/`_y_m`/`_z_m` (simulated hand, m), `endpoint_desired_x_m`... (the
         planned path, m), `distance_m` (hand to target, m), `hand_speed_m_per_s` (m/s) and `moving`
-        (True during the movement, False in the hold).
+        (True during the movement, False in the hold); muscle-driven reaches add `<muscle>_activation`
+        (0-1), `<muscle>_force_N` (tension) and `<joint>_reserve_Nm`.
 
         Returns:
             name -> (len(time),) array, in that order.
@@ -236,6 +237,10 @@ class SimResult:
             tuple(tables.vector_columns("endpoint", "m")): self.endpoint,
             tuple(tables.vector_columns("endpoint_desired", "m")): self.endpoint_desired,
             "distance_m": self.distance, "hand_speed_m_per_s": self.hand_speed, "moving": self.moving}
+        if self.muscles:  # muscle-driven: each muscle's activation and tension, each joint's reserve
+            columns[tuple(f"{m}_activation" for m in self.muscles)] = self.activation
+            columns[tuple(f"{m}_force_N" for m in self.muscles)] = self.muscle_force
+            columns[tuple(tables.joint_columns(names, n, "_reserve_Nm"))] = self.reserve
         return tables.flat(columns, constants={"arm": self.arm, "method": self.method,
                                                "controller": self.controller, "status": self.status.value})
 

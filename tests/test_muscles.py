@@ -459,3 +459,14 @@ def test_compiled_law_equals_numpy_on_torque_arms(monkeypatch):
 @needs_myo
 def test_compiled_step_equals_the_reference_on_myoarm(myoarm, monkeypatch):
     compiled_against_numpy(myoarm, (0.05, 0.05, 0.05), "muscles", monkeypatch)
+
+
+def test_a_muscle_reach_tabulates_its_muscles(planar):
+    sim = armik.simulate_reach(planar, planar.forward(planar.q_home)[:2] + [0.1, 0.05], duration=0.3, hold=0.0)
+    cols = sim.to_columns()
+    for i, name in enumerate(sim.muscles):
+        np.testing.assert_array_equal(cols[f"{name}_activation"], sim.activation[:, i])
+        np.testing.assert_array_equal(cols[f"{name}_force_N"], sim.muscle_force[:, i])
+    np.testing.assert_array_equal(cols["elbow_reserve_Nm"], sim.reserve[:, 1])
+    assert "DELT1_activation" not in armik.simulate_reach(armik.Arm.load("planar"), (0.4, 0.3),
+                                                          duration=0.3, hold=0.0).to_columns()
