@@ -109,10 +109,8 @@ class Couplings:
         Args:
             qpos: a model's qpos (nq,) with the independent joints set (rad, m).
         """
-        for k, c in enumerate(self.items):
-            x = qpos[self._drv_q[k]] - c.ref_driver if self._drv_q[k] >= 0 else 0.0
-            a0, a1, a2, a3, a4 = c.coef
-            qpos[self._dep_q[k]] = c.ref_dependent + a0 + x * (a1 + x * (a2 + x * (a3 + x * a4)))
+        if self.items:
+            _apply(qpos, self._ti, self._tf)
 
     def motion(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> None:
         """Set every dependent joint's velocity and acceleration from its driver's (in place), drivers
@@ -160,6 +158,17 @@ def _slopes(qpos: np.ndarray, ti: np.ndarray, tf: np.ndarray, k: int) -> tuple[f
     f = tf[FLOATS * k:]
     x = qpos[ti[INTS * k + 1]] - f[1]
     return f[3] + x * (2 * f[4] + x * (3 * f[5] + x * 4 * f[6])), 2 * f[4] + x * (6 * f[5] + x * 12 * f[6])
+
+
+@njit
+def _apply(qpos: np.ndarray, ti: np.ndarray, tf: np.ndarray) -> None:
+    """`Couplings.apply`: q_a = ref_a + c0 + x (c1 + x (c2 + x (c3 + x c4))), x = q_b − ref_b (0 without a
+    driver), drivers first."""
+    for k in range(ti.size // INTS):
+        drv = ti[INTS * k + 1]
+        f = tf[FLOATS * k:]
+        x = qpos[drv] - f[1] if drv >= 0 else 0.0
+        qpos[ti[INTS * k]] = f[0] + f[2] + x * (f[3] + x * (f[4] + x * (f[5] + x * f[6])))
 
 
 @njit
