@@ -411,7 +411,9 @@ def test_ctrl_c_while_the_command_line_loads_exits_130():
         p.send_signal(signal.SIGINT)
         out, err = p.communicate(timeout=120)
         assert p.returncode == 130, (delay, p.returncode, err[-500:])
-        assert "Traceback" not in err and "interrupted" in err
+        # no KeyboardInterrupt traceback from armik (a helper process the import started may still
+        # complain on its own that the pipe closed under it)
+        assert "KeyboardInterrupt" not in err and "interrupted" in err, err[-500:]
 
 
 def _interrupt_physics_after(monkeypatch, steps: int) -> None:
