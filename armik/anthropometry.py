@@ -14,8 +14,9 @@ Sources
 - Norkin, C. C. & White, D. J. *Measurement of Joint Motion*, Table A.1, AAOS column
   (American Academy of Orthopaedic Surgeons) for normative ranges of motion.
 - Joint strength (`STRENGTH_NM`): Delp, Grierson & Buford (1996), J. Biomech. 29:1371-1375 (wrist);
-  O'Sullivan & Gallwey (2002) and Axelsson et al. (2018) (forearm); the shoulder and elbow studies
-  named there. The plane of elevation, with no published table found, keeps a round placeholder.
+  O'Sullivan & Gallwey (2002) and Axelsson et al. (2018) (forearm); Millard's whole-body torque set
+  in RBDL (after Jackson 2010 and Kentel et al. 2011) for the plane of elevation; the shoulder and
+  elbow studies named there.
 """
 
 from __future__ import annotations
@@ -243,13 +244,18 @@ BODY_GEOMS = ("chest", "abdomen", "shoulders", "neck", "head", "nose")
 #          12:275-285, 24 men, the largest mean maxima over elbow and forearm angles: supination 16.2,
 #          pronation 13.1 N·m [V: abstract]. Women: "men had approximately 70 % higher forearm torque"
 #          (Axelsson et al. 2018, J. Hand Surg. Am. 43:677.e1, 262 M, 237 F) -> the men's / 1.7 (derived).
-#   placeholder (no per-direction, per-sex table found): plane of elevation (horizontal flexion /
-#          extension) 80 N·m both ways, the same for both sexes after scaling. For scale, at 90° of
-#          abduction: MyoArm's muscles (MoBL-ARMS, Holzbaur et al. 2005, Ann Biomed Eng 33:829), by
-#          `armik.muscle_strength` with the elbow straight, 35 N·m horizontal abduction and 142 N·m
-#          adduction (a model, not a measurement); the uninjured side of athletes after a shoulder
-#          dislocation, isokinetic peak torque at 60°/s, 82-89 and 112-117 N·m (Clinics 2011;66:313,
-#          Table 1; sex not split) [V: table]. Neither is a norm for a healthy subject of either sex.
+#   plane of elevation (+ horizontal adduction, toward the flexion plane; − horizontal abduction): the
+#          maximal active isometric torques of the shoulder's horizontal adductors and abductors, 128.496
+#          and 94.6839 N·m, in M. Millard's whole-body "Gymnast" torque set (RBDL, the Rigid Body Dynamics
+#          Library, muscle addon: `Millard2016TorqueMuscle::GymnastWholeBody`, rows {shoulder, horizontal
+#          adduction / abduction}), fitted to a young elite male gymnast from Jackson (2010, "The mechanics
+#          of the table contact phase of gymnastics vaulting", PhD thesis, Loughborough University) and
+#          Kentel, King & Mitchell (2011, J. Appl. Biomech. 27:345-354) [V: source table]. An athlete, not a norm: the
+#          same set's shoulder flexion (91.1) and rotation (external 43.6, internal 50.5 N·m) are within
+#          10 % of the typical men's values above, so its horizontal torques are taken as the men's. For
+#          scale: athletes' uninjured shoulders, isokinetic at 60°/s, 82-89 (abduction) and 112-117 N·m
+#          (adduction) (Clinics 2011;66:313, Table 1; sexes pooled) [V: table]. Women: half the men's, the
+#          sex ratio "for all movements" of the Clin Biomech 1989 shoulder study above (derived).
 
 
 @dataclass(frozen=True)
@@ -263,7 +269,9 @@ class Strength:
 
 
 _DELP = "Delp, Grierson & Buford 1996 (J Biomech 29:1371), males"
-_PLACEHOLDER = "placeholder: no published per-direction table found"
+_HORIZONTAL = "isometric, Millard's Gymnast set in RBDL (after Jackson 2010, Kentel et al. 2011)"
+_HORIZONTAL_NM = (94.6839, 128.496)  # horizontal abduction, adduction (N·m), men
+_SHOULDER_SEX = 0.5  # women / men, shoulder movements (Clin Biomech 1989, doi:10.1016/0268-0033(89)90046-6)
 _ROTATION = "isometric, 'Strength curve comparisons between gender for shoulder internal and external rotation'"
 _ELBOW = "isokinetic, untrained ('Comparison of elbow flexor isokinetic peak torque...'); Lategan & Kruger 2003"
 _ELBOW_RATIO = 1.19  # elbow flexion / extension peak torque, Lategan & Krüger (2003)
@@ -275,7 +283,8 @@ STRENGTH_SUBJECT = {"male": (REFERENCE_HEIGHT_M, REFERENCE_MASS_KG), "female": (
 worked subjects of arm_data.md §1c."""
 STRENGTH_NM: dict[str, dict[str, Strength | None]] = {
     "male": {
-        "shoulder_elv_plane": Strength(80.0, 80.0, _PLACEHOLDER),
+        "shoulder_elv_plane": Strength(*_HORIZONTAL_NM, _HORIZONTAL + ": horizontal abduction 94.7, "
+                                                                   "adduction 128.5"),
         "shoulder_elevation": Strength(48.0, 89.9, "adductors, Clin Biomech 1989 (isokinetic); flexion at 0°, "
                                                    "'Dynamic shoulder flexion strength...'"),
         "shoulder_rotation": Strength(39.6, 54.6, _ROTATION + ": external 39.6, internal 54.6"),
@@ -285,7 +294,8 @@ STRENGTH_NM: dict[str, dict[str, Strength | None]] = {
         "wrist_deviation": Strength(11.0, 9.5, _DELP + ": radial 11.0, ulnar 9.5"),
     },
     "female": {  # None: no female number found; the male value, scaled to the subject
-        "shoulder_elv_plane": None,
+        "shoulder_elv_plane": Strength(_SHOULDER_SEX * _HORIZONTAL_NM[0], _SHOULDER_SEX * _HORIZONTAL_NM[1],
+                                       _HORIZONTAL + ", men's; women half (Clin Biomech 1989)"),
         "shoulder_elevation": Strength(28.8, 0.5 * 89.9, "adductors, Clin Biomech 1989 (isokinetic); flexion: "
                                                          "half the males' ('Dynamic shoulder flexion strength...')"),
         "shoulder_rotation": Strength(20.4, 24.7, _ROTATION + ": external 20.4, internal 24.7"),

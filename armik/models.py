@@ -38,7 +38,7 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {"planar_muscles": ("planar", 
 
 DATA_SOURCES = ("segments de Leva 1996 (1.75 m, 75 kg male; hand to the fingertip); ranges AAOS (Norkin & White); "
                 "torque limits: the subject's strength, anthropometry.STRENGTH_NM (wrist Delp et al. 1996, forearm "
-                "O'Sullivan & Gallwey 2002, shoulder and elbow studies; plane of elevation a placeholder); "
+                "O'Sullivan & Gallwey 2002, shoulder and elbow studies, plane of elevation Millard's set in RBDL); "
                 "docs/models.md")
 """Where the bundled arms' numbers come from, in one line (`armik models` prints it)."""
 

@@ -59,7 +59,7 @@
   the subject's strength per direction (armik/anthropometry.py STRENGTH_NM and its sources:
   wrist Delp et al. 1996; shoulder elevation 89.9 up, 48.0 down; rotation 39.6 external, 54.6
   internal; elbow 41.9 extension, 49.9 flexion; forearm 16.2 supination, 13.1 pronation; the plane
-  of elevation a placeholder, 80).
+  of elevation 94.7 horizontal abduction, 128.5 adduction, Millard's Gymnast set in RBDL).
   Joint damping (N m s/rad) and armature (kg m^2) are numerical aids for a calm simulation;
   armik reports their torques apart from the rigid-body torques. Contacts: the forearm and hand
   geoms (contype 2) collide with the torso geoms (conaffinity 2), nothing else collides.
@@ -123,7 +123,7 @@
   </worldbody>
   <actuator>
     <!-- torque motors, ctrl in N m, limited to the subject's strength (negative, positive direction) -->
-    <motor name="shoulder_elv_plane" joint="shoulder_elv_plane" ctrlrange="-80 80" forcerange="-80 80"/>
+    <motor name="shoulder_elv_plane" joint="shoulder_elv_plane" ctrlrange="-94.6839 128.496" forcerange="-94.6839 128.496"/>
     <motor name="shoulder_elevation" joint="shoulder_elevation" ctrlrange="-48 89.9" forcerange="-48 89.9"/>
     <motor name="shoulder_rotation" joint="shoulder_rotation" ctrlrange="-39.6 54.6" forcerange="-39.6 54.6"/>
     <motor name="elbow_flexion" joint="elbow_flexion" ctrlrange="-41.9327731092437 49.9" forcerange="-41.9327731092437 49.9"/>

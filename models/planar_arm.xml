@@ -48,9 +48,10 @@
   </worldbody>
   <actuator>
     <!-- torque motors, ctrl in N m; the simulation chooses the control law. Limits: the subject's
-         strength (armik/anthropometry.py STRENGTH_NM): horizontal flexion a placeholder (80), elbow
+         strength (armik/anthropometry.py STRENGTH_NM): horizontal abduction 94.7 / adduction 128.5 (Millard's
+         Gymnast set in RBDL), elbow
          extension 41.9 / flexion 49.9 (untrained men), wrist extension 7.1 / flexion 12.2 (Delp et al. 1996) -->
-    <motor name="shoulder" joint="shoulder" ctrlrange="-80 80" ctrllimited="true" forcerange="-80 80" forcelimited="true"/>
+    <motor name="shoulder" joint="shoulder" ctrlrange="-94.6839 128.496" ctrllimited="true" forcerange="-94.6839 128.496" forcelimited="true"/>
     <motor name="elbow" joint="elbow" ctrlrange="-41.9327731092437 49.9" ctrllimited="true" forcerange="-41.9327731092437 49.9" forcelimited="true"/>
     <motor name="wrist" joint="wrist" ctrlrange="-7.1 12.2" ctrllimited="true" forcerange="-7.1 12.2" forcelimited="true"/>
   </actuator>

@@ -9,8 +9,10 @@ shoulder rotation, isometric, external / internal 39.6 / 54.6 N·m men, 20.4 / 2
 comparisons between gender for shoulder internal and external rotation"); elbow flexion, untrained, 49.9 N·m
 men, 26.05 women ("Comparison of elbow flexor isokinetic peak torque and fatigue index..."), extension that
 over 1.19 (Lategan & Krüger 2003); forearm supination 16.2, pronation 13.1 N·m men (O'Sullivan & Gallwey
-2002), women the men's over 1.7 (Axelsson et al. 2018). The plane of elevation, with no table found, keeps a
-placeholder (80 N·m both ways).
+2002), women the men's over 1.7 (Axelsson et al. 2018); the plane of elevation, horizontal abduction 94.6839 and
+adduction 128.496 N·m (M. Millard's whole-body Gymnast torque set in RBDL, `Millard2016TorqueMuscle.cc`, after
+Jackson 2010 and Kentel et al. 2011), women half of it (the shoulder study of Clin Biomech 1989: "for all
+movements women were approximately 50 % as strong as men").
 """
 
 from __future__ import annotations
@@ -22,10 +24,10 @@ from armik import Arm
 from armik.simulate import simulate_reach
 
 REFERENCE = {"male": (1.75, 75.0), "female": (1.62, 62.0)}  # the subjects the table is for
-MALE = {"shoulder_elv_plane": (-80.0, 80.0), "shoulder_elevation": (-48.0, 89.9), "shoulder_rotation": (-39.6, 54.6),
+MALE = {"shoulder_elv_plane": (-94.6839, 128.496), "shoulder_elevation": (-48.0, 89.9), "shoulder_rotation": (-39.6, 54.6),
         "elbow_flexion": (-49.9 / 1.19, 49.9), "forearm_pronation": (-16.2, 13.1), "wrist_flexion": (-7.1, 12.2),
         "wrist_deviation": (-11.0, 9.5)}
-FEMALE_SOURCED = {"shoulder_elevation": (-28.8, 0.5 * 89.9), "shoulder_rotation": (-20.4, 24.7),
+FEMALE_SOURCED = {"shoulder_elv_plane": (-0.5 * 94.6839, 0.5 * 128.496), "shoulder_elevation": (-28.8, 0.5 * 89.9), "shoulder_rotation": (-20.4, 24.7),
                   "elbow_flexion": (-26.05 / 1.19, 26.05), "forearm_pronation": (-16.2 / 1.7, 13.1 / 1.7)}
 # the female reference subject's mass × height over the male's: male values with no female data scale by it
 FEMALE_SCALE = (62.0 * 1.62) / (75.0 * 1.75)
