@@ -15,7 +15,7 @@ Body. `<custom><text name="armik_body" data="GEOM GEOM …"/>` names the geoms t
 `armik_body_margin` (m, a numeric field) away from: every geom the arm's joints move is paired with
 each of them, except pairs closer than the margin already with the arm at its reference posture
 (the upper arm touches the shoulder it hangs from). Distances are MuJoCo's (`mj_geomDistance`), after
-a box test that skips pairs farther apart than the margin (`overlap`).
+a box test that skips pairs farther apart than the margin (`next_near`).
 """
 
 from __future__ import annotations
@@ -280,28 +280,33 @@ _SPHERE, _CAPSULE, _ELLIPSOID = int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mj
 
 def geom_shapes(model: mujoco.MjModel) -> np.ndarray:
     """(5·ngeom,) per geom: its bounding radius (`geom_rbound`, m), type and `geom_size` (m), flat: what
-    `overlap` reads."""
+    `next_near` reads."""
     return np.column_stack([model.geom_rbound, model.geom_type, model.geom_size]).astype(float).reshape(-1)
 
 
-@inline
-def overlap(a, b, xpos, xmat, aabb, shape, reach):
-    """Whether geoms a and b may come within `reach` (m): their bounding spheres (`geom_rbound` about
-    geom_xpos), the world-aligned boxes around their local boxes (`geom_aabb`: centre, half sizes;
-    placed by geom_xmat) and, against an ellipsoid, `ellipsoid_gap` all say so. False: the pair is
-    farther apart than reach, no distance needed. xpos (3·ngeom,), xmat (9·ngeom,), aabb (6·ngeom,): the
-    model's and data's arrays, flat; shape: `geom_shapes`. Compiled into its callers: the spheres part
-    most pairs (a call passing these arrays cost 5× their test), only the rest go on to the boxes."""
-    d2 = 0.0
-    for k in range(3):
-        d2 += (xpos[3 * a + k] - xpos[3 * b + k]) ** 2
-    apart = shape[5 * a] + shape[5 * b] + reach
-    return d2 <= apart * apart and _boxes_overlap(a, b, xpos, xmat, aabb, shape, reach)
+@njit
+def next_near(pairs, stride, start, count, xpos, xmat, aabb, shape, reach):
+    """The broad phase: the first pair p, start ≤ p < count, whose geoms a = pairs[stride·p] and
+    b = pairs[stride·p + 1] may come within `reach` (m): their bounding spheres (`geom_rbound` about
+    geom_xpos), the world-aligned boxes around their local boxes (`geom_aabb`: centre, half sizes; placed
+    by geom_xmat) and, against an ellipsoid, `ellipsoid_gap` all say so; `count` if there is none. A pair
+    passed over is farther apart than reach: no distance needed. xpos (3·ngeom,), xmat (9·ngeom,), aabb
+    (6·ngeom,): the model's and data's arrays, flat; shape: `geom_shapes`. The spheres part most pairs, so
+    one call walks them (a call per pair, passing these arrays, cost several times the test)."""
+    for p in range(start, count):
+        a, b = pairs[stride * p], pairs[stride * p + 1]
+        d2 = 0.0
+        for k in range(3):
+            d2 += (xpos[3 * a + k] - xpos[3 * b + k]) ** 2
+        apart = shape[5 * a] + shape[5 * b] + reach
+        if d2 <= apart * apart and _boxes_overlap(a, b, xpos, xmat, aabb, shape, reach):
+            return p
+    return count
 
 
 @njit
 def _boxes_overlap(a, b, xpos, xmat, aabb, shape, reach):
-    """`overlap` past the bounding spheres: the boxes, then an ellipsoid's gap."""
+    """`next_near` past the bounding spheres: the boxes, then an ellipsoid's gap."""
     for k in range(3):
         ca, cb, ha, hb = xpos[3 * a + k], xpos[3 * b + k], 0.0, 0.0
         for i in range(3):
@@ -404,21 +409,26 @@ def ellipsoid_gap(e, g, xpos, xmat, shape):
 
 def overlapping(model: mujoco.MjModel, data: mujoco.MjData, pairs: np.ndarray, reach: float,
                 shapes: np.ndarray) -> np.ndarray:
-    """`overlap` for every pair: which pairs may come within reach (m); shapes: `geom_shapes(model)`.
+    """`next_near` over every pair: which pairs may come within reach (m); shapes: `geom_shapes(model)`.
 
     Returns:
         (P,) bool.
     """
     out = np.empty(len(pairs), dtype=np.bool_)
-    _overlapping(pairs, data.geom_xpos.reshape(-1), data.geom_xmat.reshape(-1), model.geom_aabb.reshape(-1),
+    flat = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1)  # (a, b) per pair, one after another
+    _overlapping(flat, data.geom_xpos.reshape(-1), data.geom_xmat.reshape(-1), model.geom_aabb.reshape(-1),
                  shapes, reach, out)
     return out
 
 
 @njit
 def _overlapping(pairs, xpos, xmat, aabb, shape, reach, out):
-    for p in range(pairs.shape[0]):
-        out[p] = overlap(pairs[p, 0], pairs[p, 1], xpos, xmat, aabb, shape, reach)
+    out[:] = False
+    count = out.size
+    p = next_near(pairs, 2, 0, count, xpos, xmat, aabb, shape, reach)
+    while p < count:
+        out[p] = True
+        p = next_near(pairs, 2, p + 1, count, xpos, xmat, aabb, shape, reach)
 
 
 def clearance(model: mujoco.MjModel, data: mujoco.MjData, pairs: np.ndarray, reach: float, shapes: np.ndarray,

@@ -43,7 +43,7 @@ from armik.constraints import (
     clip_posture,
     distance_gradient,
     keep_clear,
-    overlap,
+    next_near,
     pair_normal,
     range_bounds,
     reduced_gradient,
@@ -290,19 +290,19 @@ def _clearance(c, near):
     """The least arm-body distance (m) at the posture last evaluated, looked for up to margin +
     BODY_ZONE_M (`armik.constraints.clearance`). near (1 + 8·pairs,) out: [count, then (pair, distance m,
     nearest points (6,)) of each pair nearer than that], which `_body_rows` reuses at the same posture."""
-    W, Iv, pairs, gx, gm, box = c[0], c[1], c[19], c[20], c[21], c[22]
+    W, Iv, pairs, gx, gm, box, shape = c[0], c[1], c[19], c[20], c[21], c[22], c[23]
     reach = W[F.MARGIN] + BODY_ZONE_M
-    best, count = reach, 0
-    for p in range(Iv[I.PAIRS]):
+    best, count, npairs = reach, 0, Iv[I.PAIRS]
+    p = next_near(pairs, 3, 0, npairs, gx, gm, box, shape, reach)
+    while p < npairs:
         a, b = pairs[3 * p], pairs[3 * p + 1]
-        if not overlap(a, b, gx, gm, box, c[23], reach):
-            continue
         k = 1 + 8 * count
         dist = _geomdist(Iv[I.MP], Iv[I.DP], a, b, reach, near.ctypes.data + 8 * (k + 2))
         best = min(best, dist)
         if dist < reach:
             near[k], near[k + 1] = p, dist
             count += 1
+        p = next_near(pairs, 3, p + 1, npairs, gx, gm, box, shape, reach)
     near[0] = count
     return best
 

@@ -130,11 +130,8 @@ class Loop:
         reach, ft, normal, rows, dists = self.margin + constraints.BODY_ZONE_M, np.zeros(6), np.zeros(3), [], []
         least = reach
         jacp = np.zeros((3, m.nv))
-        flat = (d.geom_xpos.reshape(-1), d.geom_xmat.reshape(-1), m.geom_aabb.reshape(-1), self.arm.constraints.shapes)
         mujoco.mj_comPos(m, d)
-        for a, b in self.pairs:
-            if not constraints.overlap(int(a), int(b), *flat, reach):
-                continue
+        for a, b in self.pairs[constraints.overlapping(m, d, self.pairs, reach, self.arm.constraints.shapes)]:
             dist = mujoco.mj_geomDistance(m, d, int(a), int(b), reach, ft)
             least = min(least, dist)
             if dist >= reach or not constraints.pair_normal(ft, dist, normal):
