@@ -507,8 +507,25 @@ def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
                              f"({', '.join(models.BUNDLED)}): pass arm=armik.Arm.load(...) for its geometry")
         if name not in loaded:
             loaded[name] = Arm.load(name)
+        if not _same_arm(loaded[name], run):
+            raise ArmikError(f"run {i} comes from a {name!r} arm other than the default one (scaled, or built with "
+                             "options): pass the arm it comes from as arm=, for its geometry")
         out.append(loaded[name])
     return out
+
+
+def _same_arm(arm: Arm, run: Any) -> bool:
+    """Whether the run's final endpoint is where `arm` puts its final posture (within 1 µm): a run from
+    an arm scaled or built with other options, under the same name, would be drawn wrong. A run too
+    malformed to tell is left to `_prepare`, which says what is wrong with it."""
+    try:
+        q, seen = np.asarray(run.q, dtype=float), np.asarray(run.endpoint, dtype=float)
+        q, seen = (q[-1], seen[-1]) if q.ndim == 2 else (q, seen)  # a simulated reach: its last step
+    except (AttributeError, TypeError, ValueError, IndexError):
+        return True
+    if q.shape != (arm.n,) or seen.shape != (3,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(seen))):
+        return True
+    return bool(np.linalg.norm(arm.forward(q) - seen) <= 1e-6)
 
 
 def _labels(items: list[Any], labels: Sequence[str] | None) -> list[str]:

@@ -585,3 +585,19 @@ def test_slide_joints_are_recorded_in_metres(tmp_path):
         want = run.history.q[:, j] if j in arm.slides else np.degrees(run.history.q[:, j])
         np.testing.assert_array_equal(values, want)
     assert "Joint angles (deg; slide joints m)" in blueprint_views(path)
+
+
+def test_a_scaled_bundled_arm_needs_the_arm(tmp_path):
+    """A run of a bundled arm built with other options carries the same name: recording it without arm= would
+    draw the default arm's geometry under it, so record refuses; with the arm it draws the run's."""
+    tall = armik.Arm.load("human", height=1.95)
+    run = armik.solve(tall, tall.forward(tall.q_home) + np.array([0.05, 0.05, 0.0]))
+    assert run.arm == "human" and run.converged
+    with pytest.raises(ArmikError, match="other than the default one"):
+        record(run, tmp_path / "x.rrd")
+    sim = simulate_reach(tall, tall.forward(tall.q_home) + np.array([0.05, 0.0, 0.05]), duration=0.2, hold=0.05)
+    with pytest.raises(ArmikError, match="other than the default one"):
+        record(sim, tmp_path / "y.rrd")
+    record([run, sim], tmp_path / "z.rrd", arm=tall)
+    default = armik.Arm.load("human")
+    record(armik.solve(default, default.forward(default.q_home) + 0.05), tmp_path / "d.rrd")  # the default: fine
