@@ -101,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "planar arm, the home posture otherwise)")
     r.add_argument("--method", default="dls", choices=METHODS, metavar="METHOD",
                    help=f"IK method: {', '.join(METHODS)} (default: dls)")
-    r.add_argument("--tol", type=_floats, default=1e-4, help="tolerance in metres (default: 1e-4)")
+    r.add_argument("--tol", type=_floats, default=None, help="tolerance in metres (default: 1e-4)")
     r.add_argument("--max-iter", type=_count, default=None, help="step budget (default: 500; at most 1e15)")
     r.add_argument("--time-limit", type=_floats, default=None, metavar="S",
                    help="wall-clock seconds a solve may take (default: none); then it ends with status time_limit")
@@ -149,18 +149,18 @@ def _add_simulation_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("--simulate", action="store_true",
                    help="simulate the reach in physics (minimum-jerk hand path, IK at every step, computed torque; "
                         "through the muscles by static optimization on a muscle-driven arm)")
-    r.add_argument("--duration", type=_floats, default=1.0, help="movement time of a simulated reach, s (default: 1)")
+    r.add_argument("--duration", type=_floats, default=None, help="movement time of a simulated reach, s (default: 1)")
     r.add_argument("--motors", action="store_true",
                    help="simulate with a torque motor in place of each joint's actuator (a robot's position servos; "
                         "armik.with_motors)")
     r.add_argument("--controller", choices=("computed_torque", "muscles", "pd", "off"), default=None,
                    help="controller of a simulated reach (default: muscles on a muscle-driven arm, else "
                         "computed_torque; off: the arm falls)")
-    r.add_argument("--hold", type=_floats, default=0.3, help="settling time recorded after a simulated reach, s "
+    r.add_argument("--hold", type=_floats, default=None, help="settling time recorded after a simulated reach, s "
                                                             "(default: 0.3)")
     r.add_argument("--dt", type=_floats, default=None, help="control step of a simulated reach, s (default: the "
                                                            "model's timestep times --substeps)")
-    r.add_argument("--substeps", type=int, default=1, help="physics steps per control step, the controls held "
+    r.add_argument("--substeps", type=int, default=None, help="physics steps per control step, the controls held "
                                                          "between (default: 1; MyoSuite's 100 Hz on MyoArm: 5)")
 
 
@@ -307,6 +307,27 @@ def _check_output(path: str, what: str) -> Path:
     return files.output_path(path, what)
 
 
+SIMULATION_ONLY = ("duration", "motors", "controller", "hold", "dt", "substeps")
+"""`armik reach`'s options that only a simulated reach reads."""
+SOLVE_ONLY = ("tol", "max_iter", "time_limit")
+"""`armik reach`'s options that only a single IK solve reads (a simulated reach solves at every step)."""
+
+
+def _simulation_only(args: argparse.Namespace) -> None:
+    """ArmikError when options are given that this reach would not read: a simulated reach's without
+    --simulate, a single solve's with it."""
+    names = SOLVE_ONLY if args.simulate else SIMULATION_ONLY
+    given = [f"--{name.replace('_', '-')}" for name in names if getattr(args, name, None) not in (None, False)]
+    if given:
+        what = "a single IK solve (without --simulate)" if args.simulate else "a simulated reach (--simulate)"
+        raise ArmikError(f"{', '.join(given)} {'is' if len(given) == 1 else 'are'} for {what}")
+
+
+def _given(value: Any, default: Any) -> Any:
+    """An option's value, or its default where it was not given (None)."""
+    return default if value is None else value
+
+
 def cmd_reach(args: argparse.Namespace) -> int:
     """`armik reach`: solve (or simulate) one reach, print its summary, record and plot it.
 
@@ -321,9 +342,8 @@ def cmd_reach(args: argparse.Namespace) -> int:
                          "muscles already")
     options: dict[str, Any] = {"muscles": True} if args.muscles else {}
     arm = Arm.load(args.arm, site=args.site, **options)
+    _simulation_only(args)
     if args.motors:
-        if not args.simulate:
-            raise ArmikError("--motors is for a simulated reach (--simulate)")
         from armik.control import with_motors
 
         arm = with_motors(arm)
@@ -341,7 +361,7 @@ def cmd_reach(args: argparse.Namespace) -> int:
         print(sim_summary(sim))
         ok, run = sim.status.value == "converged", sim
     else:
-        ik = solve(arm, target, q0=q0, method=args.method, tol=args.tol, secondary=args.secondary, **kw)
+        ik = solve(arm, target, q0=q0, method=args.method, tol=_given(args.tol, 1e-4), secondary=args.secondary, **kw)
         print(summary(ik))
         ok, run = ik.converged, ik
     if out is not None or args.spawn:
@@ -367,8 +387,9 @@ def _simulate(args: argparse.Namespace, arm: Arm, target: np.ndarray, q0: np.nda
     from armik.simulate import simulate_reach
 
     try:
-        sim = simulate_reach(arm, target, duration=args.duration, q0=q0, method=args.method,
-                             controller=args.controller, hold=args.hold, dt=args.dt, substeps=args.substeps,
+        sim = simulate_reach(arm, target, duration=_given(args.duration, 1.0), q0=q0, method=args.method,
+                             controller=args.controller, hold=_given(args.hold, 0.3), dt=args.dt,
+                             substeps=_given(args.substeps, 1),
                              **({"secondary": args.secondary} if args.secondary else {}))
     except SimulationInterrupted as stop:
         if stop.result is None or len(stop.result.time) < 3:

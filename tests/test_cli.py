@@ -48,6 +48,8 @@ def test_unconverged_exit_code_1(capsys, tmp_path, monkeypatch):
     ["reach", "--arm", "/nonexistent/arm.xml"],
     ["reach", "--tol", "-1"],
     ["reach", "--max-iter", "0"],
+    ["reach", "--duration", "0.5"],
+    ["reach", "--simulate", "--max-iter", "50"],
 ])
 def test_usage_errors_one_line_exit_2(args):
     p = run(*args)
@@ -171,3 +173,17 @@ def test_max_iter_takes_the_ceiling_as_its_help_writes_it():
     bad = subprocess.run([sys.executable, "-m", "armik.cli", "reach", "--max-iter", "2.5", "--no-record"],
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "not a whole number" in bad.stderr
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--duration", "0.5"], "--duration is for a simulated reach (--simulate)"),
+    (["--hold", "0.1", "--substeps", "5"], "--hold, --substeps are for a simulated reach (--simulate)"),
+    (["--controller", "pd"], "--controller is for a simulated reach"),
+    (["--simulate", "--tol", "1e-3"], "--tol is for a single IK solve (without --simulate)"),
+    (["--simulate", "--time-limit", "1"], "--time-limit is for a single IK solve"),
+])
+def test_an_option_this_reach_would_not_read_is_refused(args, says, capsys):
+    """An option that would be ignored (a simulation's without --simulate, a single solve's with it) is an error
+    that names it, before any work."""
+    assert main(["reach", "--no-record", *args]) == 2
+    assert says in capsys.readouterr().err
