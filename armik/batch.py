@@ -73,6 +73,9 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
     opts = options.check_keywords(method, solve_options)
     T, Q0 = check_batch(arm, targets, q0, opts is None or opts.limits)
     k = _workers(workers)
+    if executor is not None and workers is not None:
+        raise ArmikError("workers= sets solve_many's own threads; with executor= the executor's workers solve: "
+                         "give one of them")
     if chunksize is not None:
         chunksize = options.whole("chunksize", chunksize, 1)
     n = len(T)

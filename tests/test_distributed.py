@@ -302,3 +302,10 @@ def test_sigint_while_waiting(monkeypatch):
             timer.cancel()
     rs = e.value.results
     assert 0 < e.value.completed < len(T) and [i for i, r in enumerate(rs) if r is not None] == sorted(seen)
+
+
+def test_workers_with_an_executor_is_refused():
+    """workers= sizes solve_many's own threads: with executor= it would be ignored, so it is an error."""
+    arm = armik.Arm.load("planar")
+    with ThreadPoolExecutor(2) as pool, pytest.raises(ArmikError, match="give one of them"):
+        armik.solve_many(arm, [[0.5, 0.5], [0.4, 0.3]], executor=pool, workers=2)

@@ -122,3 +122,12 @@ def test_restarts_seeded_and_counted(human):
         a, b = armik.solve(human, t, seed=7), armik.solve(human, t, seed=7)
         assert a.q.tobytes() == b.q.tobytes()
         assert a.restarts == b.restarts == int(a.history.attempt.max())
+
+
+def test_a_posture_without_its_objective_is_refused(human):
+    """posture= is what secondary="posture" pulls toward; alone (or with another objective) it would be ignored."""
+    target = human.forward(human.q_home) + np.array([0.05, 0.05, 0.0])
+    for secondary in (None, "limits"):
+        with pytest.raises(armik.ArmikError, match="give secondary='posture' too"):
+            armik.solve(human, target, posture=human.q_home, secondary=secondary)
+    assert armik.solve(human, target, posture=human.q_home, secondary="posture").converged

@@ -283,6 +283,9 @@ def _check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, see
     if secondary is not None and secondary not in redundancy.OBJECTIVES:
         raise ArmikError(f"unknown secondary objective {secondary!r}; choose one of: "
                          f"{', '.join(redundancy.OBJECTIVES)}")
+    if posture is not None and secondary != "posture":
+        raise ArmikError(f"posture= is the posture that secondary='posture' pulls toward; with secondary="
+                         f"{secondary!r} it would do nothing: give secondary='posture' too")
     if pose and method == "sdls":
         params["effectors"] = 2  # position and rotation rows are two "end effectors" for SDLS
     return Options(
