@@ -131,3 +131,15 @@ def test_a_posture_without_its_objective_is_refused(human):
         with pytest.raises(armik.ArmikError, match="give secondary='posture' too"):
             armik.solve(human, target, posture=human.q_home, secondary=secondary)
     assert armik.solve(human, target, posture=human.q_home, secondary="posture").converged
+
+
+def test_an_orientation_matrix_off_a_rotation_says_by_how_much(human):
+    """A matrix rounded to 7 digits is taken; one scaled by 1 % or reflected is refused, with the deviation and
+    the tolerance in the message."""
+    R = human.site_rotation(human.q_home)
+    target = human.forward(human.q_home)
+    assert armik.solve(human, target, orientation=np.round(R, 7)).converged
+    with pytest.raises(armik.ArmikError, match=r"differs from I by 2\.0e-02 \(at most 1e-06 allowed"):
+        armik.solve(human, target, orientation=1.01 * R)
+    with pytest.raises(armik.ArmikError, match=r"det R = -1 \(must be \+1\)"):
+        armik.solve(human, target, orientation=-R)

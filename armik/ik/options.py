@@ -187,6 +187,11 @@ def method_options(method: str, options: dict[str, Any]) -> dict[str, Any]:
     return params
 
 
+ROTATION_TOL = 1e-6
+"""How far (largest entry of RRᵀ − I) an orientation matrix may be from a rotation: matrices rounded to
+about 7 digits pass; anything farther is a mistake (a transposed, scaled or reflected matrix)."""
+
+
 def as_quat(orientation: Any) -> np.ndarray:
     """A unit quaternion (w, x, y, z) from a quaternion or a 3×3 rotation matrix; ArmikError otherwise."""
     try:
@@ -203,8 +208,10 @@ def as_quat(orientation: Any) -> np.ndarray:
         gram_off = max(abs(sum(r[i][k] * r[j][k] for k in range(3)) - (i == j)) for i in range(3) for j in range(3))
         det = (r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
                + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]))
-        if gram_off > 1e-6 or det < 0:
-            raise ArmikError("orientation matrix is not a rotation (RRᵀ = I, det R = 1)")
+        if gram_off > ROTATION_TOL or det < 0:
+            raise ArmikError(f"orientation matrix is not a rotation: RRᵀ differs from I by {gram_off:.1e} (at most "
+                             f"{ROTATION_TOL:g} allowed; re-orthonormalize it, e.g. by an SVD) and det R = {det:.6g} "
+                             "(must be +1)")
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, a.reshape(-1))
         return quat
