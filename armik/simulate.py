@@ -264,9 +264,23 @@ class SimResult:
         parts = []
         for j in np.flatnonzero(self.saturated):
             lo, hi = self.torque_low[j], self.torque_high[j]
-            parts.append(f"{self.joint_names[j]} (limits {lo:.1f} … {hi:.1f} N·m, rigid-body torque "
-                         f"{self.torque[:, j].min():.1f} … {self.torque[:, j].max():.1f} N·m)")
+            part = (f"{self.joint_names[j]} (limits {lo:.1f} … {hi:.1f} N·m, rigid-body torque "
+                    f"{self.torque[:, j].min():.1f} … {self.torque[:, j].max():.1f} N·m")
+            aids = self._aids_at_limit(j)
+            parts.append(part + (f", and the joint's damping and armature (numerical aids: damping_torque, "
+                                 f"armature_torque) up to {aids:.1f} N·m more where the motor was at its limit)"
+                                 if aids > 0.05 * max(abs(lo), abs(hi), 1e-9) else ")"))
         return "the reach needs more torque than the motors can give at " + "; ".join(parts)
+
+    def _aids_at_limit(self, j: int) -> float:
+        """The largest |damping + armature torque| (N·m) of joint j at the steps its motor was at a limit:
+        what the motor spent beyond the rigid-body torque there (the reason when that torque is within limits)."""
+        a = self.applied_torque[:, j]
+        at = (a <= self.torque_low[j] + 1e-9 * max(1.0, abs(self.torque_low[j]))) | (
+            a >= self.torque_high[j] - 1e-9 * max(1.0, abs(self.torque_high[j])))
+        if not at.any() or not len(self.damping_torque) or not len(self.armature_torque):
+            return 0.0
+        return float(np.max(np.abs(self.damping_torque[at, j] + self.armature_torque[at, j])))
 
     def to_columns(self) -> dict[str, np.ndarray]:
         """The reach's columns, one array per column, one entry per time step: what `to_frame` tabulates.

@@ -85,3 +85,22 @@ def test_a_reach_beyond_strength_says_so():
         lo, hi = fast.torque_low[j], fast.torque_high[j]
         applied = fast.applied_torque[:, j]
         assert applied.min() <= lo + 1e-9 or applied.max() >= hi - 1e-9  # it hit its limit
+
+
+def test_a_motor_saturated_by_joint_damping_says_so():
+    """With heavy joint damping the motor spends its limit on the damping while the rigid-body torque stays far
+    inside it: the note names the damping and armature share, not only the rigid-body torque."""
+    from armik import models
+
+    spec = models.build_planar()
+    for joint in spec.joints:
+        joint.damping = [10.0, 0.0, 0.0]
+    arm = Arm.load(spec)
+    x0 = arm.forward(arm.q_home)
+    r = simulate_reach(arm, x0[:2] + np.array([0.15, 0.10]), duration=0.3, hold=0.1)
+    j = arm.joint_names.index("wrist")
+    assert r.saturated[j] and np.abs(r.torque[:, j]).max() < 0.2 * r.torque_high[j]  # not the rigid-body torque
+    assert "wrist (limits" in r.note and "damping and armature" in r.note
+    plain = simulate_reach(Arm.load("human"), Arm.load("human").forward(Arm.load("human").q_home)
+                           + np.array([0.25, -0.2, 0.25]), duration=0.12, hold=0.1)
+    assert plain.saturated.any() and "damping and armature" not in plain.note  # the rigid-body torque's case
