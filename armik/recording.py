@@ -770,21 +770,27 @@ def body_poses(arm: Arm, q: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray,
 
 
 def _visible_geoms(arm: Arm) -> dict[int, list[int]]:
-    """Geoms to draw, by body: the drawable types, in groups 0-2, not fully transparent, and not scenery:
-    a geom of the world body that reaches farther than 2·max_reach + 1 m from the shoulder (MyoSuite's
-    room and logo meshes) would frame the 3D view around itself instead of the arm."""
+    """Geoms to draw, by body: the drawable types, in groups 0-2 (where no moving body has any there: the
+    geoms in the other groups too, as a robot's collision geoms, so that an arm whose visual meshes were
+    left out is still drawn), not fully transparent, and not scenery: a geom of the world body that reaches farther
+    than 2·max_reach + 1 m from the shoulder (MyoSuite's room and logo meshes) would frame the 3D view
+    around itself instead of the arm."""
     m = arm.model
     d = mujoco.MjData(m)  # (the world body's geoms do not move: their place at any posture)
     mujoco.mj_kinematics(m, d)
     far = 2.0 * arm.max_reach + 1.0
     out: dict[int, list[int]] = {}
+    hidden: dict[int, list[int]] = {}  # a body's geoms in groups 3-5 (a model's collision geoms, usually)
     for g in range(m.ngeom):
         rgba = m.mat_rgba[m.geom_matid[g]] if m.geom_matid[g] >= 0 else m.geom_rgba[g]
-        if int(m.geom_type[g]) not in _DRAWN or m.geom_group[g] > 2 or not rgba[3] > 0:
+        if int(m.geom_type[g]) not in _DRAWN or not rgba[3] > 0:
             continue
         if m.geom_bodyid[g] == 0 and np.linalg.norm(d.geom_xpos[g] - arm.base) + m.geom_rbound[g] > far:
             continue
-        out.setdefault(int(m.geom_bodyid[g]), []).append(g)
+        (out if m.geom_group[g] <= 2 else hidden).setdefault(int(m.geom_bodyid[g]), []).append(g)
+    if not any(m.body_weldid[b] != 0 for b in out):  # no moving body to show (the visual meshes left out)
+        for body, geoms in hidden.items():
+            out.setdefault(body, geoms)
     return out
 
 

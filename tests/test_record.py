@@ -601,3 +601,19 @@ def test_a_scaled_bundled_arm_needs_the_arm(tmp_path):
     record([run, sim], tmp_path / "z.rrd", arm=tall)
     default = armik.Arm.load("human")
     record(armik.solve(default, default.forward(default.q_home) + 0.05), tmp_path / "d.rrd")  # the default: fine
+
+
+def test_an_arm_with_only_collision_geoms_is_drawn(tmp_path):
+    """A robot whose visual meshes were left out keeps only its collision geoms (group 3): they are drawn
+    rather than no arm at all; a model that has visual geoms keeps its group-3 geoms hidden (test_any_mjcf_geoms)."""
+    xml = tmp_path / "bare_robot.xml"
+    xml.write_text("""<mujoco><worldbody><geom name="base" type="cylinder" size="0.05 0.02" group="3"/>
+      <body name="link1"><joint name="j1" axis="0 0 1"/>
+        <geom name="c1" type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" group="3"/>
+        <body name="link2" pos="0.3 0 0"><joint name="j2" axis="0 0 1"/>
+          <geom name="c2" type="capsule" fromto="0 0 0 0.25 0 0" size="0.02" group="3"/>
+          <site name="tool" pos="0.25 0 0"/></body></body></worldbody></mujoco>""")
+    arm = armik.Arm.load(xml, site="tool")
+    run = armik.solve(arm, arm.forward([0.4, 0.6]))
+    found = entities(record(run, tmp_path / "r.rrd", arm=arm))
+    assert {"/dls/arm/link1/c1", "/dls/arm/link2/c2"} <= found, sorted(found)
