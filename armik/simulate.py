@@ -47,7 +47,7 @@ from armik.errors import ArmikError, SimulationInterrupted, positive, real_array
 from armik.ik.methods import METHOD_INFO
 from armik.ik.options import check_keywords, method_options, whole
 from armik.ik.result import IKResult, Status
-from armik.ik.solve import solve, velocity_ik
+from armik.ik.solve import solve, velocity_at, velocity_ik, velocity_options
 from armik.muscle_drive import MuscleDrive, MuscleLog
 from armik.path import HandPath, PathLike, as_path, plan_path, time_grid
 
@@ -411,6 +411,9 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
     lower, upper = (arm.lower, arm.upper) if limits else (np.full(arm.n, -np.inf), np.full(arm.n, np.inf))
     tol, dims = float(solve_opts["tol"]), arm.task_dims
     shortcut = _SKIP_CONVERGED_SOLVES and solve_opts.get("orientation") is None
+    velocity_ik(arm, q_prev, path.velocity[0][:dims], method=velocity_method, **vel_opts)  # checks them, once
+    vopts = velocity_options(velocity_method, True, vel_opts)
+    velocity = np.ascontiguousarray(path.velocity[:, :dims], dtype=np.float64)
     for k in range(n_move):
         guess = np.clip(q_prev + (1.5 * v_prev - 0.5 * v_prev2) * dt, lower, upper)
         gap = np.inf
@@ -422,7 +425,7 @@ def joint_trajectory(arm: Arm, path: HandPath, q0: np.ndarray, method: str = "dl
         else:
             r = solve(arm, path.position[k], q0=guess, method=method, **solve_opts)
             qk, ek = r.q, r.error
-        v = velocity_ik(arm, qk, path.velocity[k][: arm.task_dims], method=velocity_method, **vel_opts)
+        v = velocity_at(arm, vopts, np.ascontiguousarray(qk, dtype=np.float64), velocity[k])
         pinned = ((qk <= lower) & (v < 0)) | ((qk >= upper) & (v > 0))
         v[pinned] = 0.0
         q[k], qvel[k], err[k] = qk, v, ek

@@ -593,3 +593,20 @@ def test_a_reach_is_judged_where_its_hand_was_sent(planar):
     with pytest.raises(ArmikError, match="the path ends at .* not at the target"):
         simulate_reach(planar, (0.5, 0.5), q0=q0, path=line, duration=0.5)
     assert simulate_reach(planar, (0.45, 0.45), q0=q0, path=line, duration=0.5).status is Status.CONVERGED
+
+
+@pytest.mark.parametrize("arm_name, velocity_method", [("human", "dls"), ("planar", "sdls"), ("planar", "pinv")])
+def test_trajectory_velocities_are_velocity_iks(arm_name, velocity_method):
+    """joint_trajectory checks the velocity IK's options once and calls its core per step: each row's q̇ is
+    exactly what `armik.velocity_ik` gives at that row's q and the path's ẋ (rows where no joint is pinned)."""
+    arm = armik.Arm.load(arm_name)
+    x0 = arm.forward(arm.q_home)
+    path = plan_path(x0, x0 + np.array([0.1, 0.08, 0.05 if arm.task_dims == 3 else 0.0]), 0.5, 0.01)
+    traj = sim.joint_trajectory(arm, path, arm.q_home, velocity_method=velocity_method)
+    for k in range(0, len(path), 7):
+        expected = armik.velocity_ik(arm, traj.q[k], path.velocity[k][: arm.task_dims], method=velocity_method)
+        inside = np.all((traj.q[k] > arm.lower) & (traj.q[k] < arm.upper))
+        if inside:
+            np.testing.assert_array_equal(traj.qvel[k], expected)
+    with pytest.raises(ArmikError):
+        sim.joint_trajectory(arm, path, arm.q_home, velocity_method="mink")

@@ -889,8 +889,10 @@ def _velocity(c, q, v, dq):
     _evaluate(c, x, q, x, e)
     J = np.empty((td + 3 * Iv[I.HAS_QUAT], n))
     _jacobian(c, J)
+    # A zeroed, not empty: a method that warm-starts from A (sdls's SVD rotations) starts cold, so that the
+    # same q and v give the same q̇ to the last bit, whatever memory the allocator hands back
     dispatch.step(Iv[I.METHOD], J, td, np.ones(n, dtype=np.bool_), v, W[F.P0], W[F.P1], W[F.KAPPA],
-                  np.empty((td + 3, td + 3)), np.empty(td + 3), dq)
+                  np.zeros((td + 3, td + 3)), np.empty(td + 3), dq)
 
 
 def velocity(arm: Arm, opts: Options, q: np.ndarray, v: np.ndarray) -> np.ndarray:

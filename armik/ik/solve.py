@@ -248,17 +248,41 @@ def velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str = "dls", f
 def _velocity_ik(arm: Arm, q: Any, endpoint_velocity: Any, method: str, fast: Any,
                  method_options: dict[str, Any]) -> np.ndarray:
     """`velocity_ik`'s work, with the arm claimed."""
-    opts = options.check(method, 1e-4, None, True, 10, 0, None, None, True, None, 0.2, 1e-3, None, 0.1, 50, None,
-                         None, 5, 1e-6, 1e-4, fast, method_options)
+    opts = velocity_options(method, fast, method_options)
     qf = np.array(arm.check_q(q, "q"), dtype=np.float64)
     v = _floats(endpoint_velocity)
     if v is None or len(v) != arm.task_dims or not all(map(math.isfinite, v)):
         v = _checked_velocity(arm, endpoint_velocity)
-    if opts.fast and METHOD_INFO[method].code is not None:
-        return compiled.velocity(arm, opts, qf, np.array(v))
-    arm.set_q(qf)
+    return velocity_at(arm, opts, qf, np.array(v))
+
+
+def velocity_options(method: str, fast: Any, method_options: dict[str, Any]) -> options.Options:
+    """The checked options of `velocity_ik` (its method's options; the rest as `solve`'s defaults).
+
+    Args:
+        method: an armik method's name; fast: the compiled step or the reference inverse; method_options:
+            the method's options (e.g. damping).
+    Returns:
+        The Options `velocity_at` takes. Raises ArmikError for a bad option.
+    """
+    return options.check(method, 1e-4, None, True, 10, 0, None, None, True, None, 0.2, 1e-3, None, 0.1, 50, None,
+                         None, 5, 1e-6, 1e-4, fast, method_options)
+
+
+def velocity_at(arm: Arm, opts: options.Options, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """`velocity_ik` on checked input, for a caller that checked it once (`armik.simulate.joint_trajectory`).
+
+    Args:
+        arm: the arm (claimed by the caller or used by one thread); opts: `velocity_options`'s; q: (n,) float64
+            rad, within nothing in particular; v: (task_dims,) float64 m/s, finite.
+    Returns:
+        q̇ (n,) rad/s; leaves `arm.data` at q.
+    """
+    if opts.fast and METHOD_INFO[opts.method].code is not None:
+        return compiled.velocity(arm, opts, q, v)
+    arm.set_q(q)
     J = arm.jacobian_full()[0][: arm.task_dims].copy()
-    return METHOD_INFO[method].inverse(J, np.array(v), **opts.params)
+    return METHOD_INFO[opts.method].inverse(J, v, **opts.params)
 
 
 def _checked_velocity(arm: Arm, value: Any) -> list[float]:
