@@ -145,7 +145,9 @@ class SimResult:
     no constraint acts); applied_torque, what the motors applied (after clipping to their limits) =
     torque + armature_torque + damping_torque − constraint_torque: armature_torque, A q̈, and
     damping_torque, B q̇ + h B q̈, are the numerical aids' share (`torque_terms`), constraint_torque
-    what joint limits and contacts (the arm against the body) gave.
+    what joint limits, contacts (the arm against the body) and dry joint friction gave (MuJoCo solves a
+    joint's `frictionloss` as a constraint: a robot model's friction appears here, and the computed-torque
+    law does not compensate it).
     status: `converged` (final distance ≤ settle_tol), `unreachable` (the target is out of reach:
     the plan ended at the closest reachable point, `reach_point`, and the hand got there within
     settle_tol), `singular` (the solve for the target stalled at a singularity; the plan ended where it
