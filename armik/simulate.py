@@ -268,7 +268,7 @@ class SimResult:
             lo, hi = self.torque_low[j], self.torque_high[j]
             part = (f"{self.joint_names[j]} (limits {lo:.1f} … {hi:.1f} N·m, rigid-body torque "
                     f"{self.torque[:, j].min():.1f} … {self.torque[:, j].max():.1f} N·m")
-            aids = self._aids_at_limit(j)
+            aids = self._aids_at_limit(int(j))
             parts.append(part + (f", and the joint's damping and armature (numerical aids: damping_torque, "
                                  f"armature_torque) up to {aids:.1f} N·m more where the motor was at its limit)"
                                  if aids > 0.05 * max(abs(lo), abs(hi), 1e-9) else ")"))
