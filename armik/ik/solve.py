@@ -274,7 +274,7 @@ def velocity_at(arm: Arm, opts: options.Options, q: np.ndarray, v: np.ndarray) -
 
     Args:
         arm: the arm (claimed by the caller or used by one thread); opts: `velocity_options`'s; q: (n,) float64
-            rad, within nothing in particular; v: (task_dims,) float64 m/s, finite.
+            rad, finite (any posture); v: (task_dims,) float64 m/s, finite.
     Returns:
         q̇ (n,) rad/s; leaves `arm.data` at q.
     """
