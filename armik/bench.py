@@ -57,7 +57,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from armik import myo
+from armik import interrupts, myo
 from armik.arm import Arm
 from armik.compare import machine, versions  # one definition for both reports
 from armik.errors import ArmikError
@@ -114,6 +114,8 @@ def time_method(arm: Arm, targets: np.ndarray, method: str, repeats: int, tick: 
     """Solve every target `repeats` times; success, iterations and times (see the module docstring)."""
     per_target = np.zeros((repeats, len(targets)))
     totals, iterations, converged = [], 0, 0
+    interrupts.install()
+    start = interrupts.mark()
     for rep in range(repeats):
         its = 0
         for i, t in enumerate(targets):
@@ -123,6 +125,7 @@ def time_method(arm: Arm, targets: np.ndarray, method: str, repeats: int, tick: 
             its += r.iterations
             if rep == 0:
                 converged += r.converged
+            interrupts.check(start)  # a Ctrl-C swallowed during the solve (armik.interrupts) stops the run
             tick()
         totals.append(per_target[rep].sum())
         iterations = its

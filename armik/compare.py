@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from armik import interrupts
 from armik.arm import Arm
 from armik.errors import ArmikError
 from armik.ik.options import DEFAULT_MAX_ITER, method_options
@@ -268,10 +269,13 @@ def run_method(arm: Arm, tasks: Sequence[ReachTask], method: str, tol: float = 1
     name, numbers = parse_method(method)
     options: dict[str, Any] = dict(numbers)  # method options, passed on through solve's **options
     runs = []
+    interrupts.install()
+    start = interrupts.mark()
     for task in tasks:
         t0 = time.perf_counter()
         result = solve(arm, task.target, q0=task.q0, method=name, tol=tol, max_iter=max_iter, **options)
         runs.append(Run(result, time.perf_counter() - t0))
+        interrupts.check(start)  # a Ctrl-C swallowed during the solve (armik.interrupts) stops the run here
         if tick is not None:
             tick()
     return runs

@@ -271,11 +271,12 @@ def test_a_ctrl_c_inside_minks_qp_is_not_taken_for_a_failed_step(monkeypatch, fa
     `_qp_step` raises KeyboardInterrupt; without one, the solver's own failure goes on as it was."""
     import mink
 
+    from armik import interrupts
     from armik.ik import mink as adapter
 
     def interrupted(*args, sigint=True, **kwargs):
         if sigint:
-            adapter._SIGINTS[0] += 1
+            interrupts._COUNT[0] += 1
         raise ValueError("daqp failed") if failure == "ValueError" else mink.exceptions.NoSolutionFound("daqp")
 
     monkeypatch.setattr(adapter.mink, "solve_ik", interrupted)
@@ -284,3 +285,44 @@ def test_a_ctrl_c_inside_minks_qp_is_not_taken_for_a_failed_step(monkeypatch, fa
     monkeypatch.setattr(adapter.mink, "solve_ik", lambda *a, **k: interrupted(*a, sigint=False, **k))
     with pytest.raises(ValueError if failure == "ValueError" else mink.exceptions.NoSolutionFound):
         adapter._qp_step(None, [], 0.01, {})
+
+
+def test_a_ctrl_c_swallowed_whole_still_stops_the_run(monkeypatch):
+    """A SIGINT whose KeyboardInterrupt something dropped (a finalizer, daqp returning as if nothing happened)
+    is counted (`armik.interrupts`): mink's QP step, `compare.run_method` and the bench's timing loop raise
+    it as they go on, so Ctrl-C stops them; without a counted SIGINT they run as before."""
+    import mink
+    import numpy as np
+
+    import armik
+    from armik import compare, interrupts
+    from armik.ik import mink as adapter
+
+    def swallowed(*args, **kwargs):
+        interrupts._COUNT[0] += 1  # the handler ran, its KeyboardInterrupt went missing
+        return np.zeros(3)
+
+    monkeypatch.setattr(adapter.mink, "solve_ik", swallowed)
+    with pytest.raises(KeyboardInterrupt):
+        adapter._qp_step(None, [], 0.01, {})
+    monkeypatch.setattr(adapter.mink, "solve_ik", lambda *a, **k: np.zeros(3))
+    np.testing.assert_array_equal(adapter._qp_step(None, [], 0.01, {}), np.zeros(3))
+    assert mink is adapter.mink
+
+    arm = armik.Arm.load("planar")
+    tasks = compare.make_tasks(arm, "reachable", 3, 0)
+    real = compare.solve
+    calls = []
+
+    def solve_then_lose_a_ctrl_c(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            interrupts._COUNT[0] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(compare, "solve", solve_then_lose_a_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        compare.run_method(arm, tasks, "dls")
+    assert len(calls) == 2  # stopped right after the solve the Ctrl-C landed in
+    calls.clear()
+    assert len(compare.run_method(arm, tasks[:1], "dls")) == 1  # nothing counted: runs as before

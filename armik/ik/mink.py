@@ -55,7 +55,7 @@ import mink
 import mujoco
 import numpy as np
 
-from armik import constraints
+from armik import constraints, interrupts
 from armik.arm import Arm
 from armik.errors import ArmikError
 from armik.ik import rules
@@ -144,40 +144,19 @@ def mink_options(options: dict[str, Any], orientation: bool) -> dict[str, float]
     return params
 
 
-# daqp turns a Ctrl-C that lands inside its solve into a ValueError ("Buffer dtype mismatch,
-# expected 'int' but got Python object"; about 1 in 150 SIGINTs during mink solves, measured
-# with a timer signal), and the interrupt is lost. A count of the SIGINTs this process received
-# tells that error from a real one: Python's own handler, wrapped so that it counts, raising
-# KeyboardInterrupt just as before.
-_SIGINTS = [0]
-
-
-def _counting_sigints() -> None:
-    """Wrap Python's default SIGINT handler so that it counts (in the main thread, where a handler
-    can be set, and only if nobody has set another one)."""
-    import signal
-    import threading
-
-    if (signal.getsignal(signal.SIGINT) is signal.default_int_handler
-            and threading.current_thread() is threading.main_thread()):
-        def count_then_interrupt(signum: int, frame: Any) -> None:
-            _SIGINTS[0] += 1
-            signal.default_int_handler(signum, frame)
-
-        signal.signal(signal.SIGINT, count_then_interrupt)
-
-
 def _qp_step(cfg: Any, tasks: list, dt: float, solve_kw: dict[str, Any]) -> np.ndarray:
     """mink.solve_ik with daqp: the velocity (rad/s per dof); a Ctrl-C that daqp turned into a
     ValueError, or into no solution (mink's NoSolutionFound, which `step` would take for a stall), is
     raised as the KeyboardInterrupt it was."""
-    before = _SIGINTS[0]
+    before = interrupts.mark()
     try:
-        return mink.solve_ik(cfg, tasks, dt, SOLVER, **solve_kw)
+        velocity = mink.solve_ik(cfg, tasks, dt, SOLVER, **solve_kw)
     except (ValueError, mink.exceptions.NoSolutionFound) as exc:
-        if _SIGINTS[0] != before:
+        if interrupts.since(before):
             raise KeyboardInterrupt("interrupted inside mink's QP solve") from exc
         raise
+    interrupts.check(before)  # a Ctrl-C daqp swallowed whole
+    return velocity
 
 
 def solve_mink(arm: Arm, target: Any, q0: Any = None, tol: float = 1e-4, max_iter: int | None = None,
@@ -203,7 +182,7 @@ def solve_mink(arm: Arm, target: Any, q0: Any = None, tol: float = 1e-4, max_ite
     singular_tol = rules.SINGULAR_TOL if singular_tol is None else nonneg("singular_tol", singular_tol)
     orientation_tol = nonneg("orientation_tol", orientation_tol, positive=True)
     params = mink_options(options, quat is not None)
-    _counting_sigints()
+    interrupts.install()
     run = _MinkRun(arm, target, quat, params)
     status, iterations, q = run.loop(q0, tol, orientation_tol, max_iter, singular_tol)
     rows = np.array(run.rows).reshape(-1, row_width(arm.n, arm.task_dims))
