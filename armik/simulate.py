@@ -250,11 +250,16 @@ class SimResult:
         `torque_high`) at some step, so the motor gave only its limit."""
         if not len(self.applied_torque):
             return np.zeros(len(self.joint_names), dtype=bool)
+        return np.asarray(np.any(self._at_limit(), axis=0))
+
+    def _at_limit(self) -> np.ndarray:
+        """(N, n) bool: the steps at which each motor gave its limit (to 1e-9 relative; unlimited motors,
+        ±inf, never)."""
         bounded = np.isfinite(self.torque_low), np.isfinite(self.torque_high)  # unlimited motors: ±inf
         low_at = np.where(bounded[0], self.torque_low, 0.0)
         high_at = np.where(bounded[1], self.torque_high, 0.0)
-        low = bounded[0] & np.any(self.applied_torque <= low_at + 1e-9 * np.maximum(1.0, np.abs(low_at)), axis=0)
-        high = bounded[1] & np.any(self.applied_torque >= high_at - 1e-9 * np.maximum(1.0, np.abs(high_at)), axis=0)
+        low = bounded[0] & (self.applied_torque <= low_at + 1e-9 * np.maximum(1.0, np.abs(low_at)))
+        high = bounded[1] & (self.applied_torque >= high_at - 1e-9 * np.maximum(1.0, np.abs(high_at)))
         return np.asarray(low | high)
 
     @property
@@ -277,9 +282,7 @@ class SimResult:
     def _aids_at_limit(self, j: int) -> float:
         """The largest |damping + armature torque| (N·m) of joint j at the steps its motor was at a limit:
         what the motor spent beyond the rigid-body torque there (the reason when that torque is within limits)."""
-        a = self.applied_torque[:, j]
-        at = (a <= self.torque_low[j] + 1e-9 * max(1.0, abs(self.torque_low[j]))) | (
-            a >= self.torque_high[j] - 1e-9 * max(1.0, abs(self.torque_high[j])))
+        at = self._at_limit()[:, j]
         if not at.any() or not len(self.damping_torque) or not len(self.armature_torque):
             return 0.0
         return float(np.max(np.abs(self.damping_torque[at, j] + self.armature_torque[at, j])))
