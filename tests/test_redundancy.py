@@ -143,3 +143,31 @@ def test_an_orientation_matrix_off_a_rotation_says_by_how_much(human):
         armik.solve(human, target, orientation=1.01 * R)
     with pytest.raises(armik.ArmikError, match=r"det R = -1 \(must be \+1\)"):
         armik.solve(human, target, orientation=-R)
+
+
+def _pose_merit(arm, q, t, R, w):
+    """½‖e‖² of the weighted pose error: position (m) and w·rotation angle (w m/rad), from the arm's FK."""
+    return 0.5 * (np.sum((t - arm.forward(q)) ** 2) + (w * _rotation_angle(arm.site_rotation(q), R)) ** 2)
+
+
+@pytest.mark.parametrize("method", ["dls", "sdls"])
+def test_an_orientation_the_hand_cannot_take_there_ends_unreachable(human, method):
+    """A pose whose orientation the arm cannot take at that point: every restart stalls at a local closest
+    pose, and the status says so (unreachable, as for a position out of reach), not max_iter. Checked by
+    finite differences of the weighted pose error at the returned posture: no joint motion within the
+    ranges lowers it by more than 1 % of the rate ‖e‖ per radian (a posture the error still falls from, at
+    about ‖J‖‖e‖, fails that)."""
+    from armik.ik.options import ORIENTATION_WEIGHT as w
+
+    t = human.forward(human.random_q(np.random.default_rng(1)))
+    R = np.eye(3)  # the hand held level, fingers along x: not at this point
+    r = armik.solve(human, t, method=method, orientation=R)
+    assert r.status == "unreachable" and r.error > 0.1, r
+    assert armik.solve(human, t, method=method, orientation=R, fast=False).status == r.status
+    m0, h, scale = _pose_merit(human, r.q, t, R, w), 1e-5, np.sqrt(2 * _pose_merit(human, r.q, t, R, w))
+    for j in range(human.n):
+        for sign in (-1.0, 1.0):
+            q = r.q.copy()
+            q[j] += sign * h
+            if human.lower[j] <= q[j] <= human.upper[j] and human.admissible(q)[0]:
+                assert m0 - _pose_merit(human, q, t, R, w) <= 1e-2 * scale * h, (j, sign)

@@ -570,6 +570,19 @@ def _gradient_at(c, Jp, e, q):
 
 
 @inline
+def _task_at(c, tgt, q, Jp, e):
+    """(J, e) of the whole task at q for `rules.final_status`: the position rows' (Jp, e, copied) or, for a
+    pose, with the weighted rotation rows (evaluated again: the history keeps the position rows only)."""
+    Iv, td, n = c[1], c[1][I.TASK_DIMS], q.size
+    J, et = Jp.copy(), e.copy()
+    if Iv[I.HAS_QUAT] != 0:
+        J, et = np.empty((td + 3, n)), np.empty(td + 3)
+        _evaluate(c, tgt, q.copy(), np.empty(3), et)
+        _jacobian(c, J)
+    return J, et
+
+
+@inline
 def _solve_one(c, tgt, q0, rows, st):
     """Every attempt of one solve (restarts from the table), then its status. Returns (status code,
     error m, rotation error rad, rows); st as in `_attempt` (st[2] moves past this solve's rows)."""
@@ -618,8 +631,9 @@ def _solve_one(c, tgt, q0, rows, st):
         if status < 0:
             Jp, e = rows[r, n + 6:].reshape(td, n), tgt[:td] - rows[r, n:n + td]
             s = svd(Jp, td, np.ones(n, dtype=np.bool_))[1]
-            low, high, g = _gradient_at(c, Jp, e, rows[r, :n])
-            status = rules.final_status(Jp, s, e, rows[r, :n], low, high, g, st[6] != 0.0, rows[r, n + 3] - st[5],
+            J, e = _task_at(c, tgt, rows[r, :n], Jp, e)
+            low, high, g = _gradient_at(c, J, e, rows[r, :n])
+            status = rules.final_status(J, s, e, rows[r, :n], low, high, g, st[6] != 0.0, rows[r, n + 3] - st[5],
                                         tol, W[F.SINGULAR_TOL])
     r = int(st[2]) - 1
     status = rules.out_of_budget(status, st[6] != 0.0, rows[r, n + 3] - st[5], tol)

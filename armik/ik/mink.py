@@ -288,10 +288,10 @@ class _MinkRun:
             if stalled:  # armik's rules, on the last iterate
                 if beyond and pos - floor <= tol:
                     return Status.UNREACHABLE, iterations, q
-                Jp = arm.jacobian(q)
-                e = (self.target - arm.endpoint())[: arm.task_dims]
-                s = np.linalg.svd(Jp, compute_uv=False)
-                code = rules.final_status(Jp, s, e, q, arm.lower, arm.upper, Jp.T @ e, beyond, pos - floor, tol,
+                arm.set_q(q)  # the whole task's J and e (with the rotation rows of a pose), as armik's loops
+                J, e = self.task.jacobian(), self.task.error()[0]
+                s = np.linalg.svd(J[: arm.task_dims], compute_uv=False)
+                code = rules.final_status(J, s, e, q, arm.lower, arm.upper, J.T @ e, beyond, pos - floor, tol,
                                           singular_tol)
                 return STATUSES[code], iterations, q
         return Status.CONVERGED, iterations, q

@@ -114,6 +114,14 @@ class Loop:
         constraints.reduced_gradient(Jp, e, q, lo, hi, self.ranges, g)
         return lo, hi, g
 
+    def task_at(self, q: np.ndarray, Jp: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J, e) of the whole task at q for `rules.final_status`: the position rows' (Jp, e) or, for a
+        pose, with the weighted rotation rows (evaluated again: the history keeps the position rows only)."""
+        if self.task.quat is None:
+            return Jp, e
+        e = self.evaluate(q)[0]
+        return self.task.jacobian(), e
+
     def clearance(self) -> float:
         """The least arm-body distance (m) at the posture last set, looked for up to margin +
         `constraints.BODY_ZONE_M` (as far as `body_rows` looks: the compiled loop reuses these distances)."""
@@ -288,7 +296,8 @@ class Loop:
                 row = self.rows[-1]
                 Jp, e = row[n + 6:].reshape(td, n), self.target[:td] - row[n:n + td]
                 s = np.linalg.svd(Jp, compute_uv=False)
-                status = rules.final_status(Jp, s, e, row[:n], *self.gradient_at(Jp, e, row[:n]), self.beyond,
+                J, e = self.task_at(row[:n], Jp, e)
+                status = rules.final_status(J, s, e, row[:n], *self.gradient_at(J, e, row[:n]), self.beyond,
                                             row[n + 3] - self.floor, opts.tol, opts.singular_tol)
         status = rules.out_of_budget(status, self.beyond, self.rows[-1][n + 3] - self.floor, opts.tol)
         self.arm.set_q(self.rows[-1][:n])  # leave the data at the returned posture

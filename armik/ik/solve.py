@@ -8,7 +8,8 @@ How a solve ends (`Status`; the rules are in `armik.ik.rules`):
                 (the arm points at the target), or within tol of it at a stall or at the end of the
                 step budget (`rules.out_of_budget`); or, after every
                 restart, stalled where no feasible joint motion reduces the error (the arm pinned at its
-                joint limits, not at a singularity).
+                joint limits, not at a singularity; for a pose, the position and weighted rotation error:
+                an orientation the hand cannot take at that point).
 - singular:     stalled at a (near-)singular posture, σ_min/σ_max < `singular_tol` (0.02), away from
                 any closest point, after the restarts that can help.
 - max_iter:     the step budget ran out while still making progress, or the solve could make no
