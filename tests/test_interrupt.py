@@ -29,9 +29,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SENTINEL_CSV = "arm,suite,method\nprecious,results,from-last-week\n"
 SENTINEL_JSON = '{"precious": "results from last week"}\n'
 # Enough work that the run is still going when the first rows are written: mink leads every suite.
-# 12 rows of 2000 solves; a row takes seconds, the whole run tens of seconds.
+# 12 rows of 800 solves; a mink row takes a second or more, the whole run several seconds.
 COMPARE_ARGS = ["--arm", "planar", "--suite", "reachable", "unreachable", "stretched", "--methods", "mink", "dls",
-                "sdls", "transpose", "--n", "2000"]
+                "sdls", "transpose", "--n", "800"]
 
 
 def commands(out: Path, record: Path | None = None) -> dict[str, list[str]]:
