@@ -15,6 +15,7 @@ Exit codes: 0 success (a reach that converged), 1 a solve that ended with anothe
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -23,6 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
+import mujoco
 import numpy as np
 
 from armik import tables
@@ -105,6 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--max-iter", type=_count, default=None, help="step budget (default: 500; at most 1e15)")
     r.add_argument("--time-limit", type=_floats, default=None, metavar="S",
                    help="wall-clock seconds a solve may take (default: none); then it ends with status time_limit")
+    r.add_argument("--orientation", type=_floats, nargs="+", metavar="DEG",
+                   help="target orientation of the endpoint site (a 6-D pose target): 3 Euler angles in degrees, "
+                        "as MJCF's euler (eulerseq xyz: about x, then the new y, then the new z), or 4 numbers, a "
+                        "quaternion w x y z; converged then also needs the rotation within 1e-3 rad")
     r.add_argument("--secondary", choices=("posture", "limits", "manipulability"), default=None,
                    help="null-space objective for a redundant arm: posture, limits or manipulability")
     _add_simulation_arguments(r)
@@ -241,6 +247,8 @@ def summary(result: IKResult) -> str:
              f"method      {result.method}",
              f"iterations  {result.iterations}" + (f" ({result.restarts} restarts)" if result.restarts else ""),
              f"distance    {result.error:.3g} m (tol {result.tol:g} m)",
+             *([f"orientation {math.degrees(result.orientation_error):.3g} deg off the target orientation"]
+               if result.orientation_error is not None else []),
              f"endpoint    ({', '.join(f'{v:.4f}' for v in result.endpoint)}) m",
              f"target      ({', '.join(f'{v:.4f}' for v in result.target)}) m",
              *([f"note        {result.note}"] if result.note else []),
@@ -309,7 +317,7 @@ def _check_output(path: str, what: str) -> Path:
 
 SIMULATION_ONLY = ("duration", "motors", "controller", "hold", "dt", "substeps")
 """`armik reach`'s options that only a simulated reach reads."""
-SOLVE_ONLY = ("tol", "max_iter", "time_limit")
+SOLVE_ONLY = ("tol", "max_iter", "time_limit", "orientation")
 """`armik reach`'s options that only a single IK solve reads (a simulated reach solves at every step)."""
 
 
@@ -321,6 +329,26 @@ def _simulation_only(args: argparse.Namespace) -> None:
     if given:
         what = "a single IK solve (without --simulate)" if args.simulate else "a simulated reach (--simulate)"
         raise ArmikError(f"{', '.join(given)} {'is' if len(given) == 1 else 'are'} for {what}")
+
+
+def orientation_quat(values: Sequence[float]) -> np.ndarray:
+    """`--orientation`'s numbers as a unit quaternion (w, x, y, z).
+
+    Args:
+        values: 3 Euler angles in degrees, MJCF's convention with eulerseq "xyz" (intrinsic: about x, then
+            the new y, then the new z; MuJoCo's `mju_euler2Quat`), or a quaternion w x y z (normalised here).
+    Returns:
+        (4,) quaternion. Raises ArmikError for another count or a zero quaternion.
+    """
+    v = np.asarray(values, dtype=float)
+    if v.size == 3:
+        quat = np.empty(4)
+        mujoco.mju_euler2Quat(quat, np.radians(v), "xyz")
+        return quat
+    if v.size == 4 and np.linalg.norm(v) > 1e-9:
+        return v / np.linalg.norm(v)
+    raise ArmikError(f"--orientation takes 3 Euler angles (deg) or a quaternion w x y z (not zero), got "
+                     f"{' '.join(f'{x:g}' for x in v)}")
 
 
 def _given(value: Any, default: Any) -> Any:
@@ -361,6 +389,8 @@ def cmd_reach(args: argparse.Namespace) -> int:
         print(sim_summary(sim))
         ok, run = sim.status.value == "converged", sim
     else:
+        if args.orientation is not None:
+            kw["orientation"] = orientation_quat(args.orientation)
         ik = solve(arm, target, q0=q0, method=args.method, tol=_given(args.tol, 1e-4), secondary=args.secondary, **kw)
         print(summary(ik))
         ok, run = ik.converged, ik

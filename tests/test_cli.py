@@ -50,6 +50,8 @@ def test_unconverged_exit_code_1(capsys, tmp_path, monkeypatch):
     ["reach", "--max-iter", "0"],
     ["reach", "--duration", "0.5"],
     ["reach", "--simulate", "--max-iter", "50"],
+    ["reach", "--arm", "human", "--orientation", "10", "20"],
+    ["reach", "--arm", "human", "--orientation", "0", "0", "0", "0"],
 ])
 def test_usage_errors_one_line_exit_2(args):
     p = run(*args)
@@ -181,9 +183,51 @@ def test_max_iter_takes_the_ceiling_as_its_help_writes_it():
     (["--controller", "pd"], "--controller is for a simulated reach"),
     (["--simulate", "--tol", "1e-3"], "--tol is for a single IK solve (without --simulate)"),
     (["--simulate", "--time-limit", "1"], "--time-limit is for a single IK solve"),
+    (["--simulate", "--orientation", "0", "0", "0"], "--orientation is for a single IK solve"),
 ])
 def test_an_option_this_reach_would_not_read_is_refused(args, says, capsys):
     """An option that would be ignored (a simulation's without --simulate, a single solve's with it) is an error
     that names it, before any work."""
     assert main(["reach", "--no-record", *args]) == 2
     assert says in capsys.readouterr().err
+
+
+def _intrinsic_xyz_deg(R):
+    """Euler angles (deg) with R = Rx(a) Ry(b) Rz(c): MJCF's euler with eulerseq "xyz" (axes moving with the
+    frame), solved from R by hand (independent of MuJoCo's mju_euler2Quat, which the command uses)."""
+    a, b, c = np.arctan2(-R[1, 2], R[2, 2]), np.arcsin(np.clip(R[0, 2], -1, 1)), np.arctan2(-R[0, 1], R[0, 0])
+    return np.degrees([a, b, c])
+
+
+@pytest.mark.parametrize("form", ["euler", "quaternion"])
+def test_reach_to_a_pose_from_the_command_line(form, tmp_path, capsys):
+    """--orientation: the pose of a random posture, given as MJCF Euler angles (deg) or a quaternion; the
+    solve converges and the site's final rotation (read back from the CSV's joint angles) is the target's."""
+    import mujoco
+
+    human = armik.Arm.load("human")
+    q = human.random_q(np.random.default_rng(7))
+    t, R = human.forward(q), human.site_rotation(q)
+    if form == "euler":
+        given = _intrinsic_xyz_deg(R)
+        a, b, c = np.radians(given)
+        rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+        ry = np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
+        rz = np.array([[np.cos(c), -np.sin(c), 0], [np.sin(c), np.cos(c), 0], [0, 0, 1]])
+        np.testing.assert_allclose(rx @ ry @ rz, R, atol=1e-12)  # the angles are R's
+    else:
+        given = np.empty(4)
+        mujoco.mju_mat2Quat(given, R.reshape(-1))
+        given = -3.0 * given  # the same rotation: normalised, and q and −q alike
+    out = tmp_path / "pose.csv"
+    args = ["reach", "--arm", "human", "--target", *map(str, t), "--orientation", *(f"{v:.12g}" for v in given),
+            "--no-record", "--csv", str(out)]
+    assert main(args) == 0
+    assert "orientation" in capsys.readouterr().out
+    import csv
+
+    with out.open() as f:
+        last = list(csv.DictReader(f))[-1]
+    q_end = np.radians([float(last[f"{name}_deg"]) for name in human.joint_names])
+    angle = np.arccos(np.clip((np.trace(human.site_rotation(q_end).T @ R) - 1) / 2, -1, 1))
+    assert angle <= 1.1e-3 and np.linalg.norm(human.forward(q_end) - t) <= 1.1e-4
