@@ -242,13 +242,13 @@ def after_stall(beyond, excess, tol, at_stationary, singular, extended, attempt,
 def final_status(J, s, e, q, lo, hi, g, beyond, excess, tol, singular_tol):
     """The status code of a solve whose every attempt stalled, at its returned posture q.
 
-    J, e: the task's Jacobian and error there (for a pose, the position rows and the weighted rotation
-    rows: a pose whose orientation the arm cannot take there stalls where their joint gradient vanishes,
-    not the position rows'), s the singular values of the position Jacobian, g the gradient `stationary`
-    tests; excess: the position error above the least possible (m). A stationary posture is a local closest point
-    (unreachable) unless it is singular: at a singular posture Jᵀe = 0 also at saddles (the arm stretched
-    away from the target, or folded), so there it counts only beyond reach within tol of the least
-    possible error (the arm pointing at the target). Else singular where σ_min/σ_max < singular_tol, else
+    J, e: the task's Jacobian and error there (for a pose, with the weighted rotation rows: an orientation
+    the arm cannot take there stalls where the whole gradient vanishes, not the position rows'); s: the
+    position Jacobian's singular values; g: the gradient `stationary` tests; excess: the position error
+    above the least possible (m). A stationary posture is a local closest point (unreachable) unless it
+    is singular: at a singular posture Jᵀe = 0 also at saddles (the arm stretched away from the target,
+    or folded), so there it counts only beyond reach within tol of the least possible error (the arm
+    pointing at the target). Else singular where σ_min/σ_max < singular_tol, else
     max_iter (no progress, no singularity to blame).
     """
     singular = is_singular(s, J.shape[0], J.shape[1], singular_tol)
