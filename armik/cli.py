@@ -263,6 +263,7 @@ def summary(result: IKResult) -> str:
 
 
 _WITHIN_STRENGTH = "within the motors' limits (on the bundled arms: the subject's strength)"
+_MUSCLES_STRENGTH = "the muscles' (no motors): what they could not produce is the reserve, below"
 
 
 def sim_summary(sim: SimResult) -> str:
@@ -274,7 +275,8 @@ def sim_summary(sim: SimResult) -> str:
     Returns:
         Lines of text: status, timing (s, ms), final distance (m), hand speeds (m/s), the largest
         deviation from the straight line (mm), and each joint's start and end angle (deg) and peak
-        torque (N·m, rigid-body) and the motor's limits, and what the reach needed beyond them.
+        torque (N·m, rigid-body) and the motor's limits ("(muscles)" where muscles, not motors, drive it),
+        and what the reach needed beyond them.
     """
     lines = [f"status        {sim.status.value}",
              f"method        {sim.method} ({sim.controller} control)",
@@ -283,14 +285,16 @@ def sim_summary(sim: SimResult) -> str:
              f"peak speed    {sim.peak_speed:.3f} m/s (mean {sim.mean_speed:.3f} m/s, ratio "
              f"{sim.peak_speed / max(sim.mean_speed, 1e-12):.2f})",
              f"path error    {sim.path_deviation * 1e3:.2f} mm largest deviation from the straight line",
-             f"strength      {sim.note or _WITHIN_STRENGTH}",
+             f"strength      {sim.note or (_MUSCLES_STRENGTH if sim.muscles else _WITHIN_STRENGTH)}",
              "joint          start (deg)   end (deg)   peak torque (N·m)   limits (N·m)"]
     width = max(len(n) for n in sim.joint_names)
     q = tables.readable(sim.q[[0, -1]], sim.slides)
     for j, name in enumerate(sim.joint_names):
         unit, digits = (" (m, N)", 4) if j in sim.slides else ("", 2)
+        limits = "   (muscles)" if sim.muscles and not np.isfinite([sim.torque_low[j], sim.torque_high[j]]).any() \
+            else f"   {sim.torque_low[j]:7.1f} .. {sim.torque_high[j]:.1f}"
         lines.append(f"  {name:<{width}}  {q[0, j]:10.{digits}f}  {q[1, j]:10.{digits}f}"
-                     f"  {sim.peak_torque[j]:10.2f}   {sim.torque_low[j]:7.1f} .. {sim.torque_high[j]:.1f}{unit}")
+                     f"  {sim.peak_torque[j]:10.2f}{limits}{unit}")
     if sim.muscles:
         lines += _muscle_lines(sim)
     return "\n".join(lines)

@@ -133,6 +133,15 @@ def test_simulated_reach_summary(capsys, tmp_path):
     assert "peak speed" in out and "peak torque" in out and "distance" in out
 
 
+def test_a_muscle_driven_reach_shows_no_motor_limits(capsys):
+    """The muscle arm has no motors: its summary says the muscles set the strength and shows no ±inf limits
+    (the torque-driven arm's shows the subject's limits, the cited numbers)."""
+    assert main(["reach", "--muscles", "--simulate", "--duration", "0.5", "--hold", "0", "--no-record"]) == 0
+    out = capsys.readouterr().out
+    assert "inf" not in out and "motors' limits" not in out and out.count("(muscles)") == 3
+    assert "the muscles'" in out and "reserve" in out
+
+
 def test_version_prints_the_package_version():
     import importlib.metadata
 
