@@ -46,6 +46,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.parse
 import urllib.request
@@ -506,12 +507,29 @@ def _arms_for(items: list[Any], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
             raise ArmikError(f"run {i} comes from arm {name!r}, not a bundled model "
                              f"({', '.join(models.BUNDLED)}): pass arm=armik.Arm.load(...) for its geometry")
         if name not in loaded:
-            loaded[name] = Arm.load(name)
+            loaded[name] = _default_arm(name)
         if not _same_arm(loaded[name], run):
             raise ArmikError(f"run {i} comes from a {name!r} arm other than the default one (scaled, or built with "
                              "options): pass the arm it comes from as arm=, for its geometry")
         out.append(loaded[name])
     return out
+
+
+_DEFAULT_ARMS = threading.local()
+
+
+def _default_arm(name: str) -> Arm:
+    """The bundled arm `name` with its default options, loaded once per thread (an Arm is single-threaded,
+    and loading one searches its reach: some 50 ms, as long as writing a small recording), at the posture
+    it was loaded with (a run drawn before may have moved joints the next one does not set)."""
+    arms: dict[str, tuple[Arm, np.ndarray]] = _DEFAULT_ARMS.__dict__.setdefault("arms", {})
+    if name not in arms:
+        arm = Arm.load(name)
+        arms[name] = (arm, arm.data.qpos.copy())
+    arm, qpos = arms[name]
+    arm.data.qpos[:] = qpos
+    mujoco.mj_kinematics(arm.model, arm.data)
+    return arm
 
 
 def _same_arm(arm: Arm, run: Any) -> bool:

@@ -617,3 +617,24 @@ def test_an_arm_with_only_collision_geoms_is_drawn(tmp_path):
     run = armik.solve(arm, arm.forward([0.4, 0.6]))
     found = entities(record(run, tmp_path / "r.rrd", arm=arm))
     assert {"/dls/arm/link1/c1", "/dls/arm/link2/c2"} <= found, sorted(found)
+
+
+def test_the_default_arm_is_loaded_once_per_thread_and_handed_out_as_loaded():
+    """record() without arm= draws with the bundled arm: loaded once per thread (an Arm is single-threaded),
+    and at its load posture every time, whatever the run drawn before did to it."""
+    import threading
+
+    from armik import recording
+
+    fresh = armik.Arm.load("human")
+    arm = recording._default_arm("human")
+    arm.set_q(arm.q_home + 0.3)  # as drawing a run leaves it
+    again = recording._default_arm("human")
+    assert again is arm
+    np.testing.assert_array_equal(again.data.qpos, fresh.data.qpos)
+    np.testing.assert_array_equal(again.data.site_xpos, fresh.data.site_xpos)  # the kinematics too
+    other = []
+    t = threading.Thread(target=lambda: other.append(recording._default_arm("human")))
+    t.start()
+    t.join()
+    assert other[0] is not arm
