@@ -17,6 +17,9 @@ Task suites (seeded: the same `seed` gives the same targets, so the same rows ap
                reachable within the ranges). Success: converged.
 - lecture:     the lecture's 2D example (planar 3-joint arm only): start (10°, 20°, 30°), target
                (0.5, 0.5) m. Success: converged.
+- pose:        n 6-D pose targets: the site's position and orientation from forward kinematics of
+               uniform random postures within the ranges (reachable by construction); start q_home.
+               Success: converged, the orientation within 1e-3 rad too.
 In every suite a posture inside the arm's body (the human arm's torso and head) is no success.
 
 Columns of a row (one per arm, suite and method): see `COLUMNS`. Times are wall-clock per
@@ -50,7 +53,7 @@ from armik.ik.options import DEFAULT_MAX_ITER, method_options
 from armik.ik.result import IKResult, Status
 from armik.ik.solve import METHODS, solve
 
-SUITES: tuple[str, ...] = ("reachable", "unreachable", "stretched", "lecture")
+SUITES: tuple[str, ...] = ("reachable", "unreachable", "stretched", "lecture", "pose")
 ARMS: tuple[str, ...] = ("planar", "human")
 DEFAULT_N = 500
 LECTURE_Q0_DEG = (10.0, 20.0, 30.0)
@@ -84,10 +87,12 @@ TIME_COLUMNS = ("time_ms_median", "time_ms_p95")
 
 @dataclass(frozen=True)
 class ReachTask:
-    """One task: reach `target` (3,) m from posture `q0` (n,) rad."""
+    """One task: reach `target` (3,) m from posture `q0` (n,) rad; for a pose, with the site's orientation
+    `orientation` (3, 3) rotation matrix."""
 
     target: np.ndarray
     q0: np.ndarray
+    orientation: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -201,6 +206,8 @@ def make_tasks(arm: Arm, suite: str, n: int = DEFAULT_N, seed: int = 0) -> list[
     rng = suite_rng(seed, suite)
     if suite == "reachable":
         return [ReachTask(arm.forward(q), arm.q_home.copy()) for q in arm.random_q(rng, n)]
+    if suite == "pose":
+        return [ReachTask(arm.forward(q), arm.q_home.copy(), arm.site_rotation(q)) for q in arm.random_q(rng, n)]
     if suite == "unreachable":
         return [ReachTask(_in_plane(arm, arm.base + UNREACHABLE_FACTOR * arm.max_reach * _direction(arm, q)),
                           arm.q_home.copy()) for q in stretched_postures(arm, rng, n)]
@@ -273,7 +280,8 @@ def run_method(arm: Arm, tasks: Sequence[ReachTask], method: str, tol: float = 1
     start = interrupts.mark()
     for task in tasks:
         t0 = time.perf_counter()
-        result = solve(arm, task.target, q0=task.q0, method=name, tol=tol, max_iter=max_iter, **options)
+        result = solve(arm, task.target, q0=task.q0, method=name, tol=tol, max_iter=max_iter,
+                       orientation=task.orientation, **options)
         runs.append(Run(result, time.perf_counter() - t0))
         interrupts.check(start)  # a Ctrl-C swallowed during the solve (armik.interrupts) stops the run here
         if tick is not None:
@@ -458,6 +466,8 @@ _SUITE_DOC = {
     "stretched": "stretched start, reachable target on the arm's line (0.3-0.9 x max_reach, J^T e = 0); "
                  "success = converged",
     "lecture": "lecture 2D example: q0 = (10, 20, 30) deg, target (0.5, 0.5) m; success = converged",
+    "pose": "6-D pose: site position and orientation from FK of uniform random postures within the ranges; start "
+            "q_home; success = converged (orientation within 1e-3 rad)",
 }
 
 
@@ -664,9 +674,10 @@ def solves_rows(solves: Sequence[Solve]) -> list[dict[str, Any]]:
     """Every solve of a comparison as a row (a dict), one per (arm, suite, method, task).
 
     Columns: `arm`, `suite`, `method`, `task` (its index in the suite), `status`, `success` (as the
-    suite counts it), `iterations`, `restarts`, `error_m` (final distance, m), `time_ms` (wall-clock,
-    ms), `target_x_m`/`_y_m`/`_z_m` (m), then `<joint>_start_deg` and `<joint>_deg` (the start and
-    the returned posture, degrees; missing for the joints of another arm).
+    suite counts it), `iterations`, `restarts`, `error_m` (final distance, m), `orientation_error_rad`
+    (rad, a pose's; else empty), `time_ms` (wall-clock, ms), `target_x_m`/`_y_m`/`_z_m` (m), then
+    `<joint>_start_deg` and `<joint>_deg` (the start and the returned posture, degrees; missing for the
+    joints of another arm).
 
     Args:
         solves: what `compare(..., solves=[])` collected.
@@ -682,7 +693,7 @@ def solves_rows(solves: Sequence[Solve]) -> list[dict[str, Any]]:
         row: dict[str, Any] = {"arm": s.arm.name, "suite": s.suite, "method": s.method, "task": s.task,
                                "status": r.status.value, "success": success(s.suite, s.arm, r),
                                "iterations": r.iterations, "restarts": r.restarts, "error_m": r.error,
-                               "time_ms": 1e3 * s.run.seconds}
+                               "orientation_error_rad": r.orientation_error, "time_ms": 1e3 * s.run.seconds}
         row.update({f"target_{a}_m": float(v) for a, v in zip("xyz", r.target, strict=False)})
         row.update(zip(tables.joint_columns(r.joint_names, len(r.q), "_start_deg", r.slides),
                        tables.readable(r.q0, r.slides), strict=True))

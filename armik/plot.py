@@ -140,7 +140,8 @@ def _sim_rows(axes: Any, run: Any, x: np.ndarray, names: Sequence[str]) -> None:
     axes[1].grid(alpha=0.3)
 
 
-SUITE_COLORS = {"reachable": "tab:blue", "unreachable": "tab:red", "stretched": "tab:purple", "lecture": "tab:green"}
+SUITE_COLORS = {"reachable": "tab:blue", "unreachable": "tab:red", "stretched": "tab:purple", "lecture": "tab:green",
+                "pose": "tab:orange"}
 """The colour of each task suite in the comparison figure."""
 PAGE_WIDTH_IN = 10.0
 """The comparison figure's width (inches; 1100 px at the saved 110 dpi): a landscape page."""

@@ -33,7 +33,7 @@ def test_csv_has_every_column_with_plausible_values(small_run):
     rows, out = small_run
     table = read_csv(out)
     assert list(table[0]) == list(C.COLUMNS)
-    assert len(table) == len(rows) == 4 * len(armik.METHODS)  # 4 suites × every method, one arm
+    assert len(table) == len(rows) == len(C.SUITES) * len(armik.METHODS)  # every suite × every method, one arm
     assert {(r["suite"], r["method"]) for r in table} == {(s, m) for s in C.SUITES for m in armik.METHODS}
     for r in table:
         n = int(r["n"])
@@ -189,3 +189,26 @@ def test_the_stretched_suites_apply_to_a_robot_not_stretched_at_zero():
             if start is not None:
                 assert np.linalg.norm(arm.forward(start) - arm.base) >= arm.max_reach * (1 - 1e-9)
             assert C.success(suite, arm, armik.solve(arm, t.target, q0=t.q0, method="dls"))
+
+
+def test_the_pose_suite_asks_for_the_orientation_too():
+    """pose: targets are a random posture's site position and orientation (reachable by construction); a
+    success holds the orientation within 1e-3 rad, checked here from the returned posture's own forward
+    kinematics; mink gets the same orientation through the same entry point."""
+    human = armik.Arm.load("human")
+    tasks = C.make_tasks(human, "pose", 12, seed=2)
+    assert len(tasks) == 12 and all(t.orientation is not None and t.orientation.shape == (3, 3) for t in tasks)
+    solves: list = []
+    rows = C.compare(arms=["human"], suites=["pose"], methods=["mink", "dls", "sdls"], n=12, seed=2,
+                     progress=False, solves=solves)
+    assert [r["method"] for r in rows] == ["mink", "dls", "sdls"]
+    assert all(r["success_rate"] >= 11 / 12 for r in rows[1:]), rows
+    for s in solves:
+        task, r = tasks[s.task], s.run.result
+        np.testing.assert_array_equal(r.target, task.target)
+        angle = np.arccos(np.clip((np.trace(human.site_rotation(r.q).T @ task.orientation) - 1) / 2, -1, 1))
+        assert C.success("pose", human, r) == (angle <= 1e-3 + 1e-9 and np.linalg.norm(human.forward(r.q)
+                                                                                      - task.target) <= 1e-4 + 1e-12
+                                               and human.body_clearance(r.q, 1e-3) >= 0.0), (s.method, angle)
+        assert r.orientation_error is not None
+    assert all(C.solves_rows(solves)[i]["orientation_error_rad"] is not None for i in range(len(solves)))
