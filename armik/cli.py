@@ -535,7 +535,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     with exclusive(args.out):  # the CSV and the JSON come from one run
         rows = compare.compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed,
                                out=args.out, tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress,
-                               record=args.record, solves=solves)
+                               record=args.record, solves=solves, site=args.site)
     print(compare.format_table(rows))
     also = f" and {args.record}" if args.record else ""
     print(f"\nwrote {args.out} and {compare.json_path(args.out)}{also}")

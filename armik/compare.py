@@ -499,12 +499,13 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
 
 # --- the comparison ----------------------------------------------------------------------
 
-def load_arms(names: Sequence[str] | None) -> list[Arm]:
+def load_arms(names: Sequence[str] | None, site: str | None = None) -> list[Arm]:
     """Load the arms to compare.
 
     Args:
         names: bundled names or MJCF paths; None for every bundled arm that loads (a missing one is
             skipped with a note on stderr).
+        site: the endpoint site of each (default: its own, as `Arm.load` picks it).
 
     Returns:
         The arms.
@@ -513,11 +514,11 @@ def load_arms(names: Sequence[str] | None) -> list[Arm]:
         ArmikError: for a named arm that does not load.
     """
     if names is not None:
-        return [Arm.load(name) for name in names]
+        return [Arm.load(name, site=site) for name in names]
     arms = []
     for name in ARMS:
         try:
-            arms.append(Arm.load(name))
+            arms.append(Arm.load(name, site=site))
         except ArmikError as exc:
             sys.stderr.write(f"compare: skipping arm {name!r}: {exc}\n")
     return arms
@@ -568,7 +569,7 @@ def _order_methods(specs: Sequence[str]) -> list[str]:
 def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, methods: Sequence[str] = METHODS,
             n: int = DEFAULT_N, seed: int = 0, out: str | Path | None = None, tol: float = 1e-4,
             max_iter: int = DEFAULT_MAX_ITER, progress: bool = True, record: str | Path | None = None,
-            examples: int = 1, solves: list[Solve] | None = None) -> list[dict[str, Any]]:
+            examples: int = 1, solves: list[Solve] | None = None, site: str | None = None) -> list[dict[str, Any]]:
     """Run every method on every suite of every arm; one row per (arm, suite, method).
 
     mink runs first in each suite so that the others' posture difference can be taken. With `out`
@@ -578,7 +579,8 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     KeyboardInterrupt is raised again.
 
     Args:
-        arms: bundled names or MJCF paths (default: every bundled arm that loads).
+        arms, site: bundled names or MJCF paths (default: every bundled arm that loads), and the endpoint site
+            of each (default: its own, as `Arm.load` picks it).
         suites: names in `SUITES`.
         methods: method specs (see `parse_method`).
         n: tasks per suite.
@@ -587,9 +589,8 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
         tol: the tolerance (m).
         max_iter: the step budget.
         progress: show a progress bar on stderr.
-        record: a Rerun recording to write of the first `examples` tasks of each suite (all methods
-            overlaid), or None.
-        examples: tasks per suite in the recording.
+        record, examples: a Rerun recording to write of the first `examples` tasks of each suite (all
+            methods overlaid), or None.
         solves: a list to append every solve to (a `Solve`; `solves_frame` makes a table of them).
 
     Returns:
@@ -603,10 +604,10 @@ def compare(arms: Sequence[str] | None = None, suites: Sequence[str] = SUITES, m
     suites, methods = _check_choices(suites, methods, n, record)
     if out is not None:
         json_path(out)  # an --out whose JSON would overwrite it: before the work
-    arm_objs = load_arms(arms)
+    arm_objs = load_arms(arms, site)
     if not arm_objs:
         raise ArmikError("no arm to compare")
-    settings = {"arms": [a.name for a in arm_objs], "suites": suites, "methods": methods, "n": int(n),
+    settings = {"arms": [a.name for a in arm_objs], "site": site, "suites": suites, "methods": methods, "n": int(n),
                 "seed": int(seed), "tol": tol, "max_iter": max_iter,
                 "mink_options": _mink_defaults() if "mink" in methods else None}
 
@@ -795,6 +796,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """
     p.add_argument("--arm", nargs="+", default=None, metavar="ARM",
                    help=f"arms to compare: bundled names or MJCF paths (default: {' '.join(ARMS)}, those available)")
+    p.add_argument("--site", default=None, help="endpoint site of the arms, a MuJoCo site of the model (default: "
+                                                "each arm's own, as armik reach picks it)")
     p.add_argument("--suite", nargs="+", default=list(SUITES), choices=SUITES, metavar="SUITE",
                    help=f"task suites: {', '.join(SUITES)} (default: all)")
     p.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD",
@@ -822,7 +825,8 @@ def run_from_args(args: argparse.Namespace) -> int:
         The exit code, 0.
     """
     rows = compare(arms=args.arm, suites=args.suite, methods=args.methods, n=args.n, seed=args.seed, out=args.out,
-                   tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress, record=args.record)
+                   tol=args.tol, max_iter=args.max_iter, progress=not args.no_progress, record=args.record,
+                   site=args.site)
     print(format_table(rows))
     print(f"\nwrote {args.out} and {json_path(args.out)}"
           + (f" and {args.record}" if args.record else ""))

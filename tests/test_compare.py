@@ -212,3 +212,23 @@ def test_the_pose_suite_asks_for_the_orientation_too():
                                                and human.body_clearance(r.q, 1e-3) >= 0.0), (s.method, angle)
         assert r.orientation_error is not None
     assert all(C.solves_rows(solves)[i]["orientation_error_rad"] is not None for i in range(len(solves)))
+
+
+def test_site_chooses_the_endpoint_of_an_arm_with_several(tmp_path):
+    """A model with two hands needs a site: without it the error names them; with --site each hand is its own
+    arm, its targets where that hand reaches (from forward kinematics of that site)."""
+    path = str(Path(__file__).parent / "fixtures" / "two_arms.xml")
+    with pytest.raises(armik.ArmikError, match="l_hand"):
+        C.compare(arms=[path], suites=["reachable"], methods=["dls"], n=2, progress=False)
+    for hand in ("l_hand", "r_hand"):
+        solves: list = []
+        out = tmp_path / f"{hand}.csv"
+        C.compare(arms=[path], suites=["reachable"], methods=["dls"], n=3, progress=False, solves=solves, site=hand,
+                  out=out)
+        arm = armik.Arm.load(path, site=hand)
+        expected = C.make_tasks(arm, "reachable", 3, seed=0)
+        assert [s.run.result.target.tolist() for s in solves] == [t.target.tolist() for t in expected]
+        assert json.loads(out.with_suffix(".json").read_text())["settings"]["site"] == hand
+    import argparse
+
+    assert C.add_arguments(argparse.ArgumentParser()).parse_args(["--site", "l_hand"]).site == "l_hand"
