@@ -228,8 +228,8 @@ def _threads(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.nda
     starts = [home if Q0 is None else Q0 if len(Q0) == 1 else Q0[a:b] for a, b in spans]
     if k == 1 or len(spans) == 1:
         for (a, b), Q in zip(spans, starts, strict=True):
-            _collect(arm, opts, T, Q0, home, a, _run_span(arm, opts, quat, T, Q, a, b, results), results, on_result,
-                     bar)
+            _collect(arm, opts, quat, T, Q0, home, a, _run_span(arm, opts, quat, T, Q, a, b, results), results,
+                     on_result, bar)
         return
     pool = ThreadPoolExecutor(max_workers=k, thread_name_prefix="armik")
     # Finished chunks arrive through a queue the workers only ever put into: Ctrl-C in this thread
@@ -244,7 +244,7 @@ def _threads(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.nda
         for _ in range(len(futures)):
             i = finished.get()
             a, b = spans[i]
-            _collect(arm, opts, T, Q0, home, a, _outcome(futures[i], a, b, results), results, on_result, bar)
+            _collect(arm, opts, quat, T, Q0, home, a, _outcome(futures[i], a, b, results), results, on_result, bar)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -270,14 +270,14 @@ def _outcome(f: Future, a: int, b: int, results: list[IKResult | None]) -> tuple
                               (a, b)) from exc
 
 
-def _collect(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray | None, home: np.ndarray, a: int,
-             out: tuple[np.ndarray, np.ndarray], results: list[IKResult | None],
+def _collect(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.ndarray, Q0: np.ndarray | None,
+             home: np.ndarray, a: int, out: tuple[np.ndarray, np.ndarray], results: list[IKResult | None],
              on_result: Callable[[int, IKResult], None] | None, bar: Any) -> None:
     """The IKResults of one chunk (starting at index a) into results."""
     meta, rows = out
     b = a + len(meta)
     starts = home if Q0 is None else Q0 if len(Q0) == 1 else Q0[a:b]
-    for j, r in enumerate(results_of(arm, opts, meta, rows, T[a:b], starts)):
+    for j, r in enumerate(results_of(arm, opts, meta, rows, T[a:b], starts, quat)):
         results[a + j] = r
         if on_result is not None:
             on_result(a + j, r)

@@ -19,6 +19,9 @@ unique when repeated: `dls`, `dls_2`, ...):
                                  are left out; only geom groups 0-2, as MuJoCo's viewer shows)
     <label>/endpoint/path        the endpoint's trail (m, static line strip)
     <label>/endpoint/desired     the desired endpoint trail of a simulated reach (static)
+    <label>/endpoint/frame       the endpoint site's x, y, z axes (red, green, blue arrows) at every
+                                 step, IK runs with an orientation target
+    <label>/endpoint/target_frame  the target orientation's axes at the target (static), the same runs
     <label>/status               a text log entry with the final status, at the last step
     target                       the target point(s) (m, static)
 
@@ -614,6 +617,8 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
         for key in ("sigma_min", "manipulability", "orientation_error"):
             if getattr(src, key, None) is not None:
                 extra[key] = _array(src, key, i, (steps,))
+        if getattr(run, "target_orientation", None) is not None:
+            extra.update(_pose_frames(run, arm, q, i))
     else:
         t = _array(run, "time", i, (steps,))
         if not np.all(np.isfinite(t)):
@@ -633,6 +638,43 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
                 status=str(getattr(status, "value", status)), summary=summary, arm=arm, joint_names=names,
                 ticks=ticks, q=q, distance=distance, endpoint=endpoint, target=target, extra=extra,
                 muscles=tuple(str(m) for m in getattr(run, "muscles", ()) or ()) if kind == "sim" else ())
+
+
+def _pose_frames(run: Any, arm: Arm, q: np.ndarray, i: int) -> dict[str, np.ndarray]:
+    """A pose run's orientations: the target's (3, 3) from its quaternion and the endpoint site's at every
+    step (T, 3, 3), from forward kinematics on data of its own."""
+    quat = _array(run, "target_orientation", i, (4,))
+    norm = float(np.linalg.norm(quat))
+    if not (np.isfinite(norm) and norm > 0):
+        raise ArmikError(f"run {i}: target_orientation must be a nonzero quaternion (w, x, y, z)")
+    target = np.empty(9)
+    mujoco.mju_quat2Mat(target, quat / norm)
+    m = arm.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = arm.data.qpos
+    frames = np.empty((len(q), 3, 3))
+    for t, row in enumerate(q):
+        arm.write_q(d.qpos, row)  # with the joints it drives (couplings)
+        mujoco.mj_kinematics(m, d)
+        frames[t] = d.site_xmat[arm.site_id].reshape(3, 3)
+    return {"target_frame": target.reshape(3, 3), "frames": frames}
+
+
+AXIS_COLORS = np.array([[220, 50, 50], [50, 170, 50], [50, 90, 220]], dtype=np.uint8)
+"""The colours of a frame's x, y and z axes (red, green, blue) in the 3D view."""
+
+
+def _send_frames(rec: rr.RecordingStream, run: _Run, scale: float) -> None:
+    """A pose run's axes in the 3D view: the target orientation's at the target (static), and the endpoint
+    site's at every step (`frame`), each axis 0.15 × the reach long."""
+    length, frames = 0.15 * scale, run.extra["frames"]
+    rec.log(f"{run.label}/endpoint/target_frame", rr.Arrows3D(origins=np.repeat(run.target[None], 3, axis=0),
+                                                              vectors=length * run.extra["target_frame"].T,
+                                                              colors=AXIS_COLORS), static=True)
+    columns = rr.Arrows3D.columns(origins=np.repeat(run.endpoint, 3, axis=0),
+                                  vectors=length * np.transpose(frames, (0, 2, 1)).reshape(-1, 3),
+                                  colors=np.tile(AXIS_COLORS, (len(frames), 1)))
+    rec.send_columns(f"{run.label}/endpoint/frame", indexes=[run.index()], columns=columns.partition([3] * len(frames)))
 
 
 def _check_writable(path: Any) -> Path:
@@ -754,6 +796,8 @@ def _send_run(rec: rr.RecordingStream, run: _Run, k: int, several: bool, scale: 
     if "endpoint_desired" in run.extra:
         rec.log(f"{lb}/endpoint/desired", rr.LineStrips3D([run.extra["endpoint_desired"]], radii=0.002 * scale,
                                                           colors=[_shade(color, 2)]), static=True)
+    if "target_frame" in run.extra:
+        _send_frames(rec, run, scale)
     _send_arm(rec, run, f"{lb}/arm")
     text = f"{lb}: {run.status or 'done'} ({run.method}, {run.summary}, final distance {run.distance[-1]:.3g} m)"
     level = "INFO" if run.status in ("converged", "reached", "") else "WARN"

@@ -20,7 +20,8 @@ def same(a, b):
             and a.q.tobytes() == b.q.tobytes() and a.error == b.error and a.tol == b.tol
             and np.array_equal(a.target, b.target) and np.array_equal(a.q0, b.q0)
             and a.orientation_error == b.orientation_error and a.method == b.method
-            and a.joint_names == b.joint_names and a.arm == b.arm
+            and a.joint_names == b.joint_names and a.arm == b.arm and _bytes(a.target_orientation) == _bytes(
+                b.target_orientation)
             and all(_bytes(getattr(ha, f)) == _bytes(getattr(hb, f)) for f in
                     ("q", "endpoint", "distance", "attempt", "sigma_min", "manipulability", "orientation_error",
                      "jacobians")))
@@ -62,7 +63,7 @@ def test_pose_targets(human):
     R = human.site_rotation(Q[0])
     results = solve_many(human, targets, orientation=R, workers=2, chunksize=3)
     assert all(same(r, s) for r, s in zip(results, loop(human, targets, orientation=R), strict=True))
-    assert results[0].converged and results[0].orientation_error <= 1e-3
+    assert results[0].converged and results[0].orientation_error <= 1e-3 and results[0].target_orientation is not None
 
 
 def test_planar_xy_targets_and_starts(planar):

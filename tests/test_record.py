@@ -638,3 +638,26 @@ def test_the_default_arm_is_loaded_once_per_thread_and_handed_out_as_loaded():
     t.start()
     t.join()
     assert other[0] is not arm
+
+
+def test_a_pose_solve_draws_the_target_frame_and_the_hands(tmp_path):
+    """A pose solve's recording has the target orientation's axes at the target (static) and the hand site's
+    axes at every iteration, read back equal to the target rotation and to the forward kinematics of each
+    history posture; the result carries its target orientation."""
+    arm = armik.Arm.load("human")
+    q = arm.random_q(np.random.default_rng(3))
+    R = arm.site_rotation(q)
+    r = armik.solve(arm, arm.forward(q), orientation=R)
+    assert r.converged and r.target_orientation is not None
+    target = np.empty(9)
+    mujoco.mju_quat2Mat(target, r.target_orientation)
+    np.testing.assert_allclose(target.reshape(3, 3), R, atol=1e-12)
+    path = record(r, tmp_path / "pose.rrd")
+    length = 0.15 * arm.max_reach
+    vectors = np.array(static_component(path, "/dls/endpoint/target_frame", "Arrows3D:vectors"))
+    np.testing.assert_allclose(vectors, length * R.T, atol=1e-6)  # the columns of R: its x, y, z axes
+    timeline, index, rows = series(path, "/dls/endpoint/frame", "Arrows3D:vectors")
+    assert timeline == "iteration" and list(index) == list(range(len(r.history.q)))
+    for t, qt in enumerate(r.history.q):
+        np.testing.assert_allclose(np.array(rows[t]), length * arm.site_rotation(qt).T, atol=1e-6)
+    assert "/dls/endpoint/frame" not in entities(record(armik.solve(arm, arm.forward(q)), tmp_path / "pos.rrd"))

@@ -193,7 +193,7 @@ def solve_mink(arm: Arm, target: Any, q0: Any = None, tol: float = 1e-4, max_ite
     return make_result(status, q.copy(), float(rows[-1, n + 3]), iterations, "mink",
                        History.from_rows(rows, n, arm.task_dims, quat is not None), target, q0, tol, 0,
                        float(rows[-1, n + 4]) if quat is not None else None, arm.joint_names, arm.name, note,
-                       arm.slides)
+                       arm.slides, quat)
 
 
 class _MinkRun:

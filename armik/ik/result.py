@@ -172,7 +172,8 @@ class IKResult:
     restarts used; method; history: see `History`; target (3,) m; q0 (n,) rad: the start (a copy);
     tol (m); orientation_error (rad) or None; joint_names; arm: the arm's name; note: what else the
     status needs said (e.g. that the body stopped the arm: `armik.constraints`), or ""; slides: the
-    indices of slide joints (their q is m, not rad).
+    indices of slide joints (their q is m, not rad); target_orientation: the target orientation of a
+    pose, (4,) unit quaternion (w, x, y, z), or None.
     """
 
     status: Status
@@ -190,6 +191,7 @@ class IKResult:
     arm: str = ""
     note: str = ""
     slides: tuple[int, ...] = ()
+    target_orientation: np.ndarray | None = None
 
     @property
     def converged(self) -> bool:
@@ -265,11 +267,13 @@ IKResult.history = _deferred_history()  # type: ignore[assignment]
 
 def make_result(status: Status, q: np.ndarray, error: float, iterations: int, method: str, history: Any,
                 target: np.ndarray, q0: np.ndarray, tol: float, restarts: int, orientation_error: float | None,
-                joint_names: tuple[str, ...], arm: str, note: str = "", slides: tuple[int, ...] = ()) -> IKResult:
+                joint_names: tuple[str, ...], arm: str, note: str = "", slides: tuple[int, ...] = (),
+                target_orientation: np.ndarray | None = None) -> IKResult:
     """An IKResult without the dataclass's __init__ (which only stores the fields; this does the same,
     cheaper: a batch builds thousands). `history` may be a History or a deferred (build, *args)."""
     r = object.__new__(IKResult)
     r.__dict__.update(status=status, q=q, error=error, iterations=iterations, method=method, _history=history,
                       target=target, q0=q0, tol=tol, restarts=restarts, orientation_error=orientation_error,
-                      joint_names=joint_names, arm=arm, note=note, slides=slides)
+                      joint_names=joint_names, arm=arm, note=note, slides=slides,
+                      target_orientation=target_orientation)
     return r

@@ -138,7 +138,7 @@ def _solve(arm: Arm, target: Any, q0: Any, method: str, tol: Any, max_iter: Any,
     target = checked_target(arm, target)
     q0 = checked_q0(arm, q0, opts.limits)
     meta, rows = run(arm, opts, target, q0, quat)
-    return result(arm, opts, meta[0], rows, target, q0)
+    return result(arm, opts, meta[0], rows, target, q0, quat)
 
 
 def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray, quat: np.ndarray | None = None
@@ -153,16 +153,16 @@ def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray, qua
 
 
 def result(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, target: np.ndarray,
-           q0: np.ndarray) -> IKResult:
+           q0: np.ndarray, quat: np.ndarray | None = None) -> IKResult:
     """The IKResult of one solve from its meta row and its history rows (its history built on first use);
-    `results` builds a batch's the same way (a test holds them equal)."""
+    `results` builds a batch's the same way (a test holds them equal). quat: a pose's target orientation."""
     n, pose = arm.n, opts.pose
     code, iters, restarts, a, k, err, rot = meta.tolist()  # (Python numbers: cheaper than numpy scalars)
     block = rows[int(a):int(a + k)]
     return make_result(STATUSES[int(code)], block[-1, :n].copy(), err, int(iters), opts.method,
                        (History.from_rows, block, n, arm.task_dims, pose), target, q0, opts.tol, int(restarts),
                        rot if pose else None, arm.joint_names, arm.name,
-                       body_note(arm, opts, int(code), block[-1, :n]), arm.slides)
+                       body_note(arm, opts, int(code), block[-1, :n]), arm.slides, quat)
 
 
 def body_note(arm: Arm, opts: options.Options, code: int, q: np.ndarray) -> str:
@@ -184,13 +184,14 @@ def body_note(arm: Arm, opts: options.Options, code: int, q: np.ndarray) -> str:
             "torso or head; the target may be reachable only from inside the body")
 
 
-def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, T: np.ndarray, Q0: np.ndarray
-            ) -> list[IKResult]:
+def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray, T: np.ndarray, Q0: np.ndarray,
+            quat: np.ndarray | None = None) -> list[IKResult]:
     """The IKResults of N solves from their meta rows (N, 7) and the history block they index.
 
     Args:
         arm, opts: the arm and the solves' options; rows: the history block (`compiled.solve_chunk`);
-        T: (N, 3) targets, m; Q0: (N or 1, n) starts, rad (each result gets its own row of a copy).
+        T: (N, 3) targets, m; Q0: (N or 1, n) starts, rad (each result gets its own row of a copy); quat:
+            a pose's target orientation (w, x, y, z), the same for all.
     Returns:
         The results, their histories built on first use (views of `rows`).
     """
@@ -205,7 +206,7 @@ def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray,
         out.append(make_result(STATUSES[int(code)], Q[j], err, int(iters), opts.method,
                                (History.from_rows, rows[a:b], n, td, pose), T[j], starts[j], opts.tol,
                                int(restarts), rot if pose else None, arm.joint_names, arm.name,
-                               body_note(arm, opts, int(code), Q[j]), arm.slides))
+                               body_note(arm, opts, int(code), Q[j]), arm.slides, quat))
     return out
 
 
