@@ -240,3 +240,6 @@ def test_reach_to_a_pose_from_the_command_line(form, tmp_path, capsys):
     q_end = np.radians([float(last[f"{name}_deg"]) for name in human.joint_names])
     angle = np.arccos(np.clip((np.trace(human.site_rotation(q_end).T @ R) - 1) / 2, -1, 1))
     assert angle <= 1.1e-3 and np.linalg.norm(human.forward(q_end) - t) <= 1.1e-4
+    target = np.empty(9)  # the table carries the target orientation: R's quaternion (either sign)
+    mujoco.mju_quat2Mat(target, np.array([float(last[f"target_q{a}"]) for a in "wxyz"]))
+    np.testing.assert_allclose(target.reshape(3, 3), R, atol=1e-9)

@@ -207,7 +207,8 @@ class IKResult:
         """The solve's columns, one array per column, one entry per iteration: what `to_frame` tabulates.
 
         Columns: `arm`, `method`, `status` (the final status, on every row), `target_x_m`/`_y_m`/`_z_m`
-        (m), then `History.to_columns`'s with the joint names (`<joint>_deg`, degrees, or `<joint>_m` for a
+        (m), for a pose `target_qw`/`_qx`/`_qy`/`_qz` (its orientation, a unit quaternion), then
+        `History.to_columns`'s with the joint names (`<joint>_deg`, degrees, or `<joint>_m` for a
         slide joint; `distance_m`, m; ...). The last row is the returned posture.
 
         Returns:
@@ -220,6 +221,8 @@ class IKResult:
         target[:len(given)] = given
         front = {"arm": self.arm, "method": self.method, "status": self.status.value,
                  **{f"target_{a}_m": float(v) for a, v in zip("xyz", target, strict=True)}}
+        if self.target_orientation is not None:
+            front.update({f"target_q{a}": float(v) for a, v in zip("wxyz", self.target_orientation, strict=True)})
         return {**tables.repeated(front, len(self.history)), **self.history.to_columns(self.joint_names, self.slides)}
 
     def to_frame(self) -> Any:
