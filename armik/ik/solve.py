@@ -206,7 +206,8 @@ def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray,
         out.append(make_result(STATUSES[int(code)], Q[j], err, int(iters), opts.method,
                                (History.from_rows, rows[a:b], n, td, pose), T[j], starts[j], opts.tol,
                                int(restarts), rot if pose else None, arm.joint_names, arm.name,
-                               body_note(arm, opts, int(code), Q[j]), arm.slides, quat))
+                               body_note(arm, opts, int(code), Q[j]), arm.slides,
+                               None if quat is None else quat.copy()))
     return out
 
 
