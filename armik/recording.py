@@ -54,7 +54,7 @@ import time
 import urllib.parse
 import urllib.request
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -649,13 +649,8 @@ def _pose_frames(run: Any, arm: Arm, q: np.ndarray, i: int) -> dict[str, np.ndar
         raise ArmikError(f"run {i}: target_orientation must be a nonzero quaternion (w, x, y, z)")
     target = np.empty(9)
     mujoco.mju_quat2Mat(target, quat / norm)
-    m = arm.model
-    d = mujoco.MjData(m)
-    d.qpos[:] = arm.data.qpos
     frames = np.empty((len(q), 3, 3))
-    for t, row in enumerate(q):
-        arm.write_q(d.qpos, row)  # with the joints it drives (couplings)
-        mujoco.mj_kinematics(m, d)
+    for t, d in _kinematics_along(arm, q):
         frames[t] = d.site_xmat[arm.site_id].reshape(3, 3)
     return {"target_frame": target.reshape(3, 3), "frames": frames}
 
@@ -817,18 +812,24 @@ def body_poses(arm: Arm, q: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray,
     Returns:
         (positions (T, nb, 3) m, quaternions (T, nb, 4) as (x, y, z, w)).
     """
+    pos = np.empty((len(q), len(bodies), 3))
+    quat = np.empty((len(q), len(bodies), 4))
+    for t, d in _kinematics_along(arm, q):
+        pos[t] = d.xpos[bodies]
+        quat[t] = d.xquat[bodies]
+    return pos, quat[..., [1, 2, 3, 0]]
+
+
+def _kinematics_along(arm: Arm, q: np.ndarray) -> Iterator[tuple[int, mujoco.MjData]]:
+    """(t, data) after `mj_kinematics` at each posture q[t] (rad), on data of its own (the arm's other joints
+    at their values in `arm.data.qpos`; the joints the IK's drive set with them: couplings)."""
     m = arm.model
     d = mujoco.MjData(m)
     d.qpos[:] = arm.data.qpos
-    pos = np.empty((len(q), len(bodies), 3))
-    quat = np.empty((len(q), len(bodies), 4))
-    qpos, xpos, xquat = d.qpos, d.xpos, d.xquat
     for t, row in enumerate(q):
-        arm.write_q(qpos, row)  # with the joints it drives (couplings)
+        arm.write_q(d.qpos, row)
         mujoco.mj_kinematics(m, d)
-        pos[t] = xpos[bodies]
-        quat[t] = xquat[bodies]
-    return pos, quat[..., [1, 2, 3, 0]]
+        yield t, d
 
 
 def _visible_geoms(arm: Arm) -> dict[int, list[int]]:
