@@ -262,7 +262,7 @@ def run_method(arm: Arm, tasks: Sequence[ReachTask], method: str, tol: float = 1
     Args:
         arm: the arm.
         tasks: the tasks.
-        method: a method spec (see `parse_method`).
+        method: a method spec (see `parse_method`; mink's orientation_cost applies to pose tasks only).
         tol: the tolerance (m).
         max_iter: the step budget.
         tick: called after each solve (a progress bar's update).
@@ -275,13 +275,14 @@ def run_method(arm: Arm, tasks: Sequence[ReachTask], method: str, tol: float = 1
     """
     name, numbers = parse_method(method)
     options: dict[str, Any] = dict(numbers)  # method options, passed on through solve's **options
+    for_position = {k: v for k, v in options.items() if k != "orientation_cost"}  # mink's, for a pose only
     runs = []
     interrupts.install()
     start = interrupts.mark()
     for task in tasks:
         t0 = time.perf_counter()
         result = solve(arm, task.target, q0=task.q0, method=name, tol=tol, max_iter=max_iter,
-                       orientation=task.orientation, **options)
+                       orientation=task.orientation, **(for_position if task.orientation is None else options))
         runs.append(Run(result, time.perf_counter() - t0))
         interrupts.check(start)  # a Ctrl-C swallowed during the solve (armik.interrupts) stops the run here
         if tick is not None:
@@ -551,7 +552,7 @@ def parse_method(spec: str) -> tuple[str, dict[str, float]]:
     if name == "mink":
         from armik.ik.mink import mink_options
 
-        mink_options(options, orientation=False)
+        mink_options(options, orientation=True)  # orientation_cost: for the pose suite (`run_method`)
     else:
         method_options(name, options)
     return name, options

@@ -232,3 +232,16 @@ def test_site_chooses_the_endpoint_of_an_arm_with_several(tmp_path):
     import argparse
 
     assert C.add_arguments(argparse.ArgumentParser()).parse_args(["--site", "l_hand"]).site == "l_hand"
+
+
+def test_minks_orientation_cost_is_for_the_pose_suite():
+    """mink:orientation_cost=... is mink's option for pose targets: it is taken with the pose suite in the run
+    and changes mink's pose solves, and left out of the position suites' (where solve would refuse it)."""
+    kw = dict(arms=["human"], suites=["reachable", "pose"], n=4, seed=1, progress=False)
+    base, heavy = [], []
+    C.compare(methods=["mink"], solves=base, **kw)
+    C.compare(methods=["mink:orientation_cost=5"], solves=heavy, **kw)
+    same = [np.array_equal(a.run.result.q, b.run.result.q) for a, b in zip(base, heavy, strict=True)]
+    suites = [s.suite for s in base]
+    assert all(ok for ok, suite in zip(same, suites, strict=True) if suite == "reachable")
+    assert not all(ok for ok, suite in zip(same, suites, strict=True) if suite == "pose")
