@@ -31,6 +31,7 @@ from armik import tables
 from armik.arm import Arm
 from armik.errors import ArmikError, SimulationInterrupted
 from armik.files import exclusive
+from armik.ik.options import as_quat
 from armik.ik.result import IKResult
 from armik.ik.solve import METHODS, solve
 
@@ -340,7 +341,8 @@ def orientation_quat(values: Sequence[float]) -> np.ndarray:
 
     Args:
         values: 3 Euler angles in degrees, MJCF's convention with eulerseq "xyz" (intrinsic: about x, then
-            the new y, then the new z; MuJoCo's `mju_euler2Quat`), or a quaternion w x y z (normalised here).
+            the new y, then the new z; MuJoCo's `mju_euler2Quat`), or a quaternion w x y z (`options.as_quat`
+            normalises and checks it, as for `solve`).
     Returns:
         (4,) quaternion. Raises ArmikError for another count or a zero quaternion.
     """
@@ -349,9 +351,9 @@ def orientation_quat(values: Sequence[float]) -> np.ndarray:
         quat = np.empty(4)
         mujoco.mju_euler2Quat(quat, np.radians(v), "xyz")
         return quat
-    if v.size == 4 and np.linalg.norm(v) > 1e-9:
-        return v / np.linalg.norm(v)
-    raise ArmikError(f"--orientation takes 3 Euler angles (deg) or a quaternion w x y z (not zero), got "
+    if v.size == 4:
+        return as_quat(v)  # (a zero quaternion: its error)
+    raise ArmikError(f"--orientation takes 3 Euler angles (deg) or a quaternion w x y z, got "
                      f"{' '.join(f'{x:g}' for x in v)}")
 
 

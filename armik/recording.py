@@ -67,6 +67,7 @@ import rerun.blueprint as rrb
 from armik import files, tables
 from armik.arm import Arm
 from armik.errors import ArmikError
+from armik.ik.options import as_quat
 
 APP_ID = "armik"
 
@@ -643,12 +644,12 @@ def _prepare(run: Any, i: int, label: str, arm: Arm) -> _Run:
 def _pose_frames(run: Any, arm: Arm, q: np.ndarray, i: int) -> dict[str, np.ndarray]:
     """A pose run's orientations: the target's (3, 3) from its quaternion and the endpoint site's at every
     step (T, 3, 3), from forward kinematics on data of its own."""
-    quat = _array(run, "target_orientation", i, (4,))
-    norm = float(np.linalg.norm(quat))
-    if not (np.isfinite(norm) and norm > 0):
-        raise ArmikError(f"run {i}: target_orientation must be a nonzero quaternion (w, x, y, z)")
+    try:
+        quat = as_quat(_array(run, "target_orientation", i, (4,)))  # normalised and checked as `solve` does
+    except ArmikError as exc:
+        raise ArmikError(f"run {i}: target_{exc}") from None
     target = np.empty(9)
-    mujoco.mju_quat2Mat(target, quat / norm)
+    mujoco.mju_quat2Mat(target, quat)
     frames = np.empty((len(q), 3, 3))
     for t, d in _kinematics_along(arm, q):
         frames[t] = d.site_xmat[arm.site_id].reshape(3, 3)
