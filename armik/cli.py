@@ -98,7 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                 "tendon paths; a myo model's own)")
     r.add_argument("--target", type=_floats, nargs="+", metavar="M",
                    help="target x y [z] in metres (default: the lecture's (0.5, 0.5) on the planar arm, "
-                        "a point in front of the body on the human arm)")
+                        "a point in front of the body on the human arm, else the endpoint at the middle of "
+                        "the joint ranges)")
     r.add_argument("--q0", type=_floats, nargs="+", metavar="DEG",
                    help="start posture in degrees, one per joint (default: the lecture's 10 20 30 on the "
                         "planar arm, the home posture otherwise)")
@@ -203,18 +204,23 @@ def default_target(arm: Arm) -> np.ndarray:
         arm: the arm to reach with.
 
     Returns:
-        The target (m): the lecture's (0.5, 0.5) for a planar arm within reach of it; for the
-        human arm a point ahead of the shoulder, (3,); else 60 % of the reach from the base toward
-        the home endpoint, (2,) for a planar arm, (3,) otherwise.
+        The target (m): the lecture's (0.5, 0.5) for a 3-joint planar arm (the lecture's) within reach
+        of it; for the human arm a point ahead of the shoulder, (3,); else the endpoint at the middle of
+        the joint ranges (q_home for a joint without a range), which the arm reaches whatever its
+        ranges (a point at a fraction of the reach can lie where an elbow that cannot straighten or
+        fold never gets), or, when that is within a tenth of the reach of the home endpoint, 60 % of
+        the reach from the base toward the home endpoint; (2,) for a planar arm, (3,) otherwise.
     """
-    if arm.task_dims == 2 and np.hypot(*np.subtract(LECTURE_TARGET, arm.base[:2])) < arm.max_reach:
+    if arm.task_dims == 2 and arm.n == 3 and np.hypot(*np.subtract(LECTURE_TARGET, arm.base[:2])) < arm.max_reach:
         return np.array(LECTURE_TARGET, dtype=float)
     if arm.name == "human":  # straight ahead of the shoulder, a little above it: 0.8 of the reach
         return arm.base + arm.max_reach * np.array(HUMAN_TARGET_DIRECTION)
     home = arm.forward(arm.q_home)
-    d = home - arm.base
-    d = d / (np.linalg.norm(d) or 1.0)
-    t = arm.base + 0.6 * arm.max_reach * d
+    ranged = np.isfinite(arm.lower) & np.isfinite(arm.upper)
+    t = arm.forward(np.where(ranged, 0.5 * (arm.lower + arm.upper), arm.q_home))
+    if np.linalg.norm(t - home) < 0.1 * arm.max_reach:  # the middle is the start: a reach there says little
+        d = home - arm.base
+        t = arm.base + 0.6 * arm.max_reach * d / (np.linalg.norm(d) or 1.0)
     return t[:2] if arm.task_dims == 2 else t
 
 

@@ -243,3 +243,36 @@ def test_reach_to_a_pose_from_the_command_line(form, tmp_path, capsys):
     target = np.empty(9)  # the table carries the target orientation: R's quaternion (either sign)
     mujoco.mju_quat2Mat(target, np.array([float(last[f"target_q{a}"]) for a in "wxyz"]))
     np.testing.assert_allclose(target.reshape(3, 3), R, atol=1e-9)
+
+
+ELBOW_THAT_CANNOT_FOLD = """<mujoco model="stiff_elbow">
+  <compiler angle="degree"/>
+  <worldbody>
+    <body name="upper">
+      <joint name="shoulder" type="hinge" axis="0 0 1" range="-90 90"/>
+      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.02"/>
+      <body name="fore" pos="0.5 0 0">
+        <joint name="elbow" type="hinge" axis="0 0 1" range="0 60"/>
+        <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.02"/>
+        <site name="hand" pos="0.5 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_the_default_target_of_a_user_arm_is_one_it_can_reach(tmp_path):
+    """A two-link arm whose elbow folds only to 60 deg reaches no nearer than 0.87 m of its shoulder: a
+    default target at 60 % of its 1 m reach (the old rule) was out of reach. The default is the endpoint at
+    the middle of the ranges, and `armik reach` with no target converges there."""
+    from armik.cli import default_target
+
+    path = tmp_path / "stiff_elbow.xml"
+    path.write_text(ELBOW_THAT_CANNOT_FOLD)
+    arm = armik.Arm.load(path)
+    t = default_target(arm)
+    np.testing.assert_allclose(t, arm.forward(np.radians([0.0, 30.0]))[:2], atol=1e-12)
+    assert np.linalg.norm(t - arm.base[:2]) > 0.866  # out of the hole the elbow leaves
+    p = run("reach", "--arm", str(path), "--no-record")
+    assert p.returncode == 0 and "converged" in p.stdout, p.stdout + p.stderr
