@@ -74,7 +74,8 @@ TICK = 1000
 """Steps between progress-bar updates."""
 
 HELD_ARMATURE = 1e4
-"""Armature (kg·m²) the muscles controller gives the joints it holds still (outside the arm and its couplings)."""
+"""Armature (kg·m², kg for a slide) a simulation gives the dofs it holds still (`_held`: a floating base; for
+the muscles controller also the joints outside the arm and its couplings)."""
 
 MIN_STEPS = 10
 """A movement needs at least this many control steps."""
@@ -473,7 +474,7 @@ def track(arm: Arm, trajectory: JointTrajectory, controller: str | control.Contr
     """
     ctrl = control.make_controller(controller)
     mus = ctrl if isinstance(ctrl, control.Muscles) else None
-    hq, hv = _held(arm, arm.model) if mus is not None else (np.zeros(0, int), np.zeros(0, int))
+    hq, hv = _held(arm, arm.model, mus is not None)
     with simulation_settings(arm.model, trajectory.dt / substeps, mus is not None, hv) as model:
         drive = (MuscleDrive(arm, model, mus.exponent, mus.reserve_weight) if mus is not None
                  else control.Motors(arm, model))
@@ -487,7 +488,7 @@ def simulation_settings(model: mujoco.MjModel, dt: float, muscles: bool, held: n
     model with meshes costs tens of ms per reach, and an `Arm` is not for concurrent use anyway):
     the timestep `dt`; with the muscles controller, MuJoCo's `actearly` on every muscle (a step's
     force uses the activation its excitation reaches: MuJoCo's remedy for the one-step delay between
-    control and force; the activation dynamics are unchanged) and `HELD_ARMATURE` on the `held` dofs
+    control and force; the activation dynamics are unchanged); and `HELD_ARMATURE` on the `held` dofs
     (a heavy flywheel: they do not accelerate, so they push nothing; they are also reset every step).
 
     Args:
@@ -624,14 +625,28 @@ def torque_terms(arm: Arm, model: mujoco.MjModel, q: np.ndarray, qvel: np.ndarra
     return arm_t, damp_t
 
 
-def _held(arm: Arm, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """The qpos and dof addresses of the hinge and slide joints that are neither the arm's nor driven
-    by its couplings (e.g. MyoArm's fingers): the muscles controller holds them still."""
-    moving = {int(j) for j in arm.joint_ids} | set(arm.couplings.by_dependent)
-    one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-    others = [j for j in range(model.njnt) if j not in moving and int(model.jnt_type[j]) in one_dof]
-    return (np.array([model.jnt_qposadr[j] for j in others], dtype=int),
-            np.array([model.jnt_dofadr[j] for j in others], dtype=int))
+def _held(arm: Arm, model: mujoco.MjModel, muscles: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The qpos and dof addresses the simulation holds still: a free joint on the chain to the site (a
+    floating base, held fixed as in the IK: without it a humanoid's arm would reach while its body
+    falls), and, for the muscles controller, the hinge and slide joints that are neither the arm's nor
+    driven by its couplings (e.g. MyoArm's fingers)."""
+    free = int(mujoco.mjtJoint.mjJNT_FREE)
+    qadr: list[int] = []
+    dadr: list[int] = []
+    body = int(model.site_bodyid[arm.site_id])
+    while body > 0:
+        for j in range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]):
+            if int(model.jnt_type[j]) == free:
+                qadr.extend(range(model.jnt_qposadr[j], model.jnt_qposadr[j] + 7))
+                dadr.extend(range(model.jnt_dofadr[j], model.jnt_dofadr[j] + 6))
+        body = int(model.body_parentid[body])
+    if muscles:
+        moving = {int(j) for j in arm.joint_ids} | set(arm.couplings.by_dependent)
+        one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        others = [j for j in range(model.njnt) if j not in moving and int(model.jnt_type[j]) in one_dof]
+        qadr.extend(int(model.jnt_qposadr[j]) for j in others)
+        dadr.extend(int(model.jnt_dofadr[j]) for j in others)
+    return np.array(qadr, dtype=int), np.array(dadr, dtype=int)
 
 
 def _index(idx: np.ndarray) -> slice | np.ndarray:

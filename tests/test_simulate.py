@@ -610,3 +610,20 @@ def test_trajectory_velocities_are_velocity_iks(arm_name, velocity_method):
             np.testing.assert_array_equal(traj.qvel[k], expected)
     with pytest.raises(ArmikError):
         sim.joint_trajectory(arm, path, arm.q_home, velocity_method="mink")
+
+
+def test_a_floating_base_stays_put_in_the_simulation_as_in_the_ik():
+    """An arm on a free joint (a floating base, as a humanoid's arm hangs off its torso): the IK holds the
+    free joint fixed, so does the simulation, with either controller. Without that the 5 kg base falls
+    under gravity and the hand ends metres from the target (it did: 5.98 m, max_iter)."""
+    from pathlib import Path
+
+    arm = armik.Arm.load(Path(__file__).parent / "fixtures" / "free_base_arm.xml")
+    target = arm.forward(arm.q_home + np.array([0.3, -0.2, 0.3]))
+    base = arm.base.copy()
+    for controller in ("computed_torque", "pd"):
+        r = simulate_reach(arm, target, duration=0.8, controller=controller)
+        np.testing.assert_allclose(r.endpoint[0], arm.forward(arm.q_home), atol=1e-9)
+        assert r.final_distance < (1e-4 if controller == "computed_torque" else 5e-3), (controller, r)
+        assert r.path_deviation < 5e-3, (controller, r)
+    np.testing.assert_array_equal(arm.base, base)
