@@ -119,7 +119,7 @@ class Arm:
         self.site_id = mujoco.mj_name2id(model, _OBJ_SITE, self.site)
         self.couplings = Couplings(model)  # before the joints: a dependent joint is not the IK's to move
         _check_joint_ranges(model)
-        ids = self._pick_joints(self._chain_joints(), joints)
+        ids = self._pick_joints(self.chain_joints(), joints)
         self.joint_ids = np.array(ids)
         self.joint_names = tuple(_jname(model, j) for j in ids)
         self.n = len(ids)
@@ -312,7 +312,9 @@ class Arm:
                                  f"{_jname(m, c.dependent)!r}, within that joint's range ({low:g}..{high:g})")
             self.lower[i], self.upper[i] = span
 
-    def _chain_joints(self) -> list[int]:
+    def chain_joints(self) -> list[int]:
+        """The model's joint ids on the chain from the root to the site, root to tip (every type: the IK's
+        hinges and slides, and any free or ball joint it holds)."""
         m = self.model
         body = int(m.site_bodyid[self.site_id])
         bodies = []
@@ -330,7 +332,7 @@ class Arm:
         chain (the distance between consecutive anchors on a chain does not change with the posture).
         Sets `_reach_free`, the reach with no joint ranges."""
         m, d = self.model, self.data
-        chain = self._chain_joints()
+        chain = self.chain_joints()
         moved = set(self._moved_joints())
         joints = np.array([j for j in chain if j in moved and m.jnt_type[j] in (_HINGE, _SLIDE)], dtype=int)
         q_save = d.qpos.copy()

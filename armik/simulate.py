@@ -630,16 +630,12 @@ def _held(arm: Arm, model: mujoco.MjModel, muscles: bool) -> tuple[np.ndarray, n
     floating base, held fixed as in the IK: without it a humanoid's arm would reach while its body
     falls), and, for the muscles controller, the hinge and slide joints that are neither the arm's nor
     driven by its couplings (e.g. MyoArm's fingers)."""
-    free = int(mujoco.mjtJoint.mjJNT_FREE)
     qadr: list[int] = []
     dadr: list[int] = []
-    body = int(model.site_bodyid[arm.site_id])
-    while body > 0:
-        for j in range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]):
-            if int(model.jnt_type[j]) == free:
-                qadr.extend(range(model.jnt_qposadr[j], model.jnt_qposadr[j] + 7))
-                dadr.extend(range(model.jnt_dofadr[j], model.jnt_dofadr[j] + 6))
-        body = int(model.body_parentid[body])
+    for j in arm.chain_joints():
+        if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE):
+            qadr.extend(range(model.jnt_qposadr[j], model.jnt_qposadr[j] + 7))
+            dadr.extend(range(model.jnt_dofadr[j], model.jnt_dofadr[j] + 6))
     if muscles:
         moving = {int(j) for j in arm.joint_ids} | set(arm.couplings.by_dependent)
         one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
