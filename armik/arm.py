@@ -312,17 +312,22 @@ class Arm:
                                  f"{_jname(m, c.dependent)!r}, within that joint's range ({low:g}..{high:g})")
             self.lower[i], self.upper[i] = span
 
-    def chain_joints(self) -> list[int]:
-        """The model's joint ids on the chain from the root to the site, root to tip (every type: the IK's
-        hinges and slides, and any free or ball joint it holds)."""
+    def chain_bodies(self) -> list[int]:
+        """The model's body ids from the world's first child to the site's body, root to tip."""
         m = self.model
         body = int(m.site_bodyid[self.site_id])
         bodies = []
         while body > 0:
             bodies.append(body)
             body = int(m.body_parentid[body])
+        return bodies[::-1]
+
+    def chain_joints(self) -> list[int]:
+        """The model's joint ids on the chain from the root to the site, root to tip (every type: the IK's
+        hinges and slides, and any free or ball joint it holds)."""
+        m = self.model
         joints: list[int] = []
-        for b in reversed(bodies):
+        for b in self.chain_bodies():
             joints.extend(range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]))
         return joints
 

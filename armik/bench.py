@@ -411,16 +411,19 @@ def constraints_cost(arm: Arm, targets: np.ndarray, repeats: int, methods: Seque
     return rows
 
 
-def pose_peer_speed(n: int, seed: int) -> list[dict[str, Any]]:
-    """6-D pose on the Franka Panda (tests/fixtures/panda.xml): armik's methods against the Robotics
-    Toolbox's C++ `ik_LM` (`armik.peers`; needs `pip install ".[bench]"` and a source checkout)."""
+def pose_peer_speed(n: int, seed: int, robot: str | Path | None = None) -> list[dict[str, Any]]:
+    """6-D pose on a robot arm: armik's methods against the Robotics Toolbox's C++ `ik_LM` (`armik.peers`;
+    needs `pip install ".[bench]"`). robot: an MJCF path (its endpoint site picked as `armik reach` picks
+    it; rtb gets the same chain, `peers.rtb_ets`), or None for the Franka Panda (tests/fixtures/panda.xml,
+    against rtb's own Panda from Franka's URDF; a source checkout)."""
     from armik import peers
 
-    arm = peers.panda_arm()
-    rows = [{"peer": "rtb ik_LM", **peers.bench_pose_peer(n=n, seed=seed, arm=arm)}]
+    arm = peers.panda_arm() if robot is None else Arm.load(str(robot))
+    peer = peers.bench_pose_peer(n=n, seed=seed, arm=None if robot is None else arm)
+    rows = [{"arm": arm.name, **peer, "peer": "rtb ik_LM", "peer_detail": peer["peer"]}]
     for method, res in peers.bench_pose_armik(n=n, seed=seed, methods=("dls", "sdls", "adaptive_dls", "lm"),
                                               arm=arm).items():
-        rows.append({"peer": f"armik {method}", **res})
+        rows.append({"arm": arm.name, "peer": f"armik {method}", **res})
     for row in rows:
         row["over_rtb"] = row["median_us"] / rows[0]["median_us"]
     return rows
@@ -439,27 +442,36 @@ def _write(path: Path | None, figures: dict[str, Any]) -> None:
         partial_path(path).unlink(missing_ok=True)
 
 
-def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats: int | None = None,
-        out: str | Path | None = None, quick: bool = False, progress: bool = True,
-        sections: Sequence[str] = SECTIONS, methods: Sequence[str] | None = None, batch: int | None = None,
-        sim_repeats: int | None = None, record_steps: int | None = None) -> dict[str, Any]:
-    """Run the benchmark; the figures as a dict (also written to `out` as JSON after every section).
-
-    arms, methods (default: every armik method, then mink) and sections select the work; n targets
-    (500; 50 with quick), seed, repeats (3; 1 with quick); batch targets for solve_many (10,000;
-    1,000 with quick); progress: tqdm bars on stderr. Raises BenchInterrupted on Ctrl-C.
-    """
+def _settings(arms: Sequence[str], sections: Sequence[str], quick: bool, seed: int,
+              robots: Sequence[str | Path] | None, given: dict[str, int | None]) -> dict[str, Any]:
+    """The run's settings: the defaults (QUICK's with quick) overridden by what was given; checked."""
     base = {**DEFAULTS, **(QUICK if quick else {})}
-    given = {"n": n, "repeats": repeats, "batch": batch, "sim_repeats": sim_repeats, "record_steps": record_steps}
     settings: dict[str, Any] = {**base, **{k: v for k, v in given.items() if v is not None}, "seed": seed,
-                                "quick": quick,
-                "arms": list(arms), "sections": list(sections), "sim_duration_s": SIM_DURATION_S,
-                "sim_dt_s": SIM_DT_S}
+                                "quick": quick, "arms": list(arms), "sections": list(sections),
+                                "sim_duration_s": SIM_DURATION_S, "robots": [str(r) for r in robots or []],
+                                "sim_dt_s": SIM_DT_S}
     unknown = sorted(set(sections) - set(SECTIONS))
     if unknown:
         raise ArmikError(f"unknown section(s) {', '.join(unknown)}; choose from: {', '.join(SECTIONS)}")
     if settings["n"] < 1 or settings["repeats"] < 1 or settings["batch"] < 1:
         raise ArmikError("n, repeats and batch must be >= 1")
+    return settings
+
+
+def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats: int | None = None,
+        out: str | Path | None = None, quick: bool = False, progress: bool = True,
+        sections: Sequence[str] = SECTIONS, methods: Sequence[str] | None = None, batch: int | None = None,
+        sim_repeats: int | None = None, record_steps: int | None = None,
+        robots: Sequence[str | Path] | None = None) -> dict[str, Any]:
+    """Run the benchmark; the figures as a dict (also written to `out` as JSON after every section).
+
+    arms, methods (default: every armik method, then mink) and sections select the work; n targets
+    (500; 50 with quick), seed, repeats (3; 1 with quick); batch targets for solve_many (10,000;
+    1,000 with quick); progress: tqdm bars on stderr; robots: MJCF paths for the pose_peer section
+    (default the Franka Panda). Raises BenchInterrupted on Ctrl-C.
+    """
+    settings = _settings(arms, sections, quick, seed, robots, {"n": n, "repeats": repeats, "batch": batch,
+                                                             "sim_repeats": sim_repeats, "record_steps": record_steps})
     methods = list(methods) if methods is not None else [*METHOD_INFO, "mink"]
     bad = [mt for mt in methods if mt not in (*METHOD_INFO, "mink")]
     if bad:
@@ -549,7 +561,7 @@ def _muscles_section(figures: dict[str, Any], settings: dict[str, Any], bar: Any
 
 def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: Sequence[str],
                     settings: dict[str, Any], seed: int, quick: bool, bar: Any, out_path: Path | None) -> None:
-    """The human arm's task table, the Panda pose peer, and solve_many."""
+    """The human arm's task table, the robot arms' pose peer, and solve_many."""
     human = loaded.get("human")
     if "tasks" in sections and human is not None:
         solves = settings["n"] * sum(1 if method == "mink" else settings["repeats"] for method, _ in TASKS)
@@ -565,12 +577,12 @@ def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: S
             figures["constraints"].extend(constraints_cost(human, targets, settings["repeats"]))
             b.update(1)
         _done(figures, "constraints:human", out_path)
-    if "pose_peer" in sections:
+    for robot in (settings["robots"] or [None]) if "pose_peer" in sections else []:
         try:
-            figures["pose_peer"].extend(pose_peer_speed(settings["n"], seed))
+            figures["pose_peer"].extend(pose_peer_speed(settings["n"], seed, robot))
         except (ArmikError, ImportError) as exc:
             figures["pose_peer_note"] = f"not run: {exc}"
-        _done(figures, "pose_peer:panda", out_path)
+        _done(figures, f"pose_peer:{robot or 'panda'}", out_path)
     if "solve_many" in sections and human is not None:
         with bar(total=1, desc="human solve_many") as b:
             figures["solve_many"].append(solve_many_speed(human, settings["batch"], seed, 1 if quick else 3,
@@ -681,11 +693,11 @@ def _task_lines(f: dict[str, Any]) -> list[str]:
                   f"{r['bare_us_per_iter']:>8.2f}{r['cost']:>5.2f}x{_f(r.get('solve_many_us_per_iter'), '.2f'):>17}"
                   f"{_f(r.get('bare_solve_many_us_per_iter'), '.2f'):>8}" for r in f["constraints"]]
     if f.get("pose_peer"):
-        lines += ["", "6-D pose on the Franka Panda (1e-4 m and 1e-3 rad by MuJoCo's FK; over rtb: median / rtb's)",
-                  f"{'solver':<20}{'success':>8}{'median us':>10}{'over rtb':>9}"]
-        lines += [f"{r['peer']:<20}{r['success']:>8.3f}{r['median_us']:>10.1f}{r['over_rtb']:>9.2f}"
-                  for r in f["pose_peer"]]
-    elif f.get("pose_peer_note"):
+        lines += ["", "6-D pose on robot arms (1e-4 m and 1e-3 rad by MuJoCo's FK; over rtb: median / rtb's)",
+                  f"{'arm':<12}{'solver':<20}{'success':>8}{'median us':>10}{'over rtb':>9}"]
+        lines += [f"{r.get('arm', 'panda'):<12}{r['peer']:<20}{r['success']:>8.3f}{r['median_us']:>10.1f}"
+                  f"{r['over_rtb']:>9.2f}" for r in f["pose_peer"]]
+    if f.get("pose_peer_note"):
         lines += ["", f"6-D pose peer: {f['pose_peer_note']}"]
     lines += [f"simulate: {note}" for note in f.get("simulate_note", [])]
     return lines
@@ -696,6 +708,9 @@ def _task_lines(f: dict[str, Any]) -> list[str]:
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--arm", action="append", choices=ARM_CHOICES,
                    help="arm (repeatable; default: planar and human; myoarm, myoelbow with armik[myo])")
+    p.add_argument("--robot", action="append", type=Path, default=None, metavar="MJCF",
+                   help="a robot arm's MJCF for the 6-D pose section against the Robotics Toolbox's ik_LM "
+                        "(repeatable; default: the Franka Panda of tests/fixtures)")
     p.add_argument("--n", type=int, default=None, help=f"random reachable targets per arm (default {DEFAULTS['n']})")
     p.add_argument("--seed", type=int, default=0, help="seed of the targets (default 0)")
     p.add_argument("--repeats", type=int, default=None, help=f"timed passes per method (default {DEFAULTS['repeats']})")
@@ -713,7 +728,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         figures = run(arms=args.arm or ARMS, n=args.n, seed=args.seed, repeats=args.repeats, out=args.out,
                       quick=args.quick, progress=not args.no_progress, sections=args.sections,
-                      methods=args.methods, batch=args.batch)
+                      methods=args.methods, batch=args.batch, robots=args.robot)
     except BenchInterrupted as exc:
         print(format_table(exc.figures))
         if args.out:

@@ -82,6 +82,63 @@ def rtb_panda() -> Any:
     return _rtb().models.Panda().ets(end="panda_link8")
 
 
+_HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
+
+
+def _frame(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """The 4×4 transform of a MuJoCo pos and quat (w, x, y, z)."""
+    T = np.eye(4)
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=float))
+    T[:3, :3], T[:3, 3] = R.reshape(3, 3), pos
+    return T
+
+
+def _z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) taking the z axis onto the unit vector `axis` (Rodrigues)."""
+    z = np.array([0.0, 0.0, 1.0])
+    v, c = np.cross(z, axis), float(z @ axis)
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + K + K @ K * ((1.0 - c) / s**2)
+
+
+def rtb_ets(arm: Arm) -> Any:
+    """The Robotics Toolbox ETS of an arm's chain, world to site, from the MuJoCo model: each body's
+    pos and quat, and each hinge (slide) as a rotation (translation) about z between the transforms that
+    take z onto its axis at its anchor; consecutive fixed transforms are merged, so rtb evaluates no more
+    than the chain needs. Its `eval(q)` is the site's pose for the arm's q (tests/test_robots.py).
+
+    Args:
+        arm: an arm whose chain from the world to the site holds exactly its joints, hinges and slides,
+            in the arm's order (a robot arm; no coupled or held joints on the way).
+    Returns:
+        A roboticstoolbox ETS with the arm's joint ranges. Raises ArmikError for another kind of chain.
+    """
+    rtb = _rtb()
+    m, seq, fixed = arm.model, [], np.eye(4)
+    joints = arm.chain_joints()
+    if [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints] != list(arm.joint_names) or any(
+            m.jnt_type[j] not in (_HINGE, _SLIDE) for j in joints):
+        raise ArmikError(f"the Robotics Toolbox peer needs a chain of the arm's own hinge and slide joints, in "
+                         f"order, from the world to the site; {arm.name}'s chain is another kind")
+    for b in arm.chain_bodies():
+        fixed = fixed @ _frame(m.body_pos[b], m.body_quat[b])
+        for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+            k = joints.index(j)
+            R, p = _z_to(m.jnt_axis[j] / np.linalg.norm(m.jnt_axis[j])), m.jnt_pos[j]
+            into, back = np.eye(4), np.eye(4)
+            into[:3, :3], into[:3, 3], back[:3, :3], back[:3, 3] = R, p, R.T, -R.T @ p
+            lim = [float(arm.lower[k]), float(arm.upper[k])]
+            joint = rtb.ET.Rz(qlim=lim) if m.jnt_type[j] == _HINGE else rtb.ET.tz(qlim=lim)
+            seq += [rtb.ET.SE3(fixed @ into), joint]
+            fixed = back
+    seq.append(rtb.ET.SE3(fixed @ _frame(m.site_pos[arm.site_id], m.site_quat[arm.site_id])))
+    return rtb.ETS([e for e in seq if e.isjoint or not np.allclose(e.A(), np.eye(4), rtol=0, atol=1e-15)])
+
+
 def panda_arm(path: str | Path | None = None) -> Arm:
     """The Panda MJCF as an armik Arm (site "hand", 7 joints, q_home = Franka's ready pose)."""
     path = Path(path) if path is not None else PANDA_XML
@@ -198,7 +255,8 @@ def solve_rtb(ets: Any, Tep: np.ndarray, q0: np.ndarray, tol: float = RTB_TOL, i
 def bench_pose_peer(n: int = 500, seed: int = 0, tol: float = RTB_TOL, ilimit: int = RTB_ILIMIT,
                     slimit: int = RTB_SLIMIT, mask: Any = None, repeats: int = 3,
                     arm: Arm | None = None) -> dict[str, Any]:
-    """rtb's ets.ik_LM on `rtb_pose_suite(n, seed)`, each from the arm's q_home (Franka's ready pose).
+    """rtb's ets.ik_LM on `rtb_pose_suite(n, seed)`, each from the arm's q_home (Franka's ready pose):
+    on `arm`'s chain (`rtb_ets`), or on rtb's own Panda (from Franka's URDF) when arm is None.
 
     Returns a dict: success (share of targets meeting armik's criterion by our own MuJoCo FK),
     rtb_success (share rtb itself flagged), median_us and p95_us (per target the fastest of
@@ -206,7 +264,7 @@ def bench_pose_peer(n: int = 500, seed: int = 0, tol: float = RTB_TOL, ilimit: i
     and searches medians (and means), worst position (m) and rotation (rad) errors of the targets
     judged successful, the settings, and rtb's version.
     """
-    ets = rtb_panda()
+    ets = rtb_panda() if arm is None else rtb_ets(arm)
     arm = arm if arm is not None else panda_arm()
     suite = rtb_pose_suite(n, seed, arm)
     q0 = arm.q_home.copy()

@@ -25,6 +25,7 @@ from hypothesis import strategies as st
 
 import armik
 from armik import ArmikError, Status
+from armik.ik.options import DEFAULT_RESTARTS, POSE_RESTARTS
 from conftest_hypothesis import check_result, examples
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -75,7 +76,9 @@ def solve_checked(arm, target, q0=None, method="dls", **opts):
         r = armik.solve(arm, target, q0=q0, method=method, **opts)
     t = arm.check_target(target)
     check_result(arm, r, target=t, q0=q0, tol=opts.get("tol", 1e-4), max_iter=opts.get("max_iter", armik.DEFAULT_MAX_ITER),
-                 restarts=opts.get("restarts", 10) if method != "mink" else 0, limits=opts.get("limits", True),
+                 restarts=0 if method == "mink" else opts.get(
+                     "restarts", DEFAULT_RESTARTS if opts.get("orientation") is None else POSE_RESTARTS),
+                 limits=opts.get("limits", True),
                  singular_tol=opts.get("singular_tol"), closest=False)
     return r
 

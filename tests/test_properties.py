@@ -31,6 +31,7 @@ from hypothesis import strategies as st
 
 import armik
 from armik import Status
+from armik.ik.options import DEFAULT_RESTARTS, POSE_RESTARTS
 from conftest_hypothesis import (PROFILE, START_KINDS, TARGET_KINDS, Chain3DSpec, PlanarSpec, check_result, closest_slack,
                                  examples, local_closest_point_violation, make_start, make_target,
                                  results_identical)
@@ -160,7 +161,8 @@ def run(arm, target, q0, method, opts):
 def check(arm, r, target, q0, opts, closest=False, orientation_tol=None):
     check_result(arm, r, target=target, q0=q0, tol=opts["tol"], max_iter=opts.get("max_iter", armik.DEFAULT_MAX_ITER
                                                                                   * (1 if orientation_tol is None else 4)),
-                 limits=opts.get("limits", True), restarts=opts.get("restarts", 10), closest=closest,
+                 limits=opts.get("limits", True), closest=closest,
+                 restarts=opts.get("restarts", DEFAULT_RESTARTS if orientation_tol is None else POSE_RESTARTS),
                  orientation_tol=orientation_tol)
 
 

@@ -21,6 +21,14 @@ from armik.ik.rules import SINGULAR_TOL
 
 DEFAULT_MAX_ITER = 500
 """The step budget of a position solve; four times that with an orientation (6 rows converge slower)."""
+DEFAULT_RESTARTS, POSE_RESTARTS = 10, 100
+"""Restarts after a stall: for a position target, and for a pose. A 6-D pose has a few isolated
+solutions (a 6-joint robot up to 16), and the joint ranges cut the basins that lead to them, so a pose
+needs more starts: on 1,000 FK targets each of nine robot arms of the Robotics Toolbox (LBR iiwa,
+Sawyer, LWR4, a generic 7-joint arm; Jaco, Puma 560, IRB 140, UR5, KR5) lm converged on 92.0-100 % with
+10 restarts and on 99.8-100 % with 100, at the same median and mean time (the Robotics Toolbox's
+`ik_LM` searches up to 100 times too). On position targets more restarts bought nothing (the human
+arm's targets inside the body stay out of reach) and cost 2.4× the time of the solves that fail."""
 STALL_WINDOW, STALL_RTOL, STALL_QTOL = 5, 1e-6, 1e-4
 """The stall test's defaults: steps, relative decrease, joint motion (rad); see `rules.stalled`."""
 ORIENTATION_WEIGHT = 0.2
@@ -238,7 +246,7 @@ def check_keywords(method: str, solve_options: dict[str, Any]) -> Options | None
     if method == "mink":
         return None
     unknown = {k: v for k, v in solve_options.items() if k not in SOLVE_KEYWORDS}
-    defaults = {"tol": 1e-4, "max_iter": None, "limits": True, "restarts": 10, "seed": 0, "step_cap": None,
+    defaults = {"tol": 1e-4, "max_iter": None, "limits": True, "restarts": None, "seed": 0, "step_cap": None,
                 "clamp": None, "line_search": True, "orientation": None,
                 "orientation_weight": ORIENTATION_WEIGHT, "orientation_tol": 1e-3, "secondary": None,
                 "secondary_weight": 0.1, "secondary_iters": 50, "posture": None, "singular_tol": None,
@@ -287,6 +295,8 @@ def _check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, see
     pose = orientation is not None
     if max_iter is None:
         max_iter = DEFAULT_MAX_ITER * (4 if pose else 1)
+    if restarts is None:
+        restarts = POSE_RESTARTS if pose else DEFAULT_RESTARTS
     if secondary is not None and secondary not in redundancy.OBJECTIVES:
         raise ArmikError(f"unknown secondary objective {secondary!r}; choose one of: "
                          f"{', '.join(redundancy.OBJECTIVES)}")

@@ -66,7 +66,7 @@ def checked_q0(arm: Arm, q0: Any, limits: bool) -> np.ndarray:
 
 
 def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float = 1e-4, max_iter: int | None = None,
-          *, limits: bool = True, restarts: int = 10, seed: int = 0, step_cap: float | None = None,
+          *, limits: bool = True, restarts: int | None = None, seed: int = 0, step_cap: float | None = None,
           clamp: float | None = None, line_search: bool = True, orientation: Any = None,
           orientation_weight: float = options.ORIENTATION_WEIGHT, orientation_tol: float = 1e-3,
           secondary: str | None = None, secondary_weight: float = 0.1, secondary_iters: int = 50, posture: Any = None,
@@ -84,7 +84,8 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
         max_iter: step budget across all attempts (default 500; 2000 with an orientation; at most 1e15:
             the history grows with the steps taken, so an unused budget costs no memory).
         limits: keep q within the joint ranges (clip and clamp).
-        restarts, seed: seeded random restarts allowed after a stall (each costs a unit of max_iter).
+        restarts, seed: seeded random restarts allowed after a stall (each costs a unit of max_iter;
+            default 10, 100 with an orientation: `options.POSE_RESTARTS`).
         step_cap: largest joint step per iteration (rad); default per method (Buss: transpose 30°,
             pseudo-inverses 5°, DLS and SDLS 45°).
         clamp: largest task error handed to the inverse per step (m); default max_reach / 4.
@@ -215,7 +216,7 @@ def _not_for_mink(limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: A
                   orientation_weight: Any, secondary: Any, posture: Any, time_limit: Any) -> list[str]:
     """The options given that apply to armik's methods only."""
     return [name for name, given in (
-        ("limits", limits is not True), ("restarts", restarts != 10), ("seed", seed != 0),
+        ("limits", limits is not True), ("restarts", restarts is not None), ("seed", seed != 0),
         ("step_cap", step_cap is not None), ("clamp", clamp is not None), ("line_search", line_search is not True),
         ("orientation_weight", orientation_weight != 0.2), ("secondary", secondary is not None),
         ("posture", posture is not None), ("time_limit", time_limit is not None)) if given]

@@ -1,0 +1,86 @@
+"""6-D pose on a second published robot arm, the PUMA 560 (tests/fixtures/puma560.xml): its chain
+against the DH table, and pose targets that need the restarts a pose gets by default."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import armik
+from armik import ArmikError, peers
+from armik.ik import options
+
+PUMA = Path(__file__).parent / "fixtures" / "puma560.xml"
+# Corke & Armstrong-Hélouvry (1994), standard DH: d (m), a (m), alpha (rad), as in the fixture's header
+DH = [(26.45 * 0.0254, 0.0, np.pi / 2), (0.0, 0.4318, 0.0), (0.15005, 0.0203, -np.pi / 2), (0.4318, 0.0, np.pi / 2),
+      (0.0, 0.0, -np.pi / 2), (0.0, 0.0, 0.0)]
+LIMITS_DEG = [(-160, 160), (-45, 225), (-225, 45), (-110, 170), (-100, 100), (-266, 266)]
+
+
+@pytest.fixture(scope="module")
+def puma() -> armik.Arm:
+    return armik.Arm.load(str(PUMA), site="flange")
+
+
+def dh_pose(q: np.ndarray) -> np.ndarray:
+    """The flange's 4×4 pose: the product of Rz(q) Tz(d) Tx(a) Rx(alpha) over the table."""
+    T = np.eye(4)
+    for qi, (d, a, alpha) in zip(q, DH, strict=True):
+        c, s, ca, sa = np.cos(qi), np.sin(qi), np.cos(alpha), np.sin(alpha)
+        T = T @ np.array([[c, -s * ca, s * sa, a * c], [s, c * ca, -c * sa, a * s], [0, sa, ca, d], [0, 0, 0, 1]])
+    return T
+
+
+def test_the_fixture_is_the_published_chain(puma):
+    np.testing.assert_allclose(np.degrees(np.column_stack([puma.lower, puma.upper])), LIMITS_DEG, atol=1e-9)
+    rng = np.random.default_rng(4)
+    for q in [*puma.random_q(rng, size=50), puma.lower, puma.upper, puma.q_home]:
+        T = dh_pose(q)
+        np.testing.assert_allclose(puma.forward(q), T[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(puma.site_rotation(q), T[:3, :3], atol=1e-12)
+
+
+def test_a_pose_gets_the_restarts_of_a_pose():
+    """restarts=None: 10 for a position, POSE_RESTARTS for a pose; a number given is kept."""
+    check = options.check_keywords
+    assert check("dls", {}).restarts == options.DEFAULT_RESTARTS == 10
+    assert check("dls", {"orientation": np.eye(3)}).restarts == options.POSE_RESTARTS == 100
+    assert check("dls", {"orientation": np.eye(3), "restarts": 3}).restarts == 3
+
+
+@pytest.mark.parametrize("method", ["dls", "sdls", "lm"])
+def test_pose_targets_of_a_six_joint_robot_converge(puma, method):
+    """Targets from FK of uniform in-range postures are all reachable. A 6-joint arm has a few isolated
+    solutions per pose, and its ranges cut the basins that lead to them: with 10 restarts 96.5-97.3 % of
+    these 400 converged (measured), with the default for a pose (100) 99.75-100 %. Each answer is
+    checked by the DH product, not by armik."""
+    Q = puma.random_q(np.random.default_rng(0), size=400)
+    converged = 0
+    for q in Q:
+        T = dh_pose(q)
+        r = armik.solve(puma, T[:3, 3], orientation=T[:3, :3], method=method)
+        assert np.all(r.q >= puma.lower) and np.all(r.q <= puma.upper)
+        if r.converged:
+            got = dh_pose(r.q)
+            assert np.linalg.norm(got[:3, 3] - T[:3, 3]) <= 1e-4
+            cos = np.clip((np.trace(got[:3, :3].T @ T[:3, :3]) - 1) / 2, -1.0, 1.0)
+            assert np.arccos(cos) <= 1e-3 + 1e-9
+            converged += 1
+        else:  # never a false alarm about reach: these targets are reachable by construction
+            assert r.restarts == options.POSE_RESTARTS or r.iterations + r.restarts >= 4 * options.DEFAULT_MAX_ITER
+    assert converged / len(Q) >= 0.995, converged
+
+
+def test_the_toolbox_peer_gets_the_same_chain(puma):
+    """`peers.rtb_ets` (the Robotics Toolbox peer of any MJCF arm) evaluates to the DH product; its
+    ik_LM's answer passes armik's own check; a chain with a free joint is refused, not misread."""
+    pytest.importorskip("roboticstoolbox", reason="roboticstoolbox-python (the bench extra) is not installed")
+    ets = peers.rtb_ets(puma)
+    assert ets.n == 6 and np.allclose(ets.qlim, [puma.lower, puma.upper])
+    for q in puma.random_q(np.random.default_rng(5), size=20):
+        np.testing.assert_allclose(ets.eval(q), dh_pose(q), atol=1e-12)
+    T = dh_pose(puma.random_q(np.random.default_rng(6)))
+    answer = peers.solve_rtb(ets, T, puma.q_home, seed=1)
+    assert answer.success and peers.pose_ok(puma, answer.q, T)
+    with pytest.raises(ArmikError, match="chain"):
+        peers.rtb_ets(armik.Arm.load(str(PUMA.parent / "free_base_arm.xml")))
