@@ -302,7 +302,9 @@ _EQ_NAMES = {int(mujoco.mjtEq.mjEQ_CONNECT): "connect", int(mujoco.mjtEq.mjEQ_WE
 
 def check_other_equalities(model: mujoco.MjModel, moved_joints: list[int]) -> None:
     """Refuse an active connect, weld or tendon equality that involves what the IK moves: armik honours
-    joint equalities only, and would return postures that the model's physics pulls elsewhere.
+    joint equalities only, and would return postures that the model's physics pulls elsewhere. A connect
+    or weld matters only when the IK's joints change the pose of one of its bodies relative to the other
+    (a gripper's linkage between two fingers below the arm's last joint moves as one piece: allowed).
 
     Args:
         model: the model; moved_joints: the IK's joints and the dependents they drive (joint ids).
@@ -316,21 +318,29 @@ def check_other_equalities(model: mujoco.MjModel, moved_joints: list[int]) -> No
         kind = _EQ_NAMES.get(int(model.eq_type[eq]))
         if kind is None or not model.eq_active0[eq]:
             continue
-        touched = False
-        for obj in (int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])):
-            if obj < 0:
-                continue
-            if kind == "tendon":
-                touched = touched or _tendon_touches(model, obj, moved, moved_bodies)
-            elif model.eq_objtype[eq] == _OBJ_SITE:
-                touched = touched or int(model.site_bodyid[obj]) in moved_bodies
-            else:
-                touched = touched or obj in moved_bodies
+        if kind == "tendon":
+            touched = any(_tendon_touches(model, obj, moved, moved_bodies)
+                          for obj in (int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])) if obj >= 0)
+        else:
+            ends = [max(obj, 0) if model.eq_objtype[eq] != _OBJ_SITE or obj < 0 else int(model.site_bodyid[obj])
+                    for obj in (int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq]))]
+            touched = _moved_above(model, ends[0], moved) != _moved_above(model, ends[1], moved)
         if touched:
             raise ArmikError(f"{kind} equality {eq_name(model, eq)!r} constrains bodies or joints that the IK moves; "
                              "armik honours joint equalities (couplings) only, so its answers would not hold in the "
                              "model's physics: deactivate it (active=\"false\"), remove it, or choose joints= that "
                              "it does not touch")
+
+
+def _moved_above(model: mujoco.MjModel, body: int, moved: set[int]) -> frozenset[int]:
+    """The moved joints between the world and `body` (ids; empty for the world): two bodies with the
+    same set keep their relative pose whatever the IK does."""
+    found: set[int] = set()
+    while body > 0:
+        adr, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
+        found.update(j for j in range(adr, adr + num) if j in moved)
+        body = int(model.body_parentid[body])
+    return frozenset(found)
 
 
 def _bodies_below(model: mujoco.MjModel, roots: set[int]) -> set[int]:

@@ -238,6 +238,40 @@ def test_inactive_or_unrelated_equalities_are_ignored():
     assert Arm(mujoco.MjModel.from_xml_string(other)).n == 4
 
 
+GRIPPER = """<body name="finger_a" pos="0.06 0.02 0"><joint name="fa" axis="0 0 1" range="-0.5 0.5"/>
+  <geom type="capsule" fromto="0 0 0 0.04 0 0" size="0.005"/></body>
+<body name="finger_b" pos="0.06 -0.02 0"><joint name="fb" axis="0 0 1" range="-0.5 0.5"/>
+  <geom type="capsule" fromto="0 0 0 0.04 0 0" size="0.005"/></body>"""
+
+
+def gripper_model(extra: str) -> mujoco.MjModel:
+    """The coupled arm with two fingers on the hand, free to turn (not IK joints), and `extra` equalities."""
+    text = model_text(extra).replace('<site name="hand"', GRIPPER + '<site name="hand"').replace(
+        'qpos="0.2 0.4 0 1.2 0 0 0.1"', 'qpos="0.2 0.4 0 1.2 0 0 0.1 0 0"')
+    return mujoco.MjModel.from_xml_string(text)
+
+
+def test_a_linkage_inside_the_gripper_is_allowed():
+    """A connect between two fingers below the arm's last joint: the IK moves both as one piece, so its
+    residual (MuJoCo's own, efc_pos) is the same at every posture the IK takes; one from a finger to the
+    forearm, or to the world, changes with the IK's joints and is refused."""
+    link = '<connect name="linkage" body1="finger_a" body2="finger_b" anchor="0.04 0 0"/>'
+    arm = Arm(gripper_model(link), joints=["j1", "j2", "j3", "j4"], site="hand")
+    assert arm.joint_names == ("j1", "j2", "j3", "j4")
+    residuals = []
+    for q in arm.random_q(np.random.default_rng(9), 5):
+        r = armik.solve(arm, arm.forward(q))
+        assert r.converged
+        arm.set_q(r.q)
+        mujoco.mj_forward(arm.model, arm.data)
+        residuals.append(arm.data.efc_pos[arm.data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY].copy())
+    assert np.ptp(np.array([np.linalg.norm(r) for r in residuals])) < 1e-12
+    for extra in ('<connect name="across" body1="finger_a" body2="fore" anchor="0 0 0"/>',
+                  '<weld name="to_world" body1="finger_b"/>'):
+        with pytest.raises(ArmikError, match=f"equality '{extra.split(chr(34))[1]}' constrains"):
+            Arm(gripper_model(extra), joints=["j1", "j2", "j3", "j4"], site="hand")
+
+
 def test_load_from_mjspec_and_mjmodel(arm):
     spec = mujoco.MjSpec.from_string(model_text())
     from_spec = Arm.load(spec, joints=["j1", "j2", "j3"])
