@@ -159,8 +159,8 @@ def _add_simulation_arguments(r: argparse.ArgumentParser) -> None:
                         "through the muscles by static optimization on a muscle-driven arm)")
     r.add_argument("--duration", type=_floats, default=None, help="movement time of a simulated reach, s (default: 1)")
     r.add_argument("--motors", action="store_true",
-                   help="simulate with a torque motor in place of each joint's actuator (a robot's position servos; "
-                        "armik.with_motors)")
+                   help="simulate with a torque motor in place of each joint's actuator (armik.with_motors; "
+                        "--simulate does so by itself, and says so, when the joints have position servos)")
     r.add_argument("--controller", choices=("computed_torque", "muscles", "pd", "off"), default=None,
                    help="controller of a simulated reach (default: muscles on a muscle-driven arm, else "
                         "computed_torque; off: the arm falls)")
@@ -293,6 +293,7 @@ def sim_summary(sim: SimResult) -> str:
              f"{sim.peak_speed / max(sim.mean_speed, 1e-12):.2f})",
              f"path error    {sim.path_deviation * 1e3:.2f} mm largest deviation from the straight line",
              f"strength      {sim.note or (_MUSCLES_STRENGTH if sim.muscles else _WITHIN_STRENGTH)}",
+             *([f"stopped       {sim.stopped_short}"] if sim.stopped_short else []),
              "joint          start (deg)   end (deg)   peak torque (N·m)   limits (N·m)"]
     width = max(len(n) for n in sim.joint_names)
     q = tables.readable(sim.q[[0, -1]], sim.slides)
@@ -383,10 +384,7 @@ def cmd_reach(args: argparse.Namespace) -> int:
     options: dict[str, Any] = {"muscles": True} if args.muscles else {}
     arm = Arm.load(args.arm, site=args.site, **options)
     _simulation_only(args)
-    if args.motors:
-        from armik.control import with_motors
-
-        arm = with_motors(arm)
+    arm = _with_motors(args, arm)
     target = np.array(args.target) if args.target else default_target(arm)
     q0 = np.radians(args.q0) if args.q0 else default_q0(arm)
     out = None if args.no_record else _check_output(args.out, "the recording")
@@ -421,6 +419,21 @@ def cmd_reach(args: argparse.Namespace) -> int:
         columns = run.to_columns()
         print(f"table       {write_columns(columns, args.csv)}  ({len(columns['status'])} rows)")
     return 130 if interrupted else 0 if ok else 1
+
+
+def _with_motors(args: argparse.Namespace, arm: Arm) -> Arm:
+    """The arm to reach with: with torque motors in place of its joints' actuators for --motors, and for
+    --simulate with a torque controller on a robot whose joints have position servos (said on stderr:
+    the controllers compute torques, and a reach without flags should run)."""
+    from armik.control import servo_driven, with_motors
+
+    if args.motors:
+        return with_motors(arm)
+    if args.simulate and args.controller in (None, "computed_torque", "pd") and servo_driven(arm):
+        print(f"armik: {arm.name}'s joints are driven by position servos; simulating with torque motors in their "
+              "place (their force ranges kept; armik.with_motors, --motors)", file=sys.stderr)
+        return with_motors(arm)
+    return arm
 
 
 def _simulate(args: argparse.Namespace, arm: Arm, target: np.ndarray, q0: np.ndarray) -> tuple[SimResult, bool]:

@@ -164,6 +164,26 @@ def _joint_name(model: mujoco.MjModel, j: int) -> str:
     return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
 
 
+def servo_driven(arm: Arm) -> bool:
+    """Whether `with_motors` would make the arm simulable by the torque controllers: each joint has exactly one
+    actuator on it, without activation dynamics, and at least one of them is not a torque motor (a robot's
+    position servos). False for an arm that already has torque motors, for muscles and for missing actuators.
+
+    Args:
+        arm: an `armik.Arm`.
+    Returns:
+        True when the arm's joint actuators are servos that `with_motors` can replace.
+    """
+    model, servo = arm.model, False
+    for j in arm.joint_ids:
+        acts = [a for a in range(model.nu)
+                if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j]
+        if len(acts) != 1 or model.actuator_actadr[acts[0]] >= 0:
+            return False
+        servo = servo or not _plain_motor(model, acts[0])
+    return servo
+
+
 def _plain_motor(model: mujoco.MjModel, a: int) -> bool:
     """Whether actuator a is a plain torque motor: fixed gain, no bias, no activation dynamics."""
     return (model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED

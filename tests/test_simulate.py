@@ -546,13 +546,18 @@ def test_a_robot_with_position_servos_is_simulated_with_motors_in_their_place():
     lagged = armik.Arm.load(mujoco.MjModel.from_xml_string(xml.replace('kp="50"', 'kp="50" timeconst="0.05"')))
     with pytest.raises(ArmikError, match="'j2' has activation dynamics"):
         armik.with_motors(lagged)
+    from armik.control import servo_driven  # what the CLI's --simulate turns into motors by itself
+
+    assert servo_driven(arm) and servo_driven(mixed) and not servo_driven(motored) and not servo_driven(lagged)
+    assert not servo_driven(armik.Arm.load("planar")) and not servo_driven(armik.Arm.load("planar", muscles=True))
     by_class = simulate_reach(motored, (0.35, 0.3), duration=0.3, controller=ComputedTorque)  # the class: defaults
     assert by_class.controller == "computed_torque" and by_class.final_distance == pytest.approx(reach.final_distance)
 
 
 def test_cli_motors_flag_simulates_a_robot_with_position_servos(tmp_path):
-    """`armik reach --simulate` on a position-servo model: one line naming --motors, exit 2; with --motors the
-    reach runs; --motors without --simulate is a usage error."""
+    """`armik reach --simulate` on a position-servo model works without flags: torque motors take the servos'
+    place and stderr says so (naming --motors); with --motors the same reach, silently; a model whose servos
+    have activation dynamics is refused in one line; --motors without --simulate is a usage error."""
     import subprocess
     import sys
 
@@ -568,12 +573,16 @@ def test_cli_motors_flag_simulates_a_robot_with_position_servos(tmp_path):
         return subprocess.run([sys.executable, "-m", "armik.cli", "reach", "--arm", str(xml), "--target", "0.35", "0.3",
                                "--no-record", "--duration", "0.3", *extra], capture_output=True, text=True, timeout=300)
 
-    refused = run("--simulate")
-    assert refused.returncode == 2 and "--motors" in refused.stderr and "Traceback" not in refused.stderr
+    plain = run("--simulate")
+    assert plain.returncode == 0, plain.stderr
+    assert "position servos" in plain.stderr and "--motors" in plain.stderr and "converged" in plain.stdout
     ok = run("--simulate", "--motors")
     assert ok.returncode == 0, ok.stderr
-    assert "converged" in ok.stdout
+    assert "position servos" not in ok.stderr and ok.stdout == plain.stdout  # the same reach
     assert run("--motors").returncode == 2
+    xml.write_text(xml.read_text().replace('kp="50"', 'kp="50" timeconst="0.05"'))
+    lagged = run("--simulate")
+    assert lagged.returncode == 2 and "Traceback" not in lagged.stderr and "torque motor" in lagged.stderr
 
 
 def test_a_reach_is_judged_where_its_hand_was_sent(planar):
@@ -627,3 +636,24 @@ def test_a_floating_base_stays_put_in_the_simulation_as_in_the_ik():
         assert r.final_distance < (1e-4 if controller == "computed_torque" else 5e-3), (controller, r)
         assert r.path_deviation < 5e-3, (controller, r)
     np.testing.assert_array_equal(arm.base, base)
+
+
+def test_dry_joint_friction_that_holds_the_hand_short_is_named():
+    """A robot model's `frictionloss` (MuJoCo solves it as a constraint) stops a computed-torque reach short,
+    since the law has no integral action: the reach says so, naming the joints with the torques that held
+    them, each within its friction bound; without friction the same reach converges and says nothing."""
+    xml = """<mujoco><worldbody><body name="l1"><joint name="j1" axis="0 0 1" frictionloss="FL"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/>
+      <body name="l2" pos="0.3 0 0"><joint name="j2" axis="0 0 1" frictionloss="FL"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" mass="1"/><site name="hand" pos="0.3 0 0"/>
+      </body></body></worldbody><actuator><motor joint="j1"/><motor joint="j2"/></actuator></mujoco>"""
+    free = simulate_reach(armik.Arm.load(mujoco.MjModel.from_xml_string(xml.replace("FL", "0"))), (0.35, 0.3),
+                          duration=0.5)
+    assert free.status is Status.CONVERGED and free.stopped_short == ""
+    held = simulate_reach(armik.Arm.load(mujoco.MjModel.from_xml_string(xml.replace("FL", "2"))), (0.35, 0.3),
+                          duration=0.5)
+    assert held.status is Status.MAX_ITER and held.final_distance > 1e-3
+    assert f"stopped {held.final_distance * 1e3:.1f} mm" in held.stopped_short and "frictionloss" in held.stopped_short
+    tail = np.abs(held.constraint_torque[-len(held.time) // 10:])
+    assert np.all(tail <= 2.0 + 1e-6) and tail.max() > 0.1  # friction's bound, and it is what held the hand
+    assert "j2" in held.stopped_short
