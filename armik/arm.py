@@ -36,6 +36,7 @@ def _endpoint_site(model: mujoco.MjModel, site: str | None) -> str:
     (`_candidate_sites`). Raises ArmikError naming the sites there are, candidates first."""
     sites = [mujoco.mj_id2name(model, _OBJ_SITE, i) or f"site{i}" for i in range(model.nsite)]
     candidates = [sites[i] for i in _candidate_sites(model)]
+    given = site is not None
     if site is None:
         site = sites[0] if len(sites) == 1 else DEFAULT_SITE
         if DEFAULT_SITE not in sites and len(candidates) == 1:
@@ -44,7 +45,10 @@ def _endpoint_site(model: mujoco.MjModel, site: str | None) -> str:
         hint = "" if sites else "; add a <site> where the endpoint is"
         listed = (f"sites that could be an endpoint: {', '.join(candidates) or '(none)'}; all sites: "
                   if len(sites) > 1 and len(candidates) < len(sites) else "sites: ")
-        raise ArmikError(f"no site {site!r} in the model; {listed}{', '.join(sites) or '(none)'}{hint}"
+        what = (f"no site {site!r} in the model" if given else
+                f"no endpoint site named (site=...), and the model has none called {DEFAULT_SITE!r}"
+                + (" and no single site a joint moves" if sites else ""))
+        raise ArmikError(f"{what}; {listed}{', '.join(sites) or '(none)'}{hint}"
                          + ("; pass site=... to choose one" if len(sites) > 1 else ""))
     return site
 

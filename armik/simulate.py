@@ -275,10 +275,30 @@ class SimResult:
             part = (f"{self.joint_names[j]} (limits {lo:.1f} … {hi:.1f} N·m, rigid-body torque "
                     f"{self.torque[:, j].min():.1f} … {self.torque[:, j].max():.1f} N·m")
             aids = self._aids_at_limit(int(j))
-            parts.append(part + (f", and the joint's damping and armature (numerical aids: damping_torque, "
-                                 f"armature_torque) up to {aids:.1f} N·m more where the motor was at its limit)"
+            parts.append(part + (f", and the joint's damping and armature (the model's `damping` and `armature`: "
+                                 f"damping_torque, armature_torque) up to {aids:.1f} N·m more where the motor was "
+                                 "at its limit)"
                                  if aids > 0.05 * max(abs(lo), abs(hi), 1e-9) else ")"))
         return "the reach needs more torque than the motors can give at " + "; ".join(parts)
+
+    @property
+    def stopped_short(self) -> str:
+        """Why the hand ended short of where it was sent (status max_iter), when constraint torques held it
+        over the last tenth of the rows: dry joint friction (`frictionloss`), joint limits or contacts, which
+        the controllers do not compensate (a PD or computed-torque law without integral action stops where
+        its feedback torque equals the friction); "" otherwise."""
+        if self.status is not Status.MAX_ITER or not len(self.constraint_torque):
+            return ""
+        tail = np.abs(self.constraint_torque[-max(1, len(self.constraint_torque) // 10):]).max(axis=0)
+        scale = max(float(np.abs(self.applied_torque).max()) if len(self.applied_torque) else 0.0, 1e-9)
+        held = [j for j in np.argsort(-tail) if tail[j] > 1e-3 * scale]
+        if not held:
+            return ""
+        short = float(np.linalg.norm(self.endpoint[-1] - self.reach_point))
+        joints = ", ".join(f"{self.joint_names[j]} {tail[j]:.3g} N·m" for j in held[:3])
+        return (f"the hand stopped {short * 1e3:.1f} mm from where it was sent, held by constraint torques (dry joint "
+                f"friction `frictionloss`, joint limits or contacts, which the controller does not compensate): "
+                f"{joints}")
 
     def _aids_at_limit(self, j: int) -> float:
         """The largest |damping + armature torque| (N·m) of joint j at the steps its motor was at a limit:

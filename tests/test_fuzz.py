@@ -175,7 +175,7 @@ for i in range(400):
     ("<mujoco><worldbody><body>", "could not load MJCF file"),
     ('<mujoco><include file="missing_part.xml"/></mujoco>', "missing_part.xml"),
     ('<mujoco><asset><mesh name="m" file="missing.stl"/></asset></mujoco>', "missing.stl"),
-    ('<robot name="urdf_arm"><link name="a"/></robot>', "no site 'hand'"),
+    ('<robot name="urdf_arm"><link name="a"/></robot>', "none called 'hand'"),
     ('<mujoco><worldbody><site name="hand"/><body><joint name="j"/><geom size="0.1"/></body></worldbody></mujoco>',
      "no hinge or slide joint moves site 'hand'"),  # a site on the world body: not on any chain
     ('<mujoco><worldbody><body><geom size="0.1"/><site name="hand"/></body></worldbody></mujoco>',

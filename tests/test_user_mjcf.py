@@ -248,7 +248,7 @@ def test_waist_in_the_chain_extends_the_reach():
     ("two_arms", dict(site="r_hand", joints=["l_elbow"]), r"'l_elbow' is not on the chain .* 'r_hand'"),
     ("two_arms", dict(site="r_hand", joints=["r_knee"]), r"no joint 'r_knee'.*r_elbow"),
     ("two_arms", dict(site="r_foot"), r"no site 'r_foot'.*sites: r_hand, l_hand"),
-    ("two_arms", dict(), r"no site 'hand'.*sites: r_hand, l_hand; pass site="),
+    ("two_arms", dict(), r"none called 'hand'.*sites: r_hand, l_hand; pass site="),
     ("two_arms", dict(site="r_hand", joints=[]), r"no hinge or slide joint moves site 'r_hand'"),
     ("scene_arm", dict(site="crate_site"), r"no hinge or slide joint moves site 'crate_site'"),  # free joint only
     ("scene_arm", dict(site="fingertip", joints=["crate_free"]), r"'crate_free' is not a hinge or slide"),
@@ -268,7 +268,7 @@ def test_a_model_with_one_site_needs_no_site_named():
     arm = armik.Arm.load(mujoco.MjModel.from_xml_string(SITES_XML.format(sites='<site name="tip" pos="0.3 0 0"/>')))
     assert arm.site == "tip" and np.allclose(arm.endpoint()[:2], [0.3, 0.0])
     two = SITES_XML.format(sites='<site name="tip" pos="0.3 0 0"/><site name="mid" pos="0.15 0 0"/>')
-    with pytest.raises(ArmikError, match=r"no site 'hand'.*sites: tip, mid; pass site="):
+    with pytest.raises(ArmikError, match=r"no endpoint site named.*none called 'hand'.*sites: tip, mid; pass site="):
         armik.Arm.load(mujoco.MjModel.from_xml_string(two))
     assert armik.Arm.load(mujoco.MjModel.from_xml_string(two), site="mid").site == "mid"
     with pytest.raises(ArmikError, match=r"sites: \(none\); add a <site>"):
