@@ -84,3 +84,25 @@ def test_the_toolbox_peer_gets_the_same_chain(puma):
     assert answer.success and peers.pose_ok(puma, answer.q, T)
     with pytest.raises(ArmikError, match="chain"):
         peers.rtb_ets(armik.Arm.load(str(PUMA.parent / "free_base_arm.xml")))
+
+
+def test_far_targets_end_at_a_closest_point_where_the_sphere_is_not_the_bound():
+    """On the Panda, in some directions the joint limits keep the stretched hand inside the sphere of
+    `max_reach`, so the least error there is more than ‖t − base‖ − max_reach. A solve that stops
+    stationary, stretched and facing such a target is at a closest point (`rules.facing`): unreachable,
+    not singular (before, 4 of these 100 ended singular). Each such answer is checked as a local minimum
+    by an oracle that knows nothing of the rules: 2,000 random in-range perturbations (up to 0.05 rad)
+    find no posture closer."""
+    arm = peers.panda_arm()
+    rng, checked = np.random.default_rng(0), 0
+    for _ in range(100):
+        u = rng.normal(size=3)
+        t = arm.base + 3 * arm.max_reach * u / np.linalg.norm(u)
+        r = armik.solve(arm, t)
+        assert r.status in (armik.Status.UNREACHABLE, armik.Status.MAX_ITER), r.status
+        if r.status is armik.Status.UNREACHABLE and r.error - (np.linalg.norm(t - arm.base) - arm.max_reach) > r.tol:
+            near = np.clip(r.q + rng.uniform(-0.05, 0.05, size=(2000, arm.n)), arm.lower, arm.upper)
+            errors = [np.linalg.norm(arm.forward(q) - t) for q in near]
+            assert min(errors) >= r.error - 1e-7, (min(errors), r.error)
+            checked += 1
+    assert checked >= 2, checked

@@ -633,8 +633,9 @@ def _solve_one(c, tgt, q0, rows, st):
             s = svd(Jp, td, np.ones(n, dtype=np.bool_))[1]
             J, e = _task_at(c, tgt, rows[r, :n], Jp, e)
             low, high, g = _gradient_at(c, J, e, rows[r, :n])
+            faces = rules.facing(rows[r, n:n + 3], tgt, W[F.BASE:F.BASE + 3], W[F.MAX_REACH], td)
             status = rules.final_status(J, s, e, rows[r, :n], low, high, g, st[6] != 0.0, rows[r, n + 3] - st[5],
-                                        tol, W[F.SINGULAR_TOL])
+                                        tol, W[F.SINGULAR_TOL], faces)
     r = int(st[2]) - 1
     status = rules.out_of_budget(status, st[6] != 0.0, rows[r, n + 3] - st[5], tol)
     x, e = np.empty(3), np.empty(td + 3 * Iv[I.HAS_QUAT])

@@ -291,8 +291,9 @@ class _MinkRun:
                 arm.set_q(q)  # the whole task's J and e (with the rotation rows of a pose), as armik's loops
                 J, e = self.task.jacobian(), self.task.error()[0]
                 s = np.linalg.svd(J[: arm.task_dims], compute_uv=False)
+                faces = rules.facing(arm.endpoint(), self.target, arm.base, arm.max_reach, arm.task_dims)
                 code = rules.final_status(J, s, e, q, arm.lower, arm.upper, J.T @ e, beyond, pos - floor, tol,
-                                          singular_tol)
+                                          singular_tol, faces)
                 return STATUSES[code], iterations, q
         return Status.CONVERGED, iterations, q
 

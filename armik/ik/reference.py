@@ -297,8 +297,9 @@ class Loop:
                 Jp, e = row[n + 6:].reshape(td, n), self.target[:td] - row[n:n + td]
                 s = np.linalg.svd(Jp, compute_uv=False)
                 J, e = self.task_at(row[:n], Jp, e)
+                faces = rules.facing(row[n:n + 3], self.target, self.arm.base, self.arm.reach(opts.limits), td)
                 status = rules.final_status(J, s, e, row[:n], *self.gradient_at(J, e, row[:n]), self.beyond,
-                                            row[n + 3] - self.floor, opts.tol, opts.singular_tol)
+                                            row[n + 3] - self.floor, opts.tol, opts.singular_tol, faces)
         status = rules.out_of_budget(status, self.beyond, self.rows[-1][n + 3] - self.floor, opts.tol)
         self.arm.set_q(self.rows[-1][:n])  # leave the data at the returned posture
         return status

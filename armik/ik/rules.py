@@ -238,21 +238,42 @@ def after_stall(beyond, excess, tol, at_stationary, singular, extended, attempt,
     return GIVE_UP
 
 
+FACING_COS, FACING_EXTENSION = math.cos(math.radians(15.0)), 0.9
+"""`facing`: within 15° of the hand-to-target line, with the hand at 90 % of the reach or more (a folded
+arm, a saddle where Jᵀe = 0 too, has its hand near the shoulder)."""
+
+
 @njit
-def final_status(J, s, e, q, lo, hi, g, beyond, excess, tol, singular_tol):
+def facing(x, t, base, reach, td):
+    """Whether the stretched arm faces the target: extension ≥ FACING_EXTENSION, and the shoulder-to-hand
+    direction within 15° (FACING_COS) of the hand-to-target one. x, t, base (3,) m, the first td
+    coordinates counted; reach m. A stationary posture there is on the workspace's outer side, turned to
+    the target: a closest point even where the sphere of `max_reach` is not the workspace's bound in
+    that direction (joint limits, offsets: Menagerie's Sawyer stopped 0.5 mm inside the sphere, 0.5° off
+    the line, and, above its shoulder, where its limits keep the hand within 92-97 % of the reach, 4-11°
+    off; all ended singular before)."""
+    dot, dd, ee = 0.0, 0.0, 0.0
+    for k in range(td):
+        dk, ek = x[k] - base[k], t[k] - x[k]
+        dot, dd, ee = dot + dk * ek, dd + dk * dk, ee + ek * ek
+    return extension(x, base, reach, td) >= FACING_EXTENSION and dot >= FACING_COS * math.sqrt(dd * ee)
+
+
+@njit
+def final_status(J, s, e, q, lo, hi, g, beyond, excess, tol, singular_tol, faces):
     """The status code of a solve whose every attempt stalled, at its returned posture q.
 
     J, e: the task's Jacobian and error there (for a pose, with the weighted rotation rows: an orientation
     the arm cannot take there stalls where the whole gradient vanishes, not the position rows'); s: the
     position Jacobian's singular values; g: the gradient `stationary` tests; excess: the position error
-    above the least possible (m). A stationary posture is a local closest point (unreachable) unless it
-    is singular: at a singular posture Jᵀe = 0 also at saddles (the arm stretched away from the target,
-    or folded), so there it counts only beyond reach within tol of the least possible error (the arm
-    pointing at the target). Else singular where σ_min/σ_max < singular_tol, else
-    max_iter (no progress, no singularity to blame).
+    above the least possible (m); faces: `facing` at q. A stationary posture is a local closest point
+    (unreachable) unless it is singular: at a singular posture Jᵀe = 0 also at saddles (the arm stretched
+    away from the target, or folded), so there it counts only beyond reach with the arm pointing at the
+    target: within tol of the least possible error, or stretched and facing it. Else singular where
+    σ_min/σ_max < singular_tol, else max_iter (no progress, no singularity to blame).
     """
     singular = is_singular(s, J.shape[0], J.shape[1], singular_tol)
-    if stationary(J, e, q, lo, hi, g) and (not singular or (beyond and excess <= tol)):
+    if stationary(J, e, q, lo, hi, g) and (not singular or (beyond and (excess <= tol or faces))):
         return S_UNREACHABLE
     return S_SINGULAR if singular else S_MAX_ITER
 
