@@ -580,7 +580,7 @@ def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: S
     for robot in (settings["robots"] or [None]) if "pose_peer" in sections else []:
         try:
             figures["pose_peer"].extend(pose_peer_speed(settings["n"], seed, robot))
-        except (ArmikError, ImportError) as exc:
+        except (ArmikError, ImportError, ValueError) as exc:  # ValueError: rtb refusing a chain
             figures["pose_peer_note"] = f"not run: {exc}"
         _done(figures, f"pose_peer:{robot or 'panda'}", out_path)
     if "solve_many" in sections and human is not None:

@@ -115,10 +115,12 @@ def rtb_ets(arm: Arm) -> Any:
         arm: an arm whose chain from the world to the site holds exactly its joints, hinges and slides,
             in the arm's order (a robot arm; no coupled or held joints on the way).
     Returns:
-        A roboticstoolbox ETS with the arm's joint ranges. Raises ArmikError for another kind of chain.
+        A roboticstoolbox ETS with the arm's joint ranges (±π for an unlimited hinge, ±1 m for an
+        unlimited slide: rtb's restarts need finite ones). Raises ArmikError for another kind of chain.
     """
     rtb = _rtb()
     m, seq, fixed = arm.model, [], np.eye(4)
+    bounds = arm.sample_bounds()  # an unlimited hinge gets ±π: rtb draws its restarts within finite limits
     joints = arm.chain_joints()
     if [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints] != list(arm.joint_names) or any(
             m.jnt_type[j] not in (_HINGE, _SLIDE) for j in joints):
@@ -131,7 +133,7 @@ def rtb_ets(arm: Arm) -> Any:
             R, p = _z_to(m.jnt_axis[j] / np.linalg.norm(m.jnt_axis[j])), m.jnt_pos[j]
             into, back = np.eye(4), np.eye(4)
             into[:3, :3], into[:3, 3], back[:3, :3], back[:3, 3] = R, p, R.T, -R.T @ p
-            lim = [float(arm.lower[k]), float(arm.upper[k])]
+            lim = [float(bounds[0][k]), float(bounds[1][k])]
             joint = rtb.ET.Rz(qlim=lim) if m.jnt_type[j] == _HINGE else rtb.ET.tz(qlim=lim)
             seq += [rtb.ET.SE3(fixed @ into), joint]
             fixed = back
@@ -174,11 +176,12 @@ def site_pose(arm: Arm, q: np.ndarray) -> np.ndarray:
 
 
 def rtb_pose_suite(n: int = 500, seed: int = 0, arm: Arm | None = None) -> PoseSuite:
-    """n reachable pose targets: FK (MuJoCo, our MJCF) of postures uniform within the joint ranges,
-    drawn with numpy default_rng(seed). Needs no roboticstoolbox."""
+    """n reachable pose targets: FK (MuJoCo, our MJCF) of postures uniform within the joint ranges
+    (`Arm.sample_bounds`: ±π for an unlimited hinge, as Kinova's Gen3 has), drawn with numpy
+    default_rng(seed). Needs no roboticstoolbox."""
     arm = arm if arm is not None else panda_arm()
     rng = np.random.default_rng(seed)
-    Q = rng.uniform(arm.lower, arm.upper, size=(int(n), arm.n))
+    Q = rng.uniform(*arm.sample_bounds(), size=(int(n), arm.n))
     return PoseSuite(q=Q, T=np.array([site_pose(arm, q) for q in Q]).reshape(-1, 4, 4))
 
 

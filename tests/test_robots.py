@@ -106,3 +106,26 @@ def test_far_targets_end_at_a_closest_point_where_the_sphere_is_not_the_bound():
             assert min(errors) >= r.error - 1e-7, (min(errors), r.error)
             checked += 1
     assert checked >= 2, checked
+
+
+def test_an_unlimited_hinge_gets_finite_bounds_for_the_peer(tmp_path):
+    """Kinova's Gen3 has continuous joints: the pose suite draws them within ±π (uniform draws over an
+    infinite range overflowed) and the toolbox's chain gets ±π as its limits (its restarts need finite
+    ones); both stay the arm's own kinematics."""
+    xml = tmp_path / "continuous.xml"
+    xml.write_text("""<mujoco><compiler angle="radian"/><worldbody><body name="a"><joint name="j1" axis="0 0 1"/>
+      <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.02"/>
+      <body name="b" pos="0 0 0.3"><joint name="j2" axis="0 1 0" range="-2 2"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02"/>
+      <body name="c" pos="0.3 0 0"><joint name="j3" axis="1 0 0"/><geom type="sphere" size="0.02"/>
+      <site name="hand" pos="0.1 0 0"/></body></body></body></worldbody></mujoco>""")
+    arm = armik.Arm.load(str(xml))
+    assert np.isinf(arm.lower[0]) and np.isinf(arm.upper[2])
+    suite = peers.rtb_pose_suite(50, 0, arm)
+    assert np.all(np.isfinite(suite.q)) and np.all(np.abs(suite.q[:, [0, 2]]) <= np.pi)
+    np.testing.assert_allclose(suite.T[7, :3, 3], arm.forward(suite.q[7]), atol=1e-12)
+    pytest.importorskip("roboticstoolbox", reason="roboticstoolbox-python (the bench extra) is not installed")
+    ets = peers.rtb_ets(arm)
+    np.testing.assert_allclose(ets.qlim, [[-np.pi, -2.0, -np.pi], [np.pi, 2.0, np.pi]])
+    for k in range(10):
+        np.testing.assert_allclose(ets.eval(suite.q[k]), suite.T[k], atol=1e-12)
