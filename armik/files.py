@@ -13,8 +13,10 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import signal
 import stat
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -126,7 +128,8 @@ def install(tmp: Path, path: Path) -> None:
 @contextlib.contextmanager
 def writing(path: Path, what: str = "", suffix: str = ".tmp") -> Iterator[Path]:
     """A temporary file (`temp_for`) to write `path`'s contents into; moved into place (`install`) when
-    the block ends, removed when it raises: never a half-written output.
+    the block ends, removed when it raises: never a half-written output, and no temporary file left
+    behind, even by a Ctrl-C between creating the file and the block (`_sigint_held`).
 
     Args:
         path: the output (checked with `output_path` first); what: how to name it in a message (default the
@@ -136,16 +139,30 @@ def writing(path: Path, what: str = "", suffix: str = ".tmp") -> Iterator[Path]:
     Raises:
         ArmikError: when the file system refuses (full, read-only), with its reason.
     """
-    tmp = temp_for(path, suffix)
+    tmp: Path | None = None
     try:
+        with _sigint_held():  # a Ctrl-C here arrives at the end of the block, with tmp known
+            tmp = temp_for(path, suffix)
         yield tmp
+        install(tmp, path)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
         raise ArmikError(f"cannot write {what or path}: {exc.strerror or exc}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    install(tmp, path)
+    finally:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)  # gone already after install: its rename moved it
+
+
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """SIGINT blocked while the block runs (in the main thread, where Python handles it; elsewhere and
+    without pthread_sigmask the block just runs): a Ctrl-C meanwhile raises when the block ends."""
+    hold = hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if hold else None
+    try:
+        yield
+    finally:
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def write_text(path: Path, text: str) -> None:

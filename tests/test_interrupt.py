@@ -326,3 +326,27 @@ def test_a_ctrl_c_swallowed_whole_still_stops_the_run(monkeypatch):
     assert len(calls) == 2  # stopped right after the solve the Ctrl-C landed in
     calls.clear()
     assert len(compare.run_method(arm, tasks[:1], "dls")) == 1  # nothing counted: runs as before
+
+
+def test_a_ctrl_c_as_the_temporary_file_is_made_leaves_nothing_behind(tmp_path, monkeypatch):
+    """A real SIGINT delivered right after the temporary file is created (before the code that would remove
+    it knows its name: a compare interrupted there left `.cmp.partial.json.*.tmp` behind) raises the
+    KeyboardInterrupt once the name is known, and the file is removed; the output is not written."""
+    import os
+    import tempfile
+
+    from armik import files
+
+    real = tempfile.mkstemp
+
+    def mkstemp_then_sigint(*args, **kwargs):
+        made = real(*args, **kwargs)
+        os.kill(os.getpid(), signal.SIGINT)  # Python would raise at the next bytecode, here, without the hold
+        return made
+
+    monkeypatch.setattr(files.tempfile, "mkstemp", mkstemp_then_sigint)
+    out = tmp_path / "cmp.partial.json"
+    with pytest.raises(KeyboardInterrupt):
+        files.write_text(out, "{}")
+    assert not out.exists()
+    no_temporary_files(tmp_path)

@@ -93,7 +93,7 @@ def test_far_targets_end_at_a_closest_point_where_the_sphere_is_not_the_bound():
     not singular (before, 4 of these 100 ended singular). Each such answer is checked as a local minimum
     by an oracle that knows nothing of the rules: 2,000 random in-range perturbations (up to 0.05 rad)
     find no posture closer."""
-    arm = peers.panda_arm()
+    arm = peers.panda_arm(PUMA.parent / "panda.xml")  # the fixture (peers' default needs a source tree)
     rng, checked = np.random.default_rng(0), 0
     for _ in range(100):
         u = rng.normal(size=3)
