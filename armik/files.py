@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import shutil
-import signal
 import stat
 import tempfile
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -79,32 +78,45 @@ def is_device(path: Path) -> bool:
         return False
 
 
-def temp_for(path: Path, suffix: str = ".tmp") -> Path:
-    """A new empty temporary file for `path`'s contents: beside its (symlink-resolved) target, so that
-    `install` renames within one file system; in the system's temporary directory for a device.
+def temp_name(path: Path, suffix: str = ".tmp") -> Path:
+    """A fresh name for a temporary file holding `path`'s contents: hidden, beside its (symlink-resolved)
+    target, so that `install` renames within one file system; in the system's temporary directory for a
+    device. Nothing is created: a caller that holds the name before the file exists can always remove it.
 
     Args:
         path: the output's path; suffix: the temporary file's suffix.
     Returns:
-        The temporary file's path (created, empty).
-    Raises:
-        ArmikError: when it cannot be created.
+        The path (not created).
     """
     target = Path(os.path.realpath(path))
     folder = tempfile.gettempdir() if is_device(target) else str(target.parent)
+    return Path(folder) / f".{target.name[:200]}.{secrets.token_hex(4)}{suffix}"
+
+
+def create(tmp: Path, path: Path) -> bool:
+    """Create the empty file tmp (owner read and write only, as mkstemp); False if the name is taken.
+
+    Args:
+        tmp: from `temp_name`; path: the output, for the message.
+    Returns:
+        True when created, False when a file of that name exists already.
+    Raises:
+        ArmikError: when it cannot be created.
+    """
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{target.name[:200]}.", suffix=suffix, dir=folder)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+    except FileExistsError:
+        return False
     except OSError as exc:
         raise ArmikError(f"cannot write {path}: {exc.strerror or exc}") from None
-    os.close(fd)
-    return Path(name)
+    return True
 
 
 def install(tmp: Path, path: Path) -> None:
     """Move the finished temporary file `tmp` into place at `path` (see the module docstring); tmp is gone after.
 
     Args:
-        tmp: from `temp_for(path)`; path: the output.
+        tmp: a finished temporary file from `temp_name` and `create`; path: the output.
     Returns:
         None.
     Raises:
@@ -127,9 +139,9 @@ def install(tmp: Path, path: Path) -> None:
 
 @contextlib.contextmanager
 def writing(path: Path, what: str = "", suffix: str = ".tmp") -> Iterator[Path]:
-    """A temporary file (`temp_for`) to write `path`'s contents into; moved into place (`install`) when
+    """A temporary file (`temp_name`, `create`) to write `path`'s contents into; moved into place (`install`) when
     the block ends, removed when it raises: never a half-written output, and no temporary file left
-    behind, even by a Ctrl-C between creating the file and the block (`_sigint_held`).
+    behind, even by a Ctrl-C just as it is created (its name is held first: `temp_name`, `create`).
 
     Args:
         path: the output (checked with `output_path` first); what: how to name it in a message (default the
@@ -139,30 +151,16 @@ def writing(path: Path, what: str = "", suffix: str = ".tmp") -> Iterator[Path]:
     Raises:
         ArmikError: when the file system refuses (full, read-only), with its reason.
     """
-    tmp: Path | None = None
+    tmp = temp_name(path, suffix)
     try:
-        with _sigint_held():  # a Ctrl-C here arrives at the end of the block, with tmp known
-            tmp = temp_for(path, suffix)
+        while not create(tmp, path):  # named before it exists: a Ctrl-C as it is made still removes it
+            tmp = temp_name(path, suffix)
         yield tmp
         install(tmp, path)
     except OSError as exc:
         raise ArmikError(f"cannot write {what or path}: {exc.strerror or exc}") from None
     finally:
-        if tmp is not None:
-            tmp.unlink(missing_ok=True)  # gone already after install: its rename moved it
-
-
-@contextlib.contextmanager
-def _sigint_held() -> Iterator[None]:
-    """SIGINT blocked while the block runs (in the main thread, where Python handles it; elsewhere and
-    without pthread_sigmask the block just runs): a Ctrl-C meanwhile raises when the block ends."""
-    hold = hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread()
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if hold else None
-    try:
-        yield
-    finally:
-        if old is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        tmp.unlink(missing_ok=True)  # gone already after install: its rename moved it
 
 
 def write_text(path: Path, text: str) -> None:

@@ -333,18 +333,17 @@ def test_a_ctrl_c_as_the_temporary_file_is_made_leaves_nothing_behind(tmp_path, 
     it knows its name: a compare interrupted there left `.cmp.partial.json.*.tmp` behind) raises the
     KeyboardInterrupt once the name is known, and the file is removed; the output is not written."""
     import os
-    import tempfile
 
     from armik import files
 
-    real = tempfile.mkstemp
+    real = files.create
 
-    def mkstemp_then_sigint(*args, **kwargs):
+    def create_then_sigint(*args, **kwargs):
         made = real(*args, **kwargs)
-        os.kill(os.getpid(), signal.SIGINT)  # Python would raise at the next bytecode, here, without the hold
+        os.kill(os.getpid(), signal.SIGINT)  # Python raises at the next bytecode: here, as the file exists
         return made
 
-    monkeypatch.setattr(files.tempfile, "mkstemp", mkstemp_then_sigint)
+    monkeypatch.setattr(files, "create", create_then_sigint)
     out = tmp_path / "cmp.partial.json"
     with pytest.raises(KeyboardInterrupt):
         files.write_text(out, "{}")
