@@ -90,7 +90,7 @@ def temp_name(path: Path, suffix: str = ".tmp") -> Path:
     """
     target = Path(os.path.realpath(path))
     folder = tempfile.gettempdir() if is_device(target) else str(target.parent)
-    return Path(folder) / f".{target.name[:200]}.{secrets.token_hex(4)}{suffix}"
+    return Path(folder) / f".{target.name[:200]}.{secrets.token_hex(8)}{suffix}"
 
 
 def create(tmp: Path, path: Path) -> bool:
