@@ -455,6 +455,9 @@ def _settings(arms: Sequence[str], sections: Sequence[str], quick: bool, seed: i
         raise ArmikError(f"unknown section(s) {', '.join(unknown)}; choose from: {', '.join(SECTIONS)}")
     if settings["n"] < 1 or settings["repeats"] < 1 or settings["batch"] < 1:
         raise ArmikError("n, repeats and batch must be >= 1")
+    missing = [r for r in settings["robots"] if not Path(r).is_file()]
+    if missing:  # before any work: a typo should not cost the other sections' minutes first
+        raise ArmikError(f"--robot {missing[0]}: no such MJCF file")
     return settings
 
 

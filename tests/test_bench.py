@@ -91,6 +91,8 @@ def test_bad_arguments():
         bench.run(methods=["newton"], **SMALL)
     with pytest.raises(bench.ArmikError, match="unknown section"):
         bench.run(sections=["floors"], **SMALL)
+    with pytest.raises(bench.ArmikError, match="--robot no_such_robot.xml: no such MJCF file"):
+        bench.run(robots=["no_such_robot.xml"], **SMALL)  # before any section runs
 
 
 def test_script_runs(tmp_path):
