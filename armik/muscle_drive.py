@@ -193,11 +193,11 @@ class MuscleDrive:
         H, sense, _ = _qp_constants(m, 0, A.shape[0], 0.0)
         if self._warm is None:
             self._warm = daqp.Model()
-            self._warm.setup(H, _zeros(m), A, upper, lower, sense)
+            ok = self._warm.setup(H, _zeros(m), A, upper, lower, sense)[0] >= 0
             self._warm.settings = dict(_DAQP)
-        else:
-            self._warm.update(A=A, bupper=upper, blower=lower)
-        z, _, flag, _ = self._warm.solve()
+        else:  # daqp refuses a problem it finds infeasible as it factors it (a joint no muscle crosses),
+            ok = self._warm.update(A=A, bupper=upper, blower=lower) >= 0  # and would then solve the last one
+        z, _, flag, _ = self._warm.solve() if ok else (None, None, -1, None)
         if flag != 1:
             self._warm = None  # start afresh after a step that needed reserves
             return None

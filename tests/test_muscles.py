@@ -534,3 +534,22 @@ def test_a_muscle_reach_with_reserves_counts_them_in_its_torques():
     np.testing.assert_allclose(s.torque[:-1], idy.total, atol=1e-9)
     parts = s.torque + s.armature_torque + s.damping_torque - s.constraint_torque
     np.testing.assert_allclose(s.applied_torque, parts, atol=1e-9)
+
+
+def test_a_joint_no_muscle_crosses_is_driven_by_its_reserve():
+    """The bundled arm without its wrist muscles (as MyoSuite's leg with a prosthetic knee: joints that no
+    muscle crosses): the warm-started QP is infeasible at every step, daqp refuses it as it sets it up
+    (the reach raised "Model has not been set up" from daqp), and the step falls back to reserves, which
+    carry the wrist alone; the muscles still carry the shoulder and elbow, and the hand gets there."""
+    from armik import models
+
+    spec = models.build_planar(muscles=True)
+    for a in [a for a in spec.actuators if a.name in ("FCR", "ECRB")]:
+        spec.delete(a)
+    arm = armik.Arm.load(spec.compile(), site="hand")
+    assert arm.muscles == ("DELT1", "DELT3", "BRA", "TRIlat", "BICshort", "TRIlong")
+    s = armik.simulate_reach(arm, arm.forward(arm.q_home)[:2] + np.array([0.05, 0.05]), duration=0.5)
+    assert s.status is armik.Status.CONVERGED and s.final_distance < 5e-3
+    wrist = arm.joint_names.index("wrist")
+    assert np.abs(s.reserve[:, wrist]).max() > 1e-3
+    assert np.abs(np.delete(s.reserve, wrist, axis=1)).max() < 1e-3 * np.abs(s.reserve[:, wrist]).max()
