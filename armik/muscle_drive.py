@@ -197,7 +197,10 @@ class MuscleDrive:
             self._warm.settings = dict(_DAQP)
         else:  # daqp refuses a problem it finds infeasible as it factors it (a joint no muscle crosses),
             ok = self._warm.update(A=A, bupper=upper, blower=lower) >= 0  # and would then solve the last one
-        z, _, flag, _ = self._warm.solve() if ok else (None, None, -1, None)
+        if not ok:
+            self._warm = None
+            return None
+        z, _, flag, _ = self._warm.solve()
         if flag != 1:
             self._warm = None  # start afresh after a step that needed reserves
             return None

@@ -1,8 +1,11 @@
-"""6-D pose on a second published robot arm, the PUMA 560 (tests/fixtures/puma560.xml): its chain
-against the DH table, and pose targets that need the restarts a pose gets by default."""
+"""Robot arms: the PUMA 560 (tests/fixtures/puma560.xml) against its DH table, pose targets that need
+the restarts a pose gets by default, the Robotics Toolbox peer built from any chain; and far targets
+where the sphere of max_reach is not the workspace's bound (the Panda, a finger-like chain), whose
+closest points are checked by oracles that know nothing of armik's rules."""
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -129,3 +132,26 @@ def test_an_unlimited_hinge_gets_finite_bounds_for_the_peer(tmp_path):
     np.testing.assert_allclose(ets.qlim, [[-np.pi, -2.0, -np.pi], [np.pi, 2.0, np.pi]])
     for k in range(10):
         np.testing.assert_allclose(ets.eval(suite.q[k]), suite.T[k], atol=1e-12)
+
+
+FINGER = """<mujoco><compiler angle="degree"/><worldbody>
+<body name="a"><joint name="j1" axis="0 0 1" range="-25 25"/><geom type="capsule" fromto="0 0 0 0.1 0 0" size="0.01"/>
+<body name="b" pos="0.1 0 0"><joint name="j2" axis="0 0 1" range="0 100"/><geom type="capsule" fromto="0 0 0 0.1 0 0"
+ size="0.01"/><body name="c" pos="0.1 0 0"><joint name="j3" axis="0 0 1" range="0 90"/>
+<geom type="capsule" fromto="0 0 0 0.08 0 0" size="0.01"/><site name="hand" pos="0.08 0 0"/></body></body></body>
+</worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize("method", ["dls", "pinv", "sdls"])
+def test_a_straight_finger_ends_at_its_closest_point(method):
+    """A finger-like planar chain, straight at its joints' lower limits, its base turning ±25° only, and
+    targets at 3× its reach all round behind it: each solve ends unreachable within 0.1 mm of the least
+    distance over a 20,000-posture sample (the oracle). Before, the targets that leave it in a corner of
+    its ranges (every joint pinned, the gradient pushing out: `rules.all_pinned`) ended singular."""
+    arm = armik.Arm.load(mujoco.MjModel.from_xml_string(FINGER))
+    sample = np.array([arm.forward(q)[:2] for q in arm.random_q(np.random.default_rng(5), size=20000)])
+    for angle in np.radians(np.arange(90, 271, 15)):
+        t = arm.base[:2] + 3 * arm.max_reach * np.array([np.cos(angle), np.sin(angle)])
+        r = armik.solve(arm, t, q0=np.zeros(3), method=method)
+        assert r.status is armik.Status.UNREACHABLE, (np.degrees(angle), r.status)
+        assert r.error <= np.min(np.linalg.norm(sample - t, axis=1)) + 1e-4

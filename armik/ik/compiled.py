@@ -609,7 +609,7 @@ def _solve_one(c, tgt, q0, rows, st):
         at_stationary = st[6] != 0.0 and rules.stationary(Jp, e, rows[r, :n], low, high, g)
         singular = st[6] != 0.0 and not at_stationary and rules.is_singular(
             svd(Jp, td, np.ones(n, dtype=np.bool_))[1], td, n, W[F.SINGULAR_TOL])
-        extended = rules.extension(rows[r, n:n + 3], W[F.BASE:F.BASE + 3], W[F.MAX_REACH], td)
+        extended = rules.extension_toward(rows[r, n:n + 3], tgt, W[F.BASE:F.BASE + 3], W[F.MAX_REACH], td)
         decision = rules.after_stall(st[6] != 0.0, rows[r, n + 3] - st[5], tol, at_stationary, singular, extended,
                                      int(st[1]), Iv[I.RESTARTS], int(st[0]), Iv[I.MAX_ITER])
         if decision == rules.UNREACHABLE:

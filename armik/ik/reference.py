@@ -279,7 +279,8 @@ class Loop:
             at_stationary = self.beyond and rules.stationary(Jp, e, row[:n], *self.gradient_at(Jp, e, row[:n]))
             singular = self.beyond and not at_stationary and rules.is_singular(
                 np.linalg.svd(Jp, compute_uv=False), td, n, opts.singular_tol)
-            extended = rules.extension(row[n:n + 3], self.arm.base, self.arm.reach(opts.limits), td)
+            extended = rules.extension_toward(row[n:n + 3], self.target, self.arm.base, self.arm.reach(opts.limits),
+                                              td)
             decision = rules.after_stall(self.beyond, row[n + 3] - self.floor, opts.tol, at_stationary, singular,
                                          extended, self.attempt, len(self.table), self.iterations, opts.max_iter)
             if decision == rules.UNREACHABLE:

@@ -220,11 +220,23 @@ def extension(x, base, reach, td):
 
 
 @njit
+def extension_toward(x, t, base, reach, td):
+    """`extension` when the target lies ahead of the hand ((x − base)·(t − x) > 0: the arm turned toward it
+    rather than away), else 0: the stretched-arm rule of `after_stall` is for an arm pointing at its target.
+    Stretched away from it (a saddle), a restart finds the way round: MyoSuite's finger, straight at its
+    limits with the target behind it, gave up 250 mm short of the closest point that a restart reaches."""
+    dot = 0.0
+    for k in range(td):
+        dot += (x[k] - base[k]) * (t[k] - x[k])
+    return extension(x, base, reach, td) if dot > 0.0 else 0.0
+
+
+@njit
 def after_stall(beyond, excess, tol, at_stationary, singular, extended, attempt, restarts, iterations, max_iter):
     """What follows a stall away from convergence: UNREACHABLE (beyond reach, within tol of the least
     possible error: as close as it gets), RESTART (while restarts and budget remain: a restart costs a
     unit of it), or GIVE_UP (the status is then decided from the best posture). Beyond reach, a stall at
-    a singular posture of the stretched arm (extended: `extension` ≥ STRETCHED) away from any closest
+    a singular posture of the stretched arm (extended: `extension_toward` ≥ STRETCHED) away from any closest
     point (a pseudo-inverse dithering there) is the method's failure: no restart mends it. A stall that
     is neither (a folded arm, the step cannot follow a coupled range's slope, or the body is in the way)
     restarts: on the human arm's 500 out-of-reach comparison targets dls then ends at the closest point on
@@ -238,15 +250,17 @@ def after_stall(beyond, excess, tol, at_stationary, singular, extended, attempt,
     return GIVE_UP
 
 
-FACING_COS, FACING_EXTENSION = math.cos(math.radians(15.0)), 0.9
-"""`facing`: within 15° of the hand-to-target line, with the hand at 90 % of the reach or more (a folded
-arm, a saddle where Jᵀe = 0 too, has its hand near the shoulder)."""
+FACING_COS, FACING_EXTENSION = math.cos(math.radians(60.0)), 0.9
+"""`facing`: within 60° of the hand-to-target line, with the hand at 90 % of the reach or more (a folded
+arm, a saddle where Jᵀe = 0 too, has its hand near the shoulder; the arm stretched away from the target,
+the other saddle, is 180° off). A stationary posture off the line is one with joints pinned at their
+limits: MyoSuite's finger, straight, its abduction free, stopped 43-52° off at its closest points."""
 
 
 @njit
 def facing(x, t, base, reach, td):
     """Whether the stretched arm faces the target: extension ≥ FACING_EXTENSION, and the shoulder-to-hand
-    direction within 15° (FACING_COS) of the hand-to-target one. x, t, base (3,) m, the first td
+    direction within 60° (FACING_COS) of the hand-to-target one. x, t, base (3,) m, the first td
     coordinates counted; reach m. A stationary posture there is on the workspace's outer side, turned to
     the target: a closest point even where the sphere of `max_reach` is not the workspace's bound in
     that direction (joint limits, offsets: Menagerie's Sawyer stopped 0.5 mm inside the sphere, 0.5° off
@@ -260,6 +274,17 @@ def facing(x, t, base, reach, td):
 
 
 @njit
+def all_pinned(q, lo, hi, g):
+    """Whether every joint is at a bound with the error's gradient g pushing it out (lo, hi: the bounds at
+    q): a corner of the ranges where no feasible motion reduces the error to first order, a local closest
+    point whatever the Jacobian's rank (a finger straight at its limits: Jᵀe = 0 cannot mean a saddle)."""
+    for j in range(q.size):
+        if not ((q[j] <= lo[j] and g[j] < 0) or (q[j] >= hi[j] and g[j] > 0)):
+            return False
+    return True
+
+
+@njit
 def final_status(J, s, e, q, lo, hi, g, beyond, excess, tol, singular_tol, faces):
     """The status code of a solve whose every attempt stalled, at its returned posture q.
 
@@ -268,12 +293,14 @@ def final_status(J, s, e, q, lo, hi, g, beyond, excess, tol, singular_tol, faces
     position Jacobian's singular values; g: the gradient `stationary` tests; excess: the position error
     above the least possible (m); faces: `facing` at q. A stationary posture is a local closest point
     (unreachable) unless it is singular: at a singular posture Jᵀe = 0 also at saddles (the arm stretched
-    away from the target, or folded), so there it counts only beyond reach with the arm pointing at the
-    target: within tol of the least possible error, or stretched and facing it. Else singular where
+    away from the target, or folded), so there it counts only with every joint pinned (`all_pinned`) or
+    beyond reach with the arm pointing at the target: within tol of the least possible error, or
+    stretched and facing it. Else singular where
     σ_min/σ_max < singular_tol, else max_iter (no progress, no singularity to blame).
     """
     singular = is_singular(s, J.shape[0], J.shape[1], singular_tol)
-    if stationary(J, e, q, lo, hi, g) and (not singular or (beyond and (excess <= tol or faces))):
+    if stationary(J, e, q, lo, hi, g) and (not singular or all_pinned(q, lo, hi, g)
+                                           or (beyond and (excess <= tol or faces))):
         return S_UNREACHABLE
     return S_SINGULAR if singular else S_MAX_ITER
 
