@@ -43,12 +43,12 @@ def _endpoint_site(model: mujoco.MjModel, site: str | None) -> str:
             site = candidates[0]
     if mujoco.mj_name2id(model, _OBJ_SITE, site) < 0:
         hint = "" if sites else "; add a <site> where the endpoint is"
-        listed = (f"sites that could be an endpoint: {', '.join(candidates) or '(none)'}; all sites: "
+        listed = (f"sites that could be an endpoint: {_some(candidates)}; all sites: "
                   if len(sites) > 1 and len(candidates) < len(sites) else "sites: ")
         what = (f"no site {site!r} in the model" if given else
                 f"no endpoint site named (site=...), and the model has none called {DEFAULT_SITE!r}"
                 + (" and no single site a joint moves" if sites else ""))
-        raise ArmikError(f"{what}; {listed}{', '.join(sites) or '(none)'}{hint}"
+        raise ArmikError(f"{what}; {listed}{_some(sites)}{hint}"
                          + ("; pass site=... to choose one" if len(sites) > 1 else ""))
     return site
 
@@ -59,8 +59,25 @@ def _candidate_sites(model: mujoco.MjModel) -> list[int]:
     on_path = {int(model.wrap_objid[w]) for w in range(model.nwrap) if model.wrap_type[w] == _WRAP_SITE}
     on_path |= {int(model.wrap_prm[w]) for w in range(model.nwrap)
                 if model.wrap_type[w] in _WRAP_GEOMS and model.wrap_prm[w] >= 0}
-    return [i for i in range(model.nsite)
-            if i not in on_path and model.body_weldid[model.site_bodyid[i]] != 0]
+    return [i for i in range(model.nsite) if i not in on_path and _hinged(model, int(model.site_bodyid[i]))]
+
+
+def _hinged(model: mujoco.MjModel, body: int) -> bool:
+    """Whether a hinge or slide joint moves `body` (on it or an ancestor; a free joint alone does not: the
+    IK moves hinges and slides, so a site on a floating pelvis is no endpoint)."""
+    while body > 0:
+        adr, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
+        if any(int(model.jnt_type[j]) in (_HINGE, _SLIDE) for j in range(adr, adr + num)):
+            return True
+        body = int(model.body_parentid[body])
+    return False
+
+
+def _some(names: list[str], shown: int = 12) -> str:
+    """names joined by commas, the first `shown` of a long list and how many there are in all."""
+    if not names:
+        return "(none)"
+    return ", ".join(names) if len(names) <= shown else f"{', '.join(names[:shown])}, ... ({len(names)} in all)"
 
 
 def _check_joint_ranges(model: mujoco.MjModel) -> None:

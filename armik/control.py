@@ -70,7 +70,9 @@ class Motors:
             acts = [a for a in range(model.nu)
                     if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j]
             if len(acts) != 1:
-                hint = "; a muscle-driven arm uses controller='muscles'" if muscle_actuators(model).size else ""
+                hint = ("; a muscle-driven arm uses controller='muscles'" if muscle_actuators(model).size else
+                        f"; add a <motor joint=\"{name}\"/> to the MJCF (armik.with_motors replaces actuators, it "
+                        "adds none)" if not acts else "")
                 raise ArmikError(f"joint {name!r} needs exactly one torque motor (an actuator on the joint) to be "
                                  f"simulated with this controller, found {len(acts)}{hint}")
             a = acts[0]

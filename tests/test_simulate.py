@@ -548,6 +548,11 @@ def test_a_robot_with_position_servos_is_simulated_with_motors_in_their_place():
         armik.with_motors(lagged)
     from armik.control import servo_driven  # what the CLI's --simulate turns into motors by itself
 
+    bare = armik.Arm.load(mujoco.MjModel.from_xml_string(xml.split("<actuator>")[0] + "</mujoco>"))
+    with pytest.raises(ArmikError, match=r"'j1' needs exactly one .* found 0; add a <motor joint=\"j1\"/>"):
+        simulate_reach(bare, (0.35, 0.3), duration=0.3)  # MyoSuite's finger: with_motors would add none
+    assert not servo_driven(bare)
+
     assert servo_driven(arm) and servo_driven(mixed) and not servo_driven(motored) and not servo_driven(lagged)
     assert not servo_driven(armik.Arm.load("planar")) and not servo_driven(armik.Arm.load("planar", muscles=True))
     by_class = simulate_reach(motored, (0.35, 0.3), duration=0.3, controller=ComputedTorque)  # the class: defaults

@@ -275,6 +275,20 @@ def test_a_model_with_one_site_needs_no_site_named():
         armik.Arm.load(mujoco.MjModel.from_xml_string(SITES_XML.format(sites="")))
 
 
+def test_a_long_list_of_sites_is_cut_and_a_floating_body_offers_none():
+    """MyoSuite's leg with a prosthesis has 83 sites on bodies that joints move: the message names the first
+    12 and the count, on one short line; sites on a body that only a free joint moves (a floating pelvis:
+    the IK moves no free joint) are not offered as endpoints, and the one hinged site is then taken."""
+    many = "".join(f'<site name="s{i:02d}" pos="0.{i:02d} 0 0"/>' for i in range(30))
+    with pytest.raises(ArmikError, match=r"sites: s00, s01, .*, s11, \.\.\. \(30 in all\); pass site=") as info:
+        armik.Arm.load(mujoco.MjModel.from_xml_string(SITES_XML.format(sites=many)))
+    assert len(str(info.value)) < 400
+    floating = SITES_XML.format(sites='<site name="tip" pos="0.3 0 0"/>').replace(
+        "</worldbody>", '<body name="pelvis" pos="1 0 0"><freejoint/><geom size="0.1"/><site name="RASI"/>'
+                        '<site name="LASI"/></body></worldbody>')
+    assert armik.Arm.load(mujoco.MjModel.from_xml_string(floating)).site == "tip"
+
+
 MUSCLE_SITES_XML = """<mujoco><worldbody><site name="target" pos="0.3 0.1 0"/><site name="origin" pos="0 0.05 0"/>
   <body name="link"><joint name="j1" axis="0 0 1" range="-1 1"/>
     <geom name="cyl" type="cylinder" fromto="0 0 -0.01 0 0 0.01" size="0.02" mass="0.1"/>
