@@ -58,7 +58,7 @@ class MuscleSolution:
 
     activation (m,) 0-1; force (m,) N: the muscles' tensions at those activations (positive pulling;
     MuJoCo's `actuator_force` is the negative); torque (n,) N·m: the muscles' joint torques;
-    reserve (n,) N·m: the reserve torques (zero when feasible); required (n,) N·m: the joint
+    reserve (n,) N·m (N for a slide joint): the reserve torques (zero when feasible); required (n,) N·m: the joint
     torques the movement needs (torque + reserve = required); moment_arm (n, m) m: joint torque
     per newton of tension (positive: the muscle flexes the joint); feasible: whether the muscles
     alone produce the required torques; objective: Σ aᵖ at the solution; muscles: the names.

@@ -160,7 +160,7 @@ class SimResult:
     (n,) N·m: the motors' limits (the human arm's: the subject's strength); ik: the `IKResult` of
     solving for the target. `note`: what the reach needed beyond the subject's strength, if anything.
     With the muscles controller: muscles (names); activation, excitation (N, m) 0-1 and
-    muscle_force (N, m) N (tension) per muscle; reserve (N, n) N·m, the reserve torques (included
+    muscle_force (N, m) N (tension) per muscle; reserve (N, n) N·m (N for a slide joint), the reserve torques (included
     in `applied_torque`, zero where the muscles sufficed). A torque-driven reach has m = 0 and zero reserves.
     """
 
