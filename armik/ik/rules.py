@@ -225,10 +225,19 @@ def extension_toward(x, t, base, reach, td):
     rather than away), else 0: the stretched-arm rule of `after_stall` is for an arm pointing at its target.
     Stretched away from it (a saddle), a restart finds the way round: MyoSuite's finger, straight at its
     limits with the target behind it, gave up 250 mm short of the closest point that a restart reaches."""
-    dot = 0.0
+    return extension(x, base, reach, td) if turned_toward(x, t, base, td) > 0.0 else 0.0
+
+
+@njit
+def turned_toward(x, t, base, td):
+    """The cosine of the angle between the shoulder-to-hand and the hand-to-target directions (x, t, base
+    (3,) m, the first td coordinates counted): 1 with the arm pointing at the target, −1 turned away from
+    it, 0 when either direction is undefined. The one measure `extension_toward` and `facing` read."""
+    dot, dd, ee = 0.0, 0.0, 0.0
     for k in range(td):
-        dot += (x[k] - base[k]) * (t[k] - x[k])
-    return extension(x, base, reach, td) if dot > 0.0 else 0.0
+        dk, ek = x[k] - base[k], t[k] - x[k]
+        dot, dd, ee = dot + dk * ek, dd + dk * dk, ee + ek * ek
+    return dot / math.sqrt(dd * ee) if dd * ee > 0.0 else 0.0
 
 
 @njit
@@ -266,11 +275,7 @@ def facing(x, t, base, reach, td):
     that direction (joint limits, offsets: Menagerie's Sawyer stopped 0.5 mm inside the sphere, 0.5° off
     the line, and, above its shoulder, where its limits keep the hand within 92-97 % of the reach, 4-11°
     off; all ended singular before)."""
-    dot, dd, ee = 0.0, 0.0, 0.0
-    for k in range(td):
-        dk, ek = x[k] - base[k], t[k] - x[k]
-        dot, dd, ee = dot + dk * ek, dd + dk * dk, ee + ek * ek
-    return extension(x, base, reach, td) >= FACING_EXTENSION and dot >= FACING_COS * math.sqrt(dd * ee)
+    return extension(x, base, reach, td) >= FACING_EXTENSION and turned_toward(x, t, base, td) >= FACING_COS
 
 
 @njit
