@@ -25,6 +25,11 @@ _WRAP_GEOMS = (int(mujoco.mjtWrap.mjWRAP_SPHERE), int(mujoco.mjtWrap.mjWRAP_CYLI
 MAX_TARGET_REACHES = 1e6
 """Targets farther than this many arm reaches from the shoulder are refused: beyond it the distance
 to the target swamps, in double precision, every change the arm can make (no honest status exists)."""
+RANGE_SLACK_RAD, RANGE_SLACK_M = 1e-3, 1e-4
+"""How far (rad for a hinge, m for a slide) a coupled joint's polynomial may pass its own range before
+its driver's range is narrowed: a polynomial fitted to a range overshoots it by the fit's error
+(MyoSuite's myolegs_osl knee drives six joints, four of which its polynomials carry 0.04-0.24 mrad or
+0.04 mm past their ranges, and an exact narrowing cut the knee from 0-120° to 1.1-42°)."""
 
 
 DEFAULT_SITE = "hand"
@@ -318,15 +323,16 @@ class Arm:
 
     def _narrow_to_dependents(self) -> None:
         """Narrow each driver's range to the values that keep the joints it drives within their ranges
-        (MuJoCo's limits hold the dependents there too)."""
+        (MuJoCo's limits hold the dependents there too), to within the fit's slack (`RANGE_SLACK_RAD`)."""
         m = self.model
         index = {int(j): i for i, j in enumerate(self.joint_ids)}
         for c in self.couplings.items:
             i = index.get(self.couplings.root_driver(c.dependent), -1)
             if i < 0 or not m.jnt_limited[c.dependent]:
                 continue
+            slack = RANGE_SLACK_M if m.jnt_type[c.dependent] == _SLIDE else RANGE_SLACK_RAD
             low, high = m.jnt_range[c.dependent]
-            span = driver_interval(self.couplings.polynomial_of(c.dependent), float(low), float(high),
+            span = driver_interval(self.couplings.polynomial_of(c.dependent), float(low) - slack, float(high) + slack,
                                    float(self.lower[i]), float(self.upper[i]), float(self.data.qpos[self.qpos_adr[i]]))
             if span is None:
                 raise ArmikError(f"no value of joint {self.joint_names[i]!r} in its range keeps the joint it drives, "

@@ -11,6 +11,7 @@ import pytest
 
 import armik
 from armik import Arm
+from armik.arm import RANGE_SLACK_RAD
 from armik.cli import main
 from armik.errors import ArmikError
 
@@ -119,18 +120,32 @@ def test_rotation_jacobian_follows_the_couplings(arm):
 
 
 def test_a_dependents_range_narrows_its_driver(arm):
-    """d1's range (-1..1.2) cuts j2's upper limit below its own 1.5; the narrowed range keeps d1 within."""
-    m = arm.model
+    """d1's range (-1..1.2) cuts j2's upper limit below its own 1.5; the narrowed range keeps d1 within
+    (to the fit's slack)."""
+    m, slack = arm.model, RANGE_SLACK_RAD
     lo, hi = m.jnt_range[m.joint("d1").id]
     i = arm.joint_names.index("j2")
     assert arm.upper[i] < 1.5
     for q in arm.random_q(np.random.default_rng(3), 200):
         arm.set_q(q)
-        assert lo - 1e-9 <= qpos_of(arm, "d1") <= hi + 1e-9
+        assert lo - slack - 1e-9 <= qpos_of(arm, "d1") <= hi + slack + 1e-9
     q = arm.q_home.copy()
     q[i] = arm.upper[i]
     arm.set_q(q)
-    assert abs(qpos_of(arm, "d1") - hi) < 1e-9  # the narrowed limit is where d1 meets its own
+    assert abs(qpos_of(arm, "d1") - (hi + slack)) < 1e-9  # the narrowed limit is where d1 meets its own
+
+
+@pytest.mark.parametrize("short, narrowed", [(0.5 * RANGE_SLACK_RAD, False), (2 * RANGE_SLACK_RAD, True)])
+def test_a_polynomial_a_fraction_of_a_milliradian_past_a_range_keeps_its_driver_whole(tmp_path, short, narrowed):
+    """A fitted polynomial overshoots the range it was fitted to by its fit error (MyoSuite's OSL knee:
+    0.04-0.24 mrad, and the knee was cut from 0-120° to 1.1-42°): within the slack the driver keeps its
+    range; beyond it the driver is narrowed. At j2 = 1.5 the quadratic puts d1 at 1.334 rad."""
+    d1_top = -0.2 + 0.05 + 0.5 * 1.4 + 0.4 * 1.4 ** 2
+    path = tmp_path / "fit.xml"
+    path.write_text(model_text().replace('range="-1 1.2" ref="-0.2"', f'range="-1 {d1_top - short!r}" ref="-0.2"'))
+    a = Arm.load(path)
+    upper = a.upper[a.joint_names.index("j2")]
+    assert (upper < 1.5 - 1e-6) == narrowed, upper
 
 
 @pytest.mark.parametrize("method", ["dls", "sdls", "pinv", "lm"])
