@@ -1017,6 +1017,16 @@ def _torque_views(runs: list[_Run], timeline: str) -> list[rrb.View]:
     return views
 
 
+_STATUS_COLUMNS = rrb.archetypes.TextLogColumns(timeline_columns=[
+    rrb.encodings.TimelineColumn(name, visible=False) for name in ("iteration", "time")], text_log_columns=[
+    rrb.encodings.TextLogColumn(rrb.encodings.TextLogColumnKind.EntityPath, visible=False),
+    rrb.encodings.TextLogColumn(rrb.encodings.TextLogColumnKind.LogLevel),
+    rrb.encodings.TextLogColumn(rrb.encodings.TextLogColumnKind.Body)])
+"""The status log's columns: no entity path (the text starts with the run's label) and no timeline (the
+text gives the steps and the time), so that the text has the panel's width (beside the distance plot of
+a simulation it was cut off)."""
+
+
 def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
     """Joint angles, distance (and torques per joint group, σ_min, manipulability, status) as time series,
     each with a fixed value range and its legend beyond the data's end; the arm in 3D."""
@@ -1035,12 +1045,13 @@ def _blueprint(runs: list[_Run]) -> rrb.Blueprint:
         if have:
             more.append(_series_view(title, [f"/{r.label}/{key}" for r in have], [r.extra[key] for r in have],
                                      have, timeline))
-    more.append(rrb.TextLogView(name="Status", origin="/", contents=[f"/{lb}/status" for lb in labels]))
+    more.append(rrb.TextLogView(name="Status", origin="/", contents=[f"/{lb}/status" for lb in labels],
+                                columns=_STATUS_COLUMNS))
     contents = ["/target", *(f"/{lb}/arm/**" for lb in labels), *(f"/{lb}/endpoint/**" for lb in labels)]
     space = rrb.Spatial3DView(name="Arm", origin="/", contents=contents, eye_controls=_eye(runs))
     layout: rrb.Container
     if any("torque" in r.extra for r in runs):  # the torque views in a row of their own, the full width
-        plots = rrb.Vertical(angles, rrb.Horizontal(dist, rrb.Tabs(*more), column_shares=[3, 2]), row_shares=[3, 2])
+        plots = rrb.Vertical(angles, rrb.Horizontal(dist, rrb.Tabs(*more), column_shares=[1, 1]), row_shares=[3, 2])
         bottom = _torque_views(runs, timeline)
         muscled = [r for r in runs if r.muscles]
         if muscled:  # activations beside the torques, from 0 to just above the largest

@@ -117,3 +117,13 @@ def test_overlaid_runs_have_a_hue_each_and_joint_names(planar, tmp_path):
     for label in ("dls", "sdls", "mink"):
         for jn in runs[0].joint_names:
             assert static_component(path, f"/{label}/joints/{jn}", "SeriesLines:names") == [f"{jn} ({label})"]
+
+
+def test_the_status_log_gives_its_width_to_the_text(human_reach):
+    """The status view shows the level and the text only: the entity path repeats the text's label and the
+    timeline its step count, and with them the text was cut off beside a simulation's distance plot."""
+    status = blueprint(human_reach[1])["Status"]
+    shown = {c["kind"]: c["visible"] for c in status["TextLogColumns:text_log_columns"]}
+    assert shown == {1: False, 2: True, 3: True}  # entity path, level, body
+    assert not any(c["visible"] for c in status["TextLogColumns:timeline_columns"])
+    assert {c["timeline"] for c in status["TextLogColumns:timeline_columns"]} >= {"time", "iteration"}
