@@ -26,7 +26,9 @@ unique when repeated: `dls`, `dls_2`, ...):
     target                       the target point(s) (m, static)
 
 Timelines: `iteration` (sequence: the row of `IKResult.history`, 0 = the start) for IK runs,
-`time` (duration, the simulation's seconds) for simulated reaches. Every per-step series is sent
+`time` (duration, the simulation's seconds) for simulated reaches. The viewer opens on the first run's
+timeline; in a recording that holds both kinds, the other kind's traces show when the time panel's
+timeline menu (bottom left) is switched to theirs. Every per-step series is sent
 as one column with `send_columns`. The file carries a default blueprint: the joint angles, the
 distance and (for simulations) the torques, one view per joint group, as time series, and the arm
 and target in 3D; several runs share these views, trace by trace, each run in a hue of its own
