@@ -155,3 +155,57 @@ def test_a_straight_finger_ends_at_its_closest_point(method):
         r = armik.solve(arm, t, q0=np.zeros(3), method=method)
         assert r.status is armik.Status.UNREACHABLE, (np.degrees(angle), r.status)
         assert r.error <= np.min(np.linalg.norm(sample - t, axis=1)) + 1e-4
+
+
+FINGER3D = """<mujoco><compiler angle="degree"/><worldbody>
+<body name="a"><joint name="adb" axis="0 0 1" range="-25 25"/><geom type="sphere" size="0.01"/>
+<body name="p"><joint name="mcp" axis="0 1 0" range="-25 60"/><geom type="capsule" fromto="0 0 0 0.1 0 0" size="0.01"/>
+<body name="m" pos="0.1 0 0"><joint name="pip" axis="0 1 0" range="0 60"/>
+<geom type="capsule" fromto="0 0 0 0.06 0 0" size="0.01"/>
+<body name="d" pos="0.06 0 0"><joint name="dip" axis="0 1 0" range="0 60"/>
+<geom type="capsule" fromto="0 0 0 0.04 0 0" size="0.01"/><site name="hand" pos="0.04 0 0"/>
+</body></body></body></body></worldbody></mujoco>"""
+
+
+@pytest.mark.parametrize("method", ["dls", "sdls", "lm"])
+def test_a_finger_held_off_the_line_says_unreachable_at_its_closest_point_only(method):
+    """A 3-D finger in the shape of MyoSuite's finger_v0 (abduction ±25°, three flexion joints straight at
+    their lower limits), targets at 3× its reach in 40 random directions. The oracle knows nothing of the
+    rules: scipy's L-BFGS-B over the joint ranges, from the answer (a local closest point) and from 30
+    random starts (the closest). An answer within 0.1 mm of the closest must say unreachable, and one that
+    says unreachable must be within 0.1 mm of the local one. Before the closest-point probe
+    (`rules.probe_applies`), 5 of the 40 per method ended singular or max_iter at the closest point (34-35
+    unreachable; 39-40 now), the finger up to 88° off the line to the target with its abduction pinned. (pinv crawls: it ends max_iter
+    where its budget runs out, once 5e-9 m from the closest point; a budget spent is not probed.)"""
+    from scipy.optimize import minimize
+
+    arm = armik.Arm.load(mujoco.MjModel.from_xml_string(FINGER3D))
+    d = np.random.default_rng(1).normal(size=(40, 3))
+    starts = arm.random_q(np.random.default_rng(2), 30)
+    bounds = list(zip(arm.lower, arm.upper, strict=True))
+    for t in arm.base + 3 * arm.max_reach * d / np.linalg.norm(d, axis=1)[:, None]:
+        r = armik.solve(arm, t, method=method)
+        def dist(q, t=t):
+            return float(np.linalg.norm(arm.forward(q) - t))
+        local = minimize(dist, r.q, method="L-BFGS-B", bounds=bounds).fun
+        closest = min(local, *(minimize(dist, q, method="L-BFGS-B", bounds=bounds).fun for q in starts))
+        assert np.isfinite(r.error) and r.status is not armik.Status.CONVERGED
+        if r.error <= closest + 1e-4:
+            assert r.status is armik.Status.UNREACHABLE, (t, r.status, r.error - closest)
+        if r.status is armik.Status.UNREACHABLE:
+            assert r.error <= local + 1e-4, (t, r.error - local)
+
+
+
+def test_the_closest_point_probe_is_the_same_in_both_loops():
+    """The finger's far targets with dls through the compiled loop and the numpy reference: the same
+    status and posture on each (the probe has a twin in each loop, `compiled._probe_gain` and
+    `reference.probe_gain`), the probe having turned some of them from singular to unreachable."""
+    arm = armik.Arm.load(mujoco.MjModel.from_xml_string(FINGER3D))
+    d = np.random.default_rng(1).normal(size=(40, 3))
+    statuses = []
+    for t in arm.base + 3 * arm.max_reach * d / np.linalg.norm(d, axis=1)[:, None]:
+        fast, ref = armik.solve(arm, t, method="dls"), armik.solve(arm, t, method="dls", fast=False)
+        assert fast.status is ref.status and np.allclose(fast.q, ref.q, atol=1e-9), (t, fast, ref)
+        statuses.append(fast.status)
+    assert statuses.count(armik.Status.UNREACHABLE) >= 38, statuses

@@ -638,9 +638,72 @@ def _solve_one(c, tgt, q0, rows, st):
                                         tol, W[F.SINGULAR_TOL], faces)
     r = int(st[2]) - 1
     status = rules.out_of_budget(status, st[6] != 0.0, rows[r, n + 3] - st[5], tol)
+    if rules.probe_applies(status, st[6] != 0.0, rows[r, n:n + 3], tgt, W[F.BASE:F.BASE + 3], W[F.MAX_REACH], td):
+        status = rules.probed_status(status, _probe_gain(c, tgt, rows[r, :n].copy()), tol)
     x, e = np.empty(3), np.empty(td + 3 * Iv[I.HAS_QUAT])
     _evaluate(c, tgt, rows[r, :n].copy(), x, e)  # leave the data at the returned posture
     return status, rows[r, n + 3], rows[r, n + 4], rows
+
+
+@njit
+def _probe_gain(c, tgt, q):
+    """How much less error (m) than at q a closest-point probe finds (the reference's `probe_gain`, step
+    for step): each free joint alone both ways at `rules.PROBE_STEPS`, then a projected gradient descent
+    (`rules.probe_step`, `rules.probe_accepts`); inf where q is too far from stationary to be a closest
+    point (`rules.probe_from`)."""
+    Iv = c[1]
+    n, m = q.size, Iv[I.TASK_DIMS] + 3 * Iv[I.HAS_QUAT]
+    x, e, J = np.empty(3), np.empty(m), np.empty((m, n))
+    merit = _evaluate(c, tgt, q, x, e)[0]
+    _jacobian(c, J)
+    low, high, g = _gradient_at(c, J, e, q)
+    near = np.empty(1 + 8 * Iv[I.PAIRS])
+    clear = _clearance(c, near) if Iv[I.PAIRS] > 0 else math.inf
+    D = np.empty((1 + 2 * n, n))
+    k = rules.probe_from(J, e, q, low, high, g, D)
+    if k == 0:
+        return math.inf
+    best, p, p_try, e_try = merit, q.copy(), np.empty(n), np.empty(m)
+    for d in range(1, k):
+        for step in rules.PROBE_STEPS:
+            merit_try = _probe_try(c, tgt, q, step, D[d], p_try, x, e_try, near, clear)
+            best = min(best, merit_try)
+    merit_p = merit
+    for _ in range(rules.PROBE_DESCENT):
+        alpha, taken = rules.probe_step(J, e, D[0]), False
+        for _ in range(rules.PROBE_HALVINGS + 1):
+            merit_try = _probe_try(c, tgt, p, alpha, D[0], p_try, x, e_try, near, clear)
+            slope = 0.0
+            for j in range(n):
+                slope += g[j] * (p_try[j] - p[j])
+            if rules.probe_accepts(merit_p, merit_try, slope):
+                taken = True
+                break
+            alpha *= 0.5
+        if not taken:
+            break
+        p[:] = p_try
+        e[:] = e_try
+        merit_p = merit_try
+        _jacobian(c, J)
+        low, high, g = _gradient_at(c, J, e, p)
+        rules.probe_directions(g, p, low, high, D)
+    return merit - min(best, merit_p)
+
+
+@njit
+def _probe_try(c, tgt, q, step, d, q_try, x, e, near, clear):
+    """The error (m) at q + step·d clipped into the ranges (q_try, x, e there), inf where it does not keep
+    clear of the body as the line search's (`clear_enough` from the clearance `clear` m at q)."""
+    W, Iv, lo, hi = c[0], c[1], c[9], c[10]
+    for j in range(q.size):
+        q_try[j] = min(max(q[j] + step * d[j], lo[j]), hi[j])
+    if Iv[I.RANGES] > 0:
+        clip_posture(q_try, lo, hi, c[18], q_try)
+    merit = _evaluate(c, tgt, q_try, x, e)[0]
+    if Iv[I.PAIRS] > 0 and not clear_enough(_clearance(c, near), clear, W[F.MARGIN]):
+        return math.inf
+    return merit
 
 
 @njit

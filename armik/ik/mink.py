@@ -69,7 +69,7 @@ from armik.ik.options import (
     nonneg,
     whole,
 )
-from armik.ik.reference import Task
+from armik.ik.reference import Task, probe_gain
 from armik.ik.result import STATUSES, History, IKResult, Status, make_result, row_width
 
 SOLVER = "daqp"
@@ -252,6 +252,31 @@ class _MinkRun:
             self.cfg.update(self.qpos)
         return q
 
+    def probe_gain(self, q: np.ndarray) -> float:
+        """`armik.ik.reference.probe_gain` at q, with mink's ranges (its joint ranges and the coupled
+        ones) and the arm's body, as its loop's stall rules see them."""
+        arm, table, last = self.arm, self.arm.constraints.table, [q]
+
+        def evaluate(p: np.ndarray) -> tuple[np.ndarray, float, float, float]:
+            arm.set_q(p)
+            last[0] = p
+            return self.task.error()
+
+        def clip(p: np.ndarray) -> np.ndarray:
+            out = np.empty(p.size)
+            constraints.clip_posture(p, arm.lower, arm.upper, table, out)
+            return out
+
+        def gradient_at(J: np.ndarray, e: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return arm.lower, arm.upper, J.T @ e
+
+        def clearance() -> float:
+            return arm.body_clearance(last[0], arm.constraints.margin + constraints.BODY_ZONE_M)
+
+        gain = probe_gain(q, evaluate, self.task.jacobian, gradient_at, clip, clearance, arm.constraints.margin)
+        arm.set_q(q)  # the data back at the returned posture
+        return gain
+
     def loop(self, q0: np.ndarray, tol: float, orientation_tol: float, max_iter: int, singular_tol: float
              ) -> tuple[Status, int, np.ndarray]:
         """Steps until converged, out of budget or stalled (armik's rules); (status, iterations, q)."""
@@ -294,6 +319,9 @@ class _MinkRun:
                 faces = rules.facing(arm.endpoint(), self.target, arm.base, arm.max_reach, arm.task_dims)
                 code = rules.final_status(J, s, e, q, arm.lower, arm.upper, J.T @ e, beyond, pos - floor, tol,
                                           singular_tol, faces)
+                if rules.probe_applies(code, beyond, arm.endpoint(), self.target, arm.base, arm.max_reach,
+                                       arm.task_dims):
+                    code = rules.probed_status(code, self.probe_gain(q), tol)
                 return STATUSES[code], iterations, q
         return Status.CONVERGED, iterations, q
 

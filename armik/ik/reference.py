@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -71,6 +73,54 @@ def clamped_step(inverse, J: np.ndarray, e: np.ndarray, q: np.ndarray, lo: np.nd
         free[worst] = False
         dq = inverse(J * free, e)
     return np.where(free, dq, 0.0), free
+
+
+def probe_gain(q: np.ndarray, evaluate: Callable[..., Any], jacobian: Callable[[], np.ndarray],
+               gradient_at: Callable[..., Any], clip: Callable[[np.ndarray], np.ndarray],
+               clearance: Callable[[], float], margin: float) -> float:
+    """How much less error (m) than at q a closest-point probe finds: each free joint alone moved both ways
+    by each of `rules.PROBE_STEPS`, and a projected gradient descent of up to `rules.PROBE_DESCENT` steps
+    (`rules.probe_step`, `rules.probe_accepts`); within the ranges, a posture counted only where it keeps clear of
+    the body as the line search's. The compiled twin is `armik.ik.compiled._probe_gain`.
+
+    Args:
+        q: the posture (n,) rad; evaluate(q) -> (e, merit m, ...) with the arm set there; jacobian() -> the
+        task J there; gradient_at(J, e, q) -> (lo, hi, g); clip(q) -> q in the ranges; clearance() -> the
+        least arm-body distance (m) at the posture last set; margin: the body margin, m.
+    Returns:
+        The largest decrease of the error found, m (≥ 0); inf where q is too far from stationary to be a
+        closest point (`rules.probe_from`).
+    """
+    e, merit = evaluate(q)[:2]
+    J = jacobian()
+    lo, hi, g = gradient_at(J, e, q)
+    D = np.empty((1 + 2 * q.size, q.size))
+    k = rules.probe_from(J, e, q, lo, hi, g, D)
+    if k == 0:
+        return math.inf
+    clear, best = clearance(), merit
+    for d in D[1:k]:
+        for step in rules.PROBE_STEPS:
+            merit_try = evaluate(clip(q + step * d))[1]
+            if merit_try < best and constraints.clear_enough(clearance(), clear, margin):
+                best = merit_try
+    p, merit_p = q, merit
+    for _ in range(rules.PROBE_DESCENT):
+        alpha = rules.probe_step(J, e, D[0])
+        for _ in range(rules.PROBE_HALVINGS + 1):
+            p_try = clip(p + alpha * D[0])
+            e_try, merit_try = evaluate(p_try)[:2]
+            if rules.probe_accepts(merit_p, merit_try, float(g @ (p_try - p))) \
+                    and constraints.clear_enough(clearance(), clear, margin):
+                break
+            alpha *= 0.5
+        else:
+            break
+        p, e, merit_p = p_try, e_try, merit_try
+        J = jacobian()
+        lo, hi, g = gradient_at(J, e, p)
+        rules.probe_directions(g, p, lo, hi, D)
+    return merit - min(best, merit_p)
 
 
 class Loop:
@@ -263,6 +313,11 @@ class Loop:
             if stalled and not self.done(pos, rot):
                 return rules.STALLED
 
+    def probe_gain(self, q: np.ndarray) -> float:
+        """`probe_gain` at q with this loop's kinematics, ranges and body."""
+        return probe_gain(q, self.evaluate, self.task.jacobian, self.gradient_at, self.clip, self.clearance,
+                          self.margin)
+
     def run(self, q0: np.ndarray) -> int:
         """Every attempt (restarts from the table), then the status code at the returned posture."""
         opts, n, td = self.opts, self.arm.n, self.arm.task_dims
@@ -302,6 +357,9 @@ class Loop:
                 status = rules.final_status(J, s, e, row[:n], *self.gradient_at(J, e, row[:n]), self.beyond,
                                             row[n + 3] - self.floor, opts.tol, opts.singular_tol, faces)
         status = rules.out_of_budget(status, self.beyond, self.rows[-1][n + 3] - self.floor, opts.tol)
+        if rules.probe_applies(status, self.beyond, self.rows[-1][n:n + 3], self.target, self.arm.base,
+                               self.arm.reach(opts.limits), td):
+            status = rules.probed_status(status, self.probe_gain(self.rows[-1][:n].copy()), opts.tol)
         self.arm.set_q(self.rows[-1][:n])  # leave the data at the returned posture
         return status
 

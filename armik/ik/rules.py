@@ -181,6 +181,13 @@ def stationary(J, e, q, lo, hi, g):
     """Whether q is a local closest point to the target: the error's gradient g (Jᵀe on the position
     rows, carried along the coupled ranges: `armik.constraints.reduced_gradient`), less the components
     a pinned joint cannot follow out of its range (lo, hi: the bounds at q), is small against ‖J‖‖e‖."""
+    return gradient_share(J, e, q, lo, hi, g) <= STATIONARY_RTOL
+
+
+@njit
+def gradient_share(J, e, q, lo, hi, g):
+    """‖g‖ over the joints free to follow it (not pinned at a bound of lo, hi that g pushes them out of),
+    over ‖J‖‖e‖ (0 where that is 0): how far from stationary q is, to first order."""
     m, n = J.shape
     gg, jj, ee = 0.0, 0.0, 0.0
     for j in range(n):
@@ -191,7 +198,7 @@ def stationary(J, e, q, lo, hi, g):
     for r in range(m):
         ee += e[r] * e[r]
     scale = math.sqrt(jj) * math.sqrt(ee)
-    return scale == 0.0 or math.sqrt(gg) <= STATIONARY_RTOL * scale
+    return math.sqrt(gg) / scale if scale > 0.0 else 0.0
 
 
 @njit
@@ -308,6 +315,93 @@ def final_status(J, s, e, q, lo, hi, g, beyond, excess, tol, singular_tol, faces
                                            or (beyond and (excess <= tol or faces))):
         return S_UNREACHABLE
     return S_SINGULAR if singular else S_MAX_ITER
+
+
+PROBE_STEPS = (0.3, 0.1, 0.03, 0.01, 0.003, 0.001)
+"""The largest joint motions (rad) a closest-point probe tries along each of its directions (`probe_directions`)."""
+PROBE_DESCENT, PROBE_CAP, PROBE_HALVINGS, PROBE_ARMIJO = 300, 0.05, 40, 1e-4
+"""The probe's descent: up to PROBE_DESCENT steps of projected gradient descent on ½‖e‖², each the Cauchy
+step along the free gradient (`probe_step`), no joint moving more than PROBE_CAP rad, halved up to
+PROBE_HALVINGS times until it gains PROBE_ARMIJO of its first-order promise. Rays alone miss a curved way
+down: from a 3-joint chain's stall no ray found 0.1 mm of the 0.56 mm such a descent finds."""
+PROBE_RTOL = 0.02
+"""A probe runs only where the posture is this near stationary (`gradient_share`; `stationary` asks
+STATIONARY_RTOL): the finger's stalls were at 0.002-0.010; from 0.05, the transpose method's crawl along a
+stretched arm's closest points, neither the probe's rays nor its descent found the 6 mm that 300
+steps of descent do."""
+
+
+@njit
+def probe_applies(status, beyond, x, t, base, reach, td):
+    """Whether a solve's status is to be checked by a closest-point probe: singular (a stall: the method
+    could not go on, not a budget spent), beyond reach, with the hand at FACING_EXTENSION of the reach or
+    more and the target ahead of it (x, t, base (3,) m; reach m). There the stretched arm's singularity
+    hides from first order whether the posture is a closest point: MyoSuite's straight finger, its
+    abduction pinned, stalled 1-62 µm from its closest points, 43-88° off the line, with ‖Jᵀe‖ still above
+    STATIONARY_RTOL of ‖J‖‖e‖, and ended singular."""
+    return (status == S_SINGULAR and beyond and extension(x, base, reach, td) >= FACING_EXTENSION
+            and turned_toward(x, t, base, td) > 0.0)
+
+
+@njit
+def probe_directions(g, q, lo, hi, D):
+    """D[:k] = the directions a closest-point probe tries from q: the error's gradient g over the free
+    joints, then each free joint alone, both ways; each with a largest entry of 1 (rad). A joint is free
+    unless pinned at a bound (lo, hi: the bounds at q) that g pushes it out of. Returns k."""
+    n, k, peak = q.size, 1, 0.0
+    for j in range(n):
+        pinned = (q[j] <= lo[j] and g[j] < 0) or (q[j] >= hi[j] and g[j] > 0)
+        D[0, j] = 0.0 if pinned else g[j]
+        peak = max(peak, abs(D[0, j]))
+        if not pinned:
+            for sign in (1.0, -1.0):
+                D[k, :] = 0.0
+                D[k, j] = sign
+                k += 1
+    if peak > 0.0:
+        D[0, :] /= peak
+    return k
+
+
+@njit
+def probed_status(status, gain, tol):
+    """The status after a closest-point probe found that no posture it tried has less error than the solve's
+    by more than gain (m): within tol, the posture is as close as it gets (unreachable), else as it was
+    (the probe found a way closer: the singular posture is the method's failure, the lecture's pinv)."""
+    return S_UNREACHABLE if gain <= tol else status
+
+
+@njit
+def probe_step(J, e, d):
+    """The probe descent's first trial length along the direction d (n,) from a posture with task Jacobian
+    J and error e: the Cauchy step (eᵀJd)/‖Jd‖² that minimises the linearised error, capped so that no joint
+    moves more than PROBE_CAP rad; 0 where Jd vanishes (no descent to try)."""
+    m, n = J.shape
+    num, den, peak = 0.0, 0.0, 0.0
+    for r in range(m):
+        s = 0.0
+        for j in range(n):
+            s += J[r, j] * d[j]
+        num, den = num + e[r] * s, den + s * s
+    for j in range(n):
+        peak = max(peak, abs(d[j]))
+    if not (den > 0.0 and peak > 0.0):
+        return 0.0
+    return min(num / den, PROBE_CAP / peak)
+
+
+@njit
+def probe_accepts(merit, merit_try, slope):
+    """Whether the probe's descent takes a trial: its error merit_try below merit (m), gaining PROBE_ARMIJO of
+    the first-order promise slope = gᵀΔq (m²) in ½‖e‖²."""
+    return merit_try < merit and 0.5 * (merit * merit - merit_try * merit_try) >= PROBE_ARMIJO * slope
+
+
+@njit
+def probe_from(J, e, q, lo, hi, g, D):
+    """The directions of a closest-point probe from q into D (`probe_directions`): their count, or 0 where q
+    is too far from stationary to be a closest point (`gradient_share` above PROBE_RTOL)."""
+    return probe_directions(g, q, lo, hi, D) if gradient_share(J, e, q, lo, hi, g) <= PROBE_RTOL else 0
 
 
 @njit
