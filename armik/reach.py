@@ -8,13 +8,14 @@ The floor is exact for a far target only when c and R are the arm's own:
   the second joint's axis (the shoulder, where the two axes cross). A sum of link lengths from the
   first joint's anchor instead overstates the reach of a robot whose first link rises along its axis
   (KUKA iiwa) or whose shoulder is offset (UR5e, Franka), and every far target then ended "singular".
-- R, by search: the farthest of `SAMPLES` seeded postures, each of the `CLIMBS` farthest then
-  climbed to a local maximum of ‖x − c‖ by Levenberg–Marquardt ascent on ½‖x − c‖² (gradient Jᵀr,
-  Hessian by finite differences of it), within the joint ranges or without them. Two searches from
-  independent samples must agree (to 1e-9 relative); where they do not (MyoArm's coupled shoulder has
-  many local maxima), R is the sum of the distances between consecutive joint anchors from c, an upper
-  bound (those distances do not change): a floor from too small an R would call reachable targets
-  out of reach, one from too large an R only leaves far targets ending singular.
+- R, by search: the farthest of `SAMPLES` seeded postures, the `CLIMBS` farthest of them and the
+  farthest of each of `CLIMBS` groups then climbed to a local maximum of ‖x − c‖ by Levenberg–Marquardt
+  ascent on ½‖x − c‖² (gradient Jᵀr, Hessian by finite differences of it), within the joint ranges or
+  without them. Two searches from independent samples must agree (to 1e-9 relative); where they do not
+  (MyoArm's coupled shoulder has many local maxima: without its ranges, with three climbs), R is the sum
+  of the distances between consecutive joint anchors from c, an upper bound (those distances do not
+  change): a floor from too small an R would call reachable targets out of reach, one from too large an
+  R only leaves far targets ending singular.
 """
 
 from __future__ import annotations
@@ -26,8 +27,13 @@ import numpy as np
 
 SAMPLES = 96
 """Seeded random postures the search starts from (plus q = 0 and the home posture)."""
-CLIMBS = 3
-"""How many of the farthest starts are climbed to a local maximum."""
+CLIMBS = 6
+"""How many of the farthest samples are climbed to a local maximum, and besides them the farthest of each
+of as many groups of the samples (starts far apart). With the 3 farthest alone, the two searches agreed
+on local maxima 45, 19 and 20 mm short of the reach of three chains whose last joint is held folded
+(163-180°), the least-error floor was that much too high, and stalls that far from the closest point
+ended unreachable; 6 of the farthest, or the groups alone, missed one of the three each. A load takes
+5-12 ms more (the human arm 28 ms)."""
 _STEPS = 60  # LM iterations per climb (a climb takes 5-15)
 _FD = 1e-6  # rad (or m): the finite-difference step of the Hessian
 
@@ -78,15 +84,21 @@ def farthest(evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], lo
 
 def _search(evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], lower: np.ndarray, upper: np.ndarray,
             starts: list[np.ndarray], seed: int) -> tuple[float, np.ndarray]:
-    """One search: `SAMPLES` postures drawn with `seed` besides the starts, the `CLIMBS` farthest climbed;
-    (the farthest distance m, the first posture within 1e-12 of it: starts first, then the climbs)."""
+    """One search: `SAMPLES` postures drawn with `seed` besides the starts, the `CLIMBS` farthest and the
+    farthest of each of `CLIMBS` groups climbed; (the farthest distance m, the first posture within 1e-12
+    of it: starts first, then the climbs)."""
     n = lower.size
     lo_s, hi_s = np.where(np.isfinite(lower), lower, -np.pi), np.where(np.isfinite(upper), upper, np.pi)
     Q = [np.clip(q, lower, upper) for q in starts]
     Q += list(np.random.default_rng(seed).uniform(lo_s, hi_s, (SAMPLES, n)))
     dist = [float(np.linalg.norm(evaluate(q)[0])) for q in Q]
     found = [(dist[i], Q[i]) for i in range(len(starts))]
-    found += [_climb(evaluate, Q[i], lower, upper) for i in np.argsort(dist)[::-1][:CLIMBS]]
+    tops = [int(i) for i in np.argsort(dist)[::-1][:CLIMBS]]  # the farthest, and the farthest of each group
+    for g in np.array_split(np.arange(len(starts), len(Q)), CLIMBS):
+        top = int(g[np.argmax([dist[i] for i in g])])
+        tops += [] if top in tops else [top]
+    with np.errstate(over="ignore", invalid="ignore"):  # an unlimited slide climbs without end (to inf):
+        found += [_climb(evaluate, Q[i], lower, upper) for i in tops]  # the searches disagree, the bound holds
     best = max(d for d, _ in found)
     return best, next(q for d, q in found if d >= best * (1 - 1e-12)).copy()
 

@@ -141,3 +141,29 @@ def test_a_target_off_the_surface_of_an_arm_with_fewer_joints_than_task_rows_is_
         r = armik.solve(arm, t, method="dls", fast=fast)
         assert r.status is Status.UNREACHABLE, r
         assert r.error == pytest.approx(0.5 - np.linalg.norm(t), abs=1e-4)
+
+
+def test_the_reach_search_finds_a_folded_last_joints_farthest_posture():
+    """A 6-joint chain in a plane (all axes vertical) whose last joint is held folded at 163-180°: its
+    farthest posture bends the joint before it to 113° the other way. Three climbs per search found a
+    local maximum 45 mm short (2.050 m) in both searches, so they agreed; the least-error floor was then too
+    high and sdls ended unreachable 34 mm short of the closest point. The oracle: scipy's L-BFGS-B over
+    the joint ranges from 50 random postures, and a descent from the answer of a far target."""
+    from scipy.optimize import minimize
+
+    from conftest_hypothesis import build_chain3d, closest_slack, local_closest_point_violation
+
+    spec = build_chain3d(((0.0, 0.0, 0.1), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0),
+                          (0.25, 0.0, 0.0)), ((0.0, 0.0, 1.0),) * 6,
+                         (None, None, None, None, (-np.pi, np.radians(1.0)), (np.radians(163.0), np.pi)),
+                         (0.3, 0.0, 0.0))
+    arm = armik.Arm(spec.compile(), site="tip")
+    def far(q):
+        return -float(np.linalg.norm(arm.forward(q) - arm.base))
+    oracle = max(-minimize(far, q, method="L-BFGS-B", bounds=list(zip(arm.lower, arm.upper, strict=True))).fun
+                 for q in arm.random_q(np.random.default_rng(0), 50))
+    assert arm.max_reach >= oracle - 1e-9 and arm.max_reach > 2.09, (arm.max_reach, oracle)
+    target = np.array([20.5, 0.0, 0.1])
+    r = armik.solve(arm, target, method="sdls")
+    assert r.status is Status.UNREACHABLE
+    assert local_closest_point_violation(arm, r.q, target, slack=closest_slack(arm, 1e-4)) is None
