@@ -167,3 +167,28 @@ def test_the_reach_search_finds_a_folded_last_joints_farthest_posture():
     r = armik.solve(arm, target, method="sdls")
     assert r.status is Status.UNREACHABLE
     assert local_closest_point_violation(arm, r.q, target, slack=closest_slack(arm, 1e-4)) is None
+
+
+def test_an_error_below_the_floor_proves_the_reach_short_and_the_solve_goes_on():
+    """A chain with its last joint folded (170-180°) whose reach the search finds 5.5 mm short (2.0914 m
+    against 2.0970 by L-BFGS-B from 200 starts): a solve that gets closer than the floor this implies has
+    shown the reach wrong, and the floor no longer ends it (`rules.at_floor`). Before, sdls stopped there,
+    0.45 mm below the floor and 5 mm short of the closest point, and said unreachable."""
+    from scipy.optimize import minimize
+
+    from conftest_hypothesis import build_chain3d
+
+    spec = build_chain3d(((0.0, 0.0, 0.1), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0),
+                          (0.25, 0.0, 0.0)), ((0.0, 0.0, 1.0),) * 6,
+                         (None, None, None, (np.radians(15.0), np.radians(16.0)), None, (np.radians(170.0), np.pi)),
+                         (0.15, 0.0, 0.0))
+    arm = armik.Arm(spec.compile(), site="tip")
+    def far(q):
+        return -float(np.linalg.norm(arm.forward(q) - arm.base))
+    true_reach = max(-minimize(far, q, method="L-BFGS-B", bounds=list(zip(arm.lower, arm.upper, strict=True))).fun
+                     for q in arm.random_q(np.random.default_rng(0), 200))
+    target = np.array([4.182889722747622, 0.0, 0.1])
+    least = float(np.linalg.norm(target - arm.base)) - true_reach
+    for fast in (True, False):
+        r = armik.solve(arm, target, method="sdls", fast=fast)
+        assert r.status is Status.UNREACHABLE and r.error <= least + 1e-4, (fast, r, least, arm.max_reach)

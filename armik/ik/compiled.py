@@ -495,7 +495,7 @@ def _iterate(c, tgt, q0, rows, st, views):
     polished, settled = 0, False
     while True:
         done = _done(pos, rot, W, Iv)
-        if beyond and pos - floor <= W[F.CLOSEST_TOL] and not done:
+        if beyond and rules.at_floor(pos - floor, W[F.CLOSEST_TOL], W[F.TOL]) and not done:
             return rules.CLOSEST, rows
         if done:
             if Iv[I.SECONDARY] == 0 or polished >= Iv[I.SECONDARY_ITERS] or settled or st[0] >= max_iter:

@@ -311,7 +311,7 @@ class _MinkRun:
                                         math.inf) \
                     and not done()
             if stalled:  # armik's rules, on the last iterate
-                if beyond and pos - floor <= tol:
+                if beyond and rules.at_floor(pos - floor, tol, tol):
                     return Status.UNREACHABLE, iterations, q
                 arm.set_q(q)  # the whole task's J and e (with the rotation rows of a pose), as armik's loops
                 J, e = self.task.jacobian(), self.task.error()[0]

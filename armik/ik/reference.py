@@ -280,7 +280,7 @@ class Loop:
         while True:
             done = self.done(pos, rot)
             closest = rules.closest_tolerance(opts.tol, self.arm.reach(opts.limits))
-            if self.beyond and pos - self.floor <= closest and not done:
+            if self.beyond and rules.at_floor(pos - self.floor, closest, opts.tol) and not done:
                 return rules.CLOSEST
             if done:
                 if not opts.secondary_code or polished >= opts.secondary_iters or settled \

@@ -248,6 +248,16 @@ def turned_toward(x, t, base, td):
 
 
 @njit
+def at_floor(excess, limit, tol):
+    """Whether an error excess (m) over the least possible error (the floor, from the arm's reach) says the
+    hand is as close as it gets: at most `limit` m above it, and not more than tol below it. An error
+    below the floor by more than tol proves the reach found too short (a search that missed the farthest
+    posture: a chain with a folded last joint got within 0.45 mm of a floor 5 mm too high), and then the
+    floor says nothing: the other rules decide."""
+    return -tol <= excess <= limit
+
+
+@njit
 def after_stall(beyond, excess, tol, at_stationary, singular, extended, attempt, restarts, iterations, max_iter):
     """What follows a stall away from convergence: UNREACHABLE (beyond reach, within tol of the least
     possible error: as close as it gets), RESTART (while restarts and budget remain: a restart costs a
@@ -257,7 +267,7 @@ def after_stall(beyond, excess, tol, at_stationary, singular, extended, attempt,
     is neither (a folded arm, the step cannot follow a coupled range's slope, or the body is in the way)
     restarts: on the human arm's 500 out-of-reach comparison targets dls then ends at the closest point on
     99.4 %, against 96.8 % when such stalls gave up; on UR5e a folded elbow (180°) gave up 0.7 m short."""
-    if beyond and excess <= tol:
+    if beyond and at_floor(excess, tol, tol):
         return UNREACHABLE
     if beyond and not at_stationary and singular and extended >= STRETCHED:
         return GIVE_UP
@@ -312,7 +322,7 @@ def final_status(J, s, e, q, lo, hi, g, beyond, excess, tol, singular_tol, faces
     """
     singular = is_singular(s, J.shape[0], J.shape[1], singular_tol)
     if stationary(J, e, q, lo, hi, g) and (not singular or all_pinned(q, lo, hi, g)
-                                           or (beyond and (excess <= tol or faces))):
+                                           or (beyond and (at_floor(excess, tol, tol) or faces))):
         return S_UNREACHABLE
     return S_SINGULAR if singular else S_MAX_ITER
 
@@ -410,7 +420,7 @@ def out_of_budget(status, beyond, excess, tol):
     beyond reach, its error is within tol of the least possible (excess m): as close as it gets, to the
     accuracy a converged solve has (the last millimetres to a stretched arm's closest point can take a
     Jacobian method hundreds of steps). Any other status is returned as it is."""
-    if status == S_MAX_ITER and beyond and excess <= tol:
+    if status == S_MAX_ITER and beyond and at_floor(excess, tol, tol):
         return S_UNREACHABLE
     return status
 
