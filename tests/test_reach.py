@@ -143,25 +143,37 @@ def test_a_target_off_the_surface_of_an_arm_with_fewer_joints_than_task_rows_is_
         assert r.error == pytest.approx(0.5 - np.linalg.norm(t), abs=1e-4)
 
 
-def test_the_reach_search_finds_a_folded_last_joints_farthest_posture():
-    """A 6-joint chain in a plane (all axes vertical) whose last joint is held folded at 163-180°: its
-    farthest posture bends the joint before it to 113° the other way. Three climbs per search found a
-    local maximum 45 mm short (2.050 m) in both searches, so they agreed; the least-error floor was then too
-    high and sdls ended unreachable 34 mm short of the closest point. The oracle: scipy's L-BFGS-B over
-    the joint ranges from 50 random postures, and a descent from the answer of a far target."""
-    from scipy.optimize import minimize
-
-    from conftest_hypothesis import build_chain3d, closest_slack, local_closest_point_violation
+def folded_chain(ranges: tuple, tip: float) -> armik.Arm:
+    """A 6-joint chain in a plane (all axes vertical, links 0.5 m × 4 and 0.25 m, tip `tip` m) with the
+    joint ranges `ranges` (rad; None: unlimited), its last joint held folded by them."""
+    from conftest_hypothesis import build_chain3d
 
     spec = build_chain3d(((0.0, 0.0, 0.1), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0),
-                          (0.25, 0.0, 0.0)), ((0.0, 0.0, 1.0),) * 6,
-                         (None, None, None, None, (-np.pi, np.radians(1.0)), (np.radians(163.0), np.pi)),
-                         (0.3, 0.0, 0.0))
-    arm = armik.Arm(spec.compile(), site="tip")
+                          (0.25, 0.0, 0.0)), ((0.0, 0.0, 1.0),) * 6, ranges, (tip, 0.0, 0.0))
+    return armik.Arm(spec.compile(), site="tip")
+
+
+def lbfgs_reach(arm: armik.Arm, starts: int) -> float:
+    """The oracle of an arm's reach: scipy's L-BFGS-B over the joint ranges from `starts` random postures."""
+    from scipy.optimize import minimize
+
     def far(q):
         return -float(np.linalg.norm(arm.forward(q) - arm.base))
-    oracle = max(-minimize(far, q, method="L-BFGS-B", bounds=list(zip(arm.lower, arm.upper, strict=True))).fun
-                 for q in arm.random_q(np.random.default_rng(0), 50))
+    bounds = list(zip(arm.lower, arm.upper, strict=True))
+    return max(-minimize(far, q, method="L-BFGS-B", bounds=bounds).fun
+               for q in arm.random_q(np.random.default_rng(0), starts))
+
+
+def test_the_reach_search_finds_a_folded_last_joints_farthest_posture():
+    """A 6-joint chain in a plane whose last joint is held folded at 163-180°: its farthest posture bends
+    the joint before it to 113° the other way. Three climbs per search found a local maximum 45 mm short
+    (2.050 m) in both searches, so they agreed; the least-error floor was then too high and sdls ended
+    unreachable 34 mm short of the closest point. The oracle: scipy's L-BFGS-B over the joint ranges from
+    50 random postures, and a descent from the answer of a far target."""
+    from conftest_hypothesis import closest_slack, local_closest_point_violation
+
+    arm = folded_chain((None, None, None, None, (-np.pi, np.radians(1.0)), (np.radians(163.0), np.pi)), 0.3)
+    oracle = lbfgs_reach(arm, 50)
     assert arm.max_reach >= oracle - 1e-9 and arm.max_reach > 2.09, (arm.max_reach, oracle)
     target = np.array([20.5, 0.0, 0.1])
     r = armik.solve(arm, target, method="sdls")
@@ -174,21 +186,10 @@ def test_an_error_below_the_floor_proves_the_reach_short_and_the_solve_goes_on()
     against 2.0970 by L-BFGS-B from 200 starts): a solve that gets closer than the floor this implies has
     shown the reach wrong, and the floor no longer ends it (`rules.at_floor`). Before, sdls stopped there,
     0.45 mm below the floor and 5 mm short of the closest point, and said unreachable."""
-    from scipy.optimize import minimize
-
-    from conftest_hypothesis import build_chain3d
-
-    spec = build_chain3d(((0.0, 0.0, 0.1), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.5, 0.0, 0.0),
-                          (0.25, 0.0, 0.0)), ((0.0, 0.0, 1.0),) * 6,
-                         (None, None, None, (np.radians(15.0), np.radians(16.0)), None, (np.radians(170.0), np.pi)),
-                         (0.15, 0.0, 0.0))
-    arm = armik.Arm(spec.compile(), site="tip")
-    def far(q):
-        return -float(np.linalg.norm(arm.forward(q) - arm.base))
-    true_reach = max(-minimize(far, q, method="L-BFGS-B", bounds=list(zip(arm.lower, arm.upper, strict=True))).fun
-                     for q in arm.random_q(np.random.default_rng(0), 200))
+    arm = folded_chain((None, None, None, (np.radians(15.0), np.radians(16.0)), None, (np.radians(170.0), np.pi)),
+                       0.15)
     target = np.array([4.182889722747622, 0.0, 0.1])
-    least = float(np.linalg.norm(target - arm.base)) - true_reach
+    least = float(np.linalg.norm(target - arm.base)) - lbfgs_reach(arm, 200)
     for fast in (True, False):
         r = armik.solve(arm, target, method="sdls", fast=fast)
         assert r.status is Status.UNREACHABLE and r.error <= least + 1e-4, (fast, r, least, arm.max_reach)

@@ -14,7 +14,9 @@ The decisions, in the order a step meets them:
 5. Stall test (`stalled`), on the error's excess over the least possible error (`floor`).
 6. After a stall (`after_stall`): as close as it gets beyond reach (unreachable), a restart, or an end
    decided from the best posture (`final_status`).
-7. Out of steps beyond reach within tol of the least possible error: unreachable (`out_of_budget`).
+7. Out of steps beyond reach within tol of the least possible error: unreachable (`out_of_budget`);
+   an error more than tol below that least error proves the reach short, and it ends nothing (`at_floor`).
+8. A singular stall beyond reach that first order cannot judge: a closest-point probe (`probe_applies`).
 """
 
 from __future__ import annotations
