@@ -289,6 +289,8 @@ def check_result(arm: armik.Arm, r: armik.IKResult, *, target: np.ndarray, q0: n
     """Assert every invariant of a result (see tests/test_properties.py)."""
     h = r.history
     q0 = arm.q_home if q0 is None else np.asarray(q0, float)
+    if limits:  # a q0 within the ranges' rounding slack starts clipped onto them (`Arm.check_q`)
+        q0 = np.clip(q0, arm.lower, arm.upper)
     # No NaN or inf anywhere.
     assert math.isfinite(r.error), r.error
     for name in ("q", "endpoint", "distance", "sigma_min", "manipulability"):
