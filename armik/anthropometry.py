@@ -67,6 +67,11 @@ PLANAR_RANGES_DEG = {
 
 REFERENCE_HEIGHT_M = 1.75
 REFERENCE_MASS_KG = 75.0
+HEIGHT_RANGE_M = (0.5, 2.8)
+"""Heights (m) a subject may have: people's, with room on both sides (the shortest and tallest adults
+measured, 0.55 and 2.72 m); a height outside is a unit mistake (175 for 1.75 m), not a person."""
+MASS_RANGE_KG = (2.0, 650.0)
+"""Masses (kg) a subject may have, as `HEIGHT_RANGE_M`: a newborn's to beyond the heaviest person recorded."""
 
 # --- de Leva (1996): the segments of both arms (build_human, build_planar) --------------------------
 # de Leva, P. (1996), J. Biomech. 29:1223-1230. Segments run between joint centres: upper arm

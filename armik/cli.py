@@ -93,6 +93,14 @@ def build_parser() -> argparse.ArgumentParser:
                                                    "or the path of an MJCF file (default: planar)")
     r.add_argument("--muscles", action="store_true",
                    help="the planar arm driven by its eight muscles (MoBL's parameters) instead of torque motors")
+    r.add_argument("--height", type=_floats, default=None, metavar="M",
+                   help="the subject's height, m, for --arm planar or human (default: 1.75)")
+    r.add_argument("--mass", type=_floats, default=None, metavar="KG",
+                   help="the subject's mass, kg, for --arm planar or human (default: 75)")
+    r.add_argument("--sex", choices=("male", "female"), default=None,
+                   help="which of de Leva's (1996) columns, for --arm planar or human (default: male)")
+    r.add_argument("--side", choices=("right", "left"), default=None,
+                   help="which arm, for --arm human (default: right)")
     r.add_argument("--site", default=None, help="endpoint site, a MuJoCo site of the model (default: hand, the "
                                                 "bundled arms' fingertip, or the model's one moving site off the "
                                                 "tendon paths; a myo model's own)")
@@ -381,8 +389,7 @@ def cmd_reach(args: argparse.Namespace) -> int:
     if args.muscles and args.arm != "planar":
         raise ArmikError("--muscles is for the bundled planar arm (--arm planar); myoarm and myoelbow have their "
                          "muscles already")
-    options: dict[str, Any] = {"muscles": True} if args.muscles else {}
-    arm = Arm.load(args.arm, site=args.site, **options)
+    arm = Arm.load(args.arm, site=args.site, **_arm_options(args))
     _simulation_only(args)
     arm = _with_motors(args, arm)
     target = np.array(args.target) if args.target else default_target(arm)
@@ -419,6 +426,19 @@ def cmd_reach(args: argparse.Namespace) -> int:
         columns = run.to_columns()
         print(f"table       {write_columns(columns, args.csv)}  ({len(columns['status'])} rows)")
     return 130 if interrupted else 0 if ok else 1
+
+
+def _arm_options(args: argparse.Namespace) -> dict[str, Any]:
+    """`Arm.load`'s options from --muscles and the subject's --height, --mass, --sex, --side (a usage error
+    for an arm they do not scale)."""
+    subject = {k: getattr(args, k) for k in ("height", "mass", "sex", "side") if getattr(args, k) is not None}
+    scaled = {"planar": ("height", "mass", "sex"), "human": ("height", "mass", "sex", "side")}.get(args.arm, ())
+    wrong = [k for k in subject if k not in scaled]
+    if wrong:
+        flags = ", ".join(f"--{k}" for k in wrong)
+        raise ArmikError(f"only the bundled subject arms take {flags} (--arm planar: --height, --mass, --sex; "
+                         f"--arm human: also --side), not --arm {args.arm}")
+    return {**subject, **({"muscles": True} if args.muscles else {})}
 
 
 def _with_motors(args: argparse.Namespace, arm: Arm) -> Arm:

@@ -9,6 +9,7 @@ checks), give a model of the same structure. All segment coefficients come from
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -194,16 +195,29 @@ def _new_spec(modelname: str) -> mujoco.MjSpec:
     return spec
 
 
+def _check_subject(height: Any, mass: Any, sex: Any) -> None:
+    """Raise ValueError unless height (m) and mass (kg) are numbers a person can have
+    (`anthropometry.HEIGHT_RANGE_M`, `MASS_RANGE_KG`) and sex is one of de Leva's columns."""
+    for what, value, unit, (low, high) in (("height", height, "metres", anth.HEIGHT_RANGE_M),
+                                           ("mass", mass, "kilograms", anth.MASS_RANGE_KG)):
+        v = float(value) if isinstance(value, numbers.Real) and not isinstance(value, bool) else math.nan
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{what} must be a positive, finite number of {unit}, got {value!r}")
+        if not low <= v <= high:
+            in_cm = what == "height" and 100 * low <= v <= 100 * high
+            hint = f" (in {unit}: {v / 100:g} for {v:g} cm?)" if in_cm else ""
+            raise ValueError(f"{what} must be a person's, {low:g}-{high:g} {unit}, got {value!r}{hint}")
+    if sex not in anth.DELEVA_ARM:
+        raise ValueError(f"sex must be one of {', '.join(map(repr, anth.SEXES))}, got {sex!r}")
+
+
 def _planar_human_links(height: float, mass: float, sex: str) -> _PlanarLinks:
     """de Leva's upper arm, forearm and hand (to the fingertip) for a subject of `height` (m), `mass` (kg), `sex`.
 
     In the horizontal plane each segment turns about its medio-lateral axis (horizontal flexion at 90°
     of abduction, elbow and wrist flexion): the moment about the vertical is the transverse one.
     """
-    if not (np.isfinite(height) and height > 0 and np.isfinite(mass) and mass > 0):
-        raise ValueError(f"height and mass must be positive, got height={height}, mass={mass}")
-    if sex not in anth.DELEVA_ARM:
-        raise ValueError(f"sex must be one of {', '.join(map(repr, anth.SEXES))}, got {sex!r}")
+    _check_subject(height, mass, sex)
     segs = [anth.DELEVA_ARM[sex][k] for k in ("upper_arm", "forearm", "hand")]
     lengths = [s.length * height for s in segs]
     masses = [s.mass * mass for s in segs]
@@ -337,11 +351,7 @@ def build_human(height: float = anth.REFERENCE_HEIGHT_M, mass: float = anth.REFE
     Raises:
         ValueError: for a height or mass that is not a positive finite number, or an unknown sex or side.
     """
-    for what, value, unit in (("height", height, "metres"), ("mass", mass, "kilograms")):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (np.isfinite(value) and value > 0):
-            raise ValueError(f"{what} must be a positive, finite number of {unit}, got {value!r}")
-    if sex not in anth.DELEVA_ARM:
-        raise ValueError(f"sex must be one of {', '.join(map(repr, anth.SEXES))}, got {sex!r}")
+    _check_subject(height, mass, sex)
     if side not in ("right", "left"):
         raise ValueError(f"side must be 'right' or 'left', got {side!r}")
     H, M = float(height), float(mass)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import armik
-from armik.cli import main
+from armik.cli import default_target, main
 
 
 def run(*args):
@@ -199,6 +199,24 @@ def test_an_option_this_reach_would_not_read_is_refused(args, says, capsys):
     that names it, before any work."""
     assert main(["reach", "--no-record", *args]) == 2
     assert says in capsys.readouterr().err
+
+
+def test_the_subject_of_a_reach_is_scaled_from_the_command_line(capsys):
+    """--height, --mass, --sex and --side build the subject's arm: the segments printed by `armik models` are
+    the API's for that subject, the reach is solved on it, and an arm they do not scale is a usage error."""
+    subject = dict(height=1.62, mass=60.0, sex="female", side="left")
+    assert main(["reach", "--arm", "human", "--height", "1.62", "--mass", "60", "--sex", "female", "--side", "left",
+                 "--no-record"]) == 0
+    out = capsys.readouterr().out
+    target = [float(v) for v in out.split("\ntarget")[1].split("(")[1].split(")")[0].split(",")]
+    subject_target, default = default_target(armik.Arm.load("human", **subject)), default_target(armik.Arm.load("human"))
+    assert np.max(np.abs(subject_target - default)) > 0.05  # (so the comparison below tells the arms apart)
+    np.testing.assert_allclose(target, subject_target, atol=1e-4)  # printed to 0.1 mm; the left arm's: y > 0
+    assert main(["reach", "--arm", "examples/my_arm.xml", "--height", "1.6", "--no-record"]) == 2
+    assert "only the bundled subject arms take --height" in capsys.readouterr().err
+    assert main(["reach", "--side", "left", "--no-record"]) == 2  # the planar arm has no side
+    assert main(["reach", "--height", "175", "--no-record"]) == 2
+    assert "1.75 for 175 cm" in capsys.readouterr().err
 
 
 def _intrinsic_xyz_deg(R):

@@ -271,3 +271,16 @@ def test_bad_options_raise(options):
         models.build_human(**options)
     with pytest.raises(ArmikError):
         Arm.load("human", **options)
+
+
+@pytest.mark.parametrize("name", ["human", "planar"])
+def test_a_height_or_mass_no_person_has_is_refused(name):
+    """A height in centimetres (175) would build a 130 m arm without a word: both subject arms refuse
+    heights and masses outside people's, and say what 175 would be in metres; the ends of the range build."""
+    with pytest.raises(ArmikError, match="1.75 for 175 cm"):
+        Arm.load(name, height=175)
+    for options in (dict(height=0.3), dict(height=3.0), dict(mass=1.0), dict(mass=700.0)):
+        with pytest.raises(ArmikError, match="a person's"):
+            Arm.load(name, **options)
+    short, tall = Arm.load(name, height=0.5), Arm.load(name, height=2.8, mass=650.0)
+    assert tall.max_reach / short.max_reach == pytest.approx(2.8 / 0.5)
