@@ -216,8 +216,10 @@ def default_target(arm: Arm) -> np.ndarray:
         of it; for the human arm a point ahead of the shoulder, (3,); else the endpoint at the middle of
         the joint ranges (q_home for a joint without a range), which the arm reaches whatever its
         ranges (a point at a fraction of the reach can lie where an elbow that cannot straighten or
-        fold never gets), or, when that is within a tenth of the reach of the home endpoint, 60 % of
-        the reach from the base toward the home endpoint; (2,) for a planar arm, (3,) otherwise.
+        fold never gets), or, when that is within a tenth of the reach of the home endpoint, the
+        endpoint at the first of 16 seeded random postures (`Arm.random_q`, seed 0) that is not (the
+        farthest if none): a point some posture reaches, never one that only looks near; (2,) for a
+        planar arm, (3,) otherwise.
     """
     if arm.task_dims == 2 and arm.n == 3 and np.hypot(*np.subtract(LECTURE_TARGET, arm.base[:2])) < arm.max_reach:
         return np.array(LECTURE_TARGET, dtype=float)
@@ -225,10 +227,12 @@ def default_target(arm: Arm) -> np.ndarray:
         return arm.base + arm.max_reach * np.array(HUMAN_TARGET_DIRECTION)
     home = arm.forward(arm.q_home)
     ranged = np.isfinite(arm.lower) & np.isfinite(arm.upper)
-    t = arm.forward(np.where(ranged, 0.5 * (arm.lower + arm.upper), arm.q_home))
-    if np.linalg.norm(t - home) < 0.1 * arm.max_reach:  # the middle is the start: a reach there says little
-        d = home - arm.base
-        t = arm.base + 0.6 * arm.max_reach * d / (np.linalg.norm(d) or 1.0)
+    middle = 0.5 * (np.where(ranged, arm.lower, 0.0) + np.where(ranged, arm.upper, 0.0))
+    postures = [np.where(ranged, middle, arm.q_home), *arm.random_q(np.random.default_rng(0), size=16)]
+    points = [arm.forward(q) for q in postures]  # (the middle is the start on an unlimited arm: it says little)
+    far = [t for t in points if np.linalg.norm(t - home) >= 0.1 * arm.max_reach]
+    t = far[0] if far else max(points, key=lambda p: float(np.linalg.norm(p - home)))
+    arm.set_q(arm.q_home)
     return t[:2] if arm.task_dims == 2 else t
 
 

@@ -1,6 +1,7 @@
 """The command line: the default reach, its output, exit codes and one-line errors."""
 
 import subprocess
+import warnings
 import sys
 
 import numpy as np
@@ -294,3 +295,37 @@ def test_the_default_target_of_a_user_arm_is_one_it_can_reach(tmp_path):
     assert np.linalg.norm(t - arm.base[:2]) > 0.866  # out of the hole the elbow leaves
     p = run("reach", "--arm", str(path), "--no-record")
     assert p.returncode == 0 and "converged" in p.stdout, p.stdout + p.stderr
+
+
+UNLIMITED_YAW_PITCH = """<mujoco model="yaw_pitch">
+  <worldbody>
+    <body name="l1" pos="0 0 1">
+      <joint name="yaw" axis="0 0 1"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03"/>
+      <body name="l2" pos="0.3 0 0">
+        <joint name="pitch" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02"/>
+        <site name="tip" pos="0.3 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_the_default_target_of_an_unlimited_arm_is_one_it_can_reach(tmp_path):
+    """Yaw then pitch, no ranges: the middle of the ranges is the start, and the old fallback (60 % of the reach
+    toward the home endpoint, 0.36 m out) lies inside the circle the pitch link sweeps, 0.24 m from anything
+    the arm reaches: `armik reach` ended unreachable (and warned of inf − inf). The default is now the endpoint
+    of a posture, and the reach converges there."""
+    path = tmp_path / "yaw_pitch.xml"
+    path.write_text(UNLIMITED_YAW_PITCH)
+    arm = armik.Arm.load(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        t = default_target(arm)
+    r_sq = np.sum((t[:2] - arm.base[:2]) ** 2)  # on the torus the tip sweeps: (ρ − 0.3)² + (z − 1)² = 0.3²
+    assert (np.sqrt(r_sq) - 0.3) ** 2 + (t[2] - 1.0) ** 2 == pytest.approx(0.09, abs=1e-12)
+    assert np.linalg.norm(t - arm.forward(arm.q_home)) >= 0.1 * arm.max_reach
+    p = run("reach", "--arm", str(path), "--no-record")
+    assert p.returncode == 0 and "converged" in p.stdout and "Warning" not in p.stderr, p.stdout + p.stderr
