@@ -93,14 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                    "or the path of an MJCF file (default: planar)")
     r.add_argument("--muscles", action="store_true",
                    help="the planar arm driven by its eight muscles (MoBL's parameters) instead of torque motors")
-    r.add_argument("--height", type=_floats, default=None, metavar="M",
-                   help="the subject's height, m, for --arm planar or human (default: 1.75)")
-    r.add_argument("--mass", type=_floats, default=None, metavar="KG",
-                   help="the subject's mass, kg, for --arm planar or human (default: 75)")
-    r.add_argument("--sex", choices=("male", "female"), default=None,
-                   help="which of de Leva's (1996) columns, for --arm planar or human (default: male)")
-    r.add_argument("--side", choices=("right", "left"), default=None,
-                   help="which arm, for --arm human (default: right)")
+    _add_subject_arguments(r)
     r.add_argument("--site", default=None, help="endpoint site, a MuJoCo site of the model (default: hand, the "
                                                 "bundled arms' fingertip, or the model's one moving site off the "
                                                 "tendon paths; a myo model's own)")
@@ -158,6 +151,18 @@ def build_parser() -> argparse.ArgumentParser:
     for sp in (r, m, v, c, b):
         sp.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS, help="show details on errors")
     return p
+
+
+def _add_subject_arguments(r: argparse.ArgumentParser) -> None:
+    """`armik reach`'s subject of the bundled arms (`Arm.load`'s height, mass, sex, side)."""
+    r.add_argument("--height", type=_floats, default=None, metavar="M",
+                   help="the subject's height, m, for --arm planar or human (default: 1.75)")
+    r.add_argument("--mass", type=_floats, default=None, metavar="KG",
+                   help="the subject's mass, kg, for --arm planar or human (default: 75)")
+    r.add_argument("--sex", choices=("male", "female"), default=None,
+                   help="which of de Leva's (1996) columns, for --arm planar or human (default: male)")
+    r.add_argument("--side", choices=("right", "left"), default=None,
+                   help="which arm, for --arm human (default: right)")
 
 
 def _add_simulation_arguments(r: argparse.ArgumentParser) -> None:
