@@ -209,3 +209,43 @@ def test_the_closest_point_probe_is_the_same_in_both_loops():
         assert fast.status is ref.status and np.allclose(fast.q, ref.q, atol=1e-9), (t, fast, ref)
         statuses.append(fast.status)
     assert statuses.count(armik.Status.UNREACHABLE) >= 38, statuses
+
+
+HINGE = """<mujoco><compiler angle="degree"/><worldbody><body name="fore" pos="0 0 1">
+<joint name="elbow" axis="0.3 0.2 1" range="0 130"/><geom type="capsule" fromto="0 0 0 0.27 0 0" size="0.02"/>
+<site name="hand" pos="0.27 0 0"/></body></worldbody></mujoco>"""
+
+
+def _hinge_closest(arm, t, samples=200_001):
+    """The least distance (m) from t to the hand's arc, by a fine sweep of the one joint (an oracle that
+    knows nothing of the rules: 11 µrad apart, 3 µm along the arc)."""
+    grid = np.linspace(arm.lower[0], arm.upper[0], samples)
+    axis = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
+    r0 = np.array([0.27, 0.0, 0.0])  # the hand at q = 0, from the joint: turned about the axis (Rodrigues)
+    c, s = np.cos(grid)[:, None], np.sin(grid)[:, None]
+    hand = arm.base + r0 * c + np.cross(axis, r0) * s + axis * (axis @ r0) * (1 - c)
+    return float(np.min(np.linalg.norm(hand - t, axis=1)))
+
+
+@pytest.mark.parametrize("method", ["dls", "sdls", "lm", "transpose"])
+def test_a_single_hinge_ends_unreachable_at_its_closest_point(method):
+    """One hinge, tilted, as MyoElbow's elbow: targets at 3× its reach in 60 random directions, most far out
+    of the hand's plane. Each attempt stalls a little short of the closest point, where the line to the
+    target is nearly square to the forearm (the target ahead of the hand by no rule), and 8-9 of 100 ended
+    max_iter 0.4-10 µm from it before the probe took a status decided at a stall too (`rules.probe_applies`).
+    An answer within 0.1 mm of the closest point (a sweep of the joint) must say unreachable, and one that says
+    so must be within 0.1 mm of it; both loops agree."""
+    arm = armik.Arm.load(mujoco.MjModel.from_xml_string(HINGE))
+    assert arm.n == 1 and arm.task_dims == 3
+    d = np.random.default_rng(1).normal(size=(60, 3))
+    for t in arm.base + 3 * arm.max_reach * d / np.linalg.norm(d, axis=1)[:, None]:
+        r = armik.solve(arm, t, method=method)
+        closest = _hinge_closest(arm, t)
+        assert r.error >= closest - 1e-9
+        if r.error <= closest + 1e-4:
+            assert r.status is armik.Status.UNREACHABLE, (t, r.status, r.error - closest)
+        if r.status is armik.Status.UNREACHABLE:
+            assert r.error <= closest + 1e-4, (t, r.error - closest)
+        if method == "dls":
+            ref = armik.solve(arm, t, method=method, fast=False)
+            assert ref.status is r.status and ref.iterations == r.iterations and np.allclose(ref.q, r.q, atol=1e-9)

@@ -620,6 +620,7 @@ def _solve_one(c, tgt, q0, rows, st):
         st[1] += 1
         q = np.empty(n)
         clip_posture(table[(int(st[1]) - 1) * n:int(st[1]) * n], lo, hi, c[18], q)
+    stalled = status < 0  # every attempt stalled: the status is decided at the best posture
     if status < 0 or (status != rules.S_CONVERGED and st[3] < st[7]):
         if st[3] < st[7]:  # return the best posture: the history's last row repeats it
             k = int(st[2])
@@ -638,7 +639,7 @@ def _solve_one(c, tgt, q0, rows, st):
                                         tol, W[F.SINGULAR_TOL], faces)
     r = int(st[2]) - 1
     status = rules.out_of_budget(status, st[6] != 0.0, rows[r, n + 3] - st[5], tol)
-    if rules.probe_applies(status, st[6] != 0.0, rows[r, n:n + 3], tgt, W[F.BASE:F.BASE + 3], W[F.MAX_REACH], td):
+    if rules.probe_applies(status, stalled, st[6] != 0.0, rows[r, n:n + 3], W[F.BASE:F.BASE + 3], W[F.MAX_REACH], td):
         status = rules.probed_status(status, _probe_gain(c, tgt, rows[r, :n].copy()), tol)
     x, e = np.empty(3), np.empty(td + 3 * Iv[I.HAS_QUAT])
     _evaluate(c, tgt, rows[r, :n].copy(), x, e)  # leave the data at the returned posture

@@ -319,8 +319,7 @@ class _MinkRun:
                 faces = rules.facing(arm.endpoint(), self.target, arm.base, arm.max_reach, arm.task_dims)
                 code = rules.final_status(J, s, e, q, arm.lower, arm.upper, J.T @ e, beyond, pos - floor, tol,
                                           singular_tol, faces)
-                if rules.probe_applies(code, beyond, arm.endpoint(), self.target, arm.base, arm.max_reach,
-                                       arm.task_dims):
+                if rules.probe_applies(code, True, beyond, arm.endpoint(), arm.base, arm.max_reach, arm.task_dims):
                     code = rules.probed_status(code, self.probe_gain(q), tol)
                 return STATUSES[code], iterations, q
         return Status.CONVERGED, iterations, q

@@ -345,6 +345,7 @@ class Loop:
                 break
             self.attempt += 1
             q = self.clip(self.table[self.attempt - 1])
+        stalled = status < 0  # every attempt stalled: the status is decided at the best posture
         if status < 0 or (status != rules.S_CONVERGED and self.best < self.last_merit):
             if self.best < self.last_merit:  # return the best posture: the history's last row repeats it
                 self.rows.append(self.rows[self.best_row].copy())
@@ -357,7 +358,7 @@ class Loop:
                 status = rules.final_status(J, s, e, row[:n], *self.gradient_at(J, e, row[:n]), self.beyond,
                                             row[n + 3] - self.floor, opts.tol, opts.singular_tol, faces)
         status = rules.out_of_budget(status, self.beyond, self.rows[-1][n + 3] - self.floor, opts.tol)
-        if rules.probe_applies(status, self.beyond, self.rows[-1][n:n + 3], self.target, self.arm.base,
+        if rules.probe_applies(status, stalled, self.beyond, self.rows[-1][n:n + 3], self.arm.base,
                                self.arm.reach(opts.limits), td):
             status = rules.probed_status(status, self.probe_gain(self.rows[-1][:n].copy()), opts.tol)
         self.arm.set_q(self.rows[-1][:n])  # leave the data at the returned posture

@@ -16,7 +16,7 @@ The decisions, in the order a step meets them:
    decided from the best posture (`final_status`).
 7. Out of steps beyond reach within tol of the least possible error: unreachable (`out_of_budget`);
    an error more than tol below that least error proves the reach short, and it ends nothing (`at_floor`).
-8. A singular stall beyond reach that first order cannot judge: a closest-point probe (`probe_applies`).
+8. A singular stall, or one no rule could judge, beyond reach: a closest-point probe (`probe_applies`).
 """
 
 from __future__ import annotations
@@ -344,15 +344,19 @@ steps of descent do."""
 
 
 @njit
-def probe_applies(status, beyond, x, t, base, reach, td):
-    """Whether a solve's status is to be checked by a closest-point probe: singular (a stall: the method
-    could not go on, not a budget spent), beyond reach, with the hand at FACING_EXTENSION of the reach or
-    more and the target ahead of it (x, t, base (3,) m; reach m). There the stretched arm's singularity
-    hides from first order whether the posture is a closest point: MyoSuite's straight finger, its
+def probe_applies(status, stalled, beyond, x, base, reach, td):
+    """Whether a solve's status is to be checked by a closest-point probe: singular, or max_iter decided at
+    a stall (stalled: every attempt stalled, `final_status`; not a budget spent: a crawl along a stretched
+    arm can still be 6 mm from a closest point where neither the probe's rays nor its descent find 0.1 mm),
+    beyond reach, with the hand at FACING_EXTENSION of the reach or more (x, base (3,) m; reach m). There
+    first order cannot judge whether the posture is a closest point: MyoSuite's straight finger, its
     abduction pinned, stalled 1-62 µm from its closest points, 43-88° off the line, with ‖Jᵀe‖ still above
-    STATIONARY_RTOL of ‖J‖‖e‖, and ended singular."""
-    return (status == S_SINGULAR and beyond and extension(x, base, reach, td) >= FACING_EXTENSION
-            and turned_toward(x, t, base, td) > 0.0)
+    STATIONARY_RTOL of ‖J‖‖e‖, and ended singular; a single hinge whose plane a far target lies well out
+    of (MyoElbow's elbow) stalls 0.4-10 µm short of its closest point, where the hand-to-target line is
+    nearly square to the forearm, and ended max_iter (a saddle, the arm stretched away from the target,
+    is left as it was: the probe's rays find the way down)."""
+    return ((status == S_SINGULAR or (status == S_MAX_ITER and stalled)) and beyond
+            and extension(x, base, reach, td) >= FACING_EXTENSION)
 
 
 @njit
