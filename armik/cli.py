@@ -346,7 +346,7 @@ def _check_output(path: str, what: str) -> Path:
 
 SIMULATION_ONLY = ("duration", "motors", "controller", "hold", "dt", "substeps")
 """`armik reach`'s options that only a simulated reach reads."""
-SOLVE_ONLY = ("tol", "max_iter", "time_limit", "orientation")
+SOLVE_ONLY = ("tol", "max_iter", "time_limit", "orientation", "secondary")
 """`armik reach`'s options that only a single IK solve reads (a simulated reach solves at every step)."""
 
 
@@ -473,8 +473,7 @@ def _simulate(args: argparse.Namespace, arm: Arm, target: np.ndarray, q0: np.nda
     try:
         sim = simulate_reach(arm, target, duration=_given(args.duration, 1.0), q0=q0, method=args.method,
                              controller=args.controller, hold=_given(args.hold, 0.3), dt=args.dt,
-                             substeps=_given(args.substeps, 1),
-                             **({"secondary": args.secondary} if args.secondary else {}))
+                             substeps=_given(args.substeps, 1))
     except SimulationInterrupted as stop:
         if stop.result is None or len(stop.result.time) < 3:
             raise KeyboardInterrupt from None

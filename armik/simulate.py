@@ -60,6 +60,8 @@ PATH_END_TOL_M = 1e-6
 """A user path given with a target must end within this (m) of it (else: which one is the goal?)."""
 
 STEP_IK_DEFAULTS: dict[str, Any] = {"tol": 1e-5, "max_iter": 20, "restarts": 0}
+NOT_FOR_A_REACH = ("orientation", "secondary", "posture")
+"""`solve` options that `simulate_reach` refuses (`_check_methods_and_budget` says why)."""
 """The per-step IK's tolerance (m), step budget and restarts, unless given in **ik_options."""
 
 VELOCITY_METHOD = "adaptive_dls"
@@ -158,7 +160,8 @@ class SimResult:
     arm (name); duration, hold, dt (s: the control step; the physics ran at dt / substeps, and a row's torques and
     qacc are those of its first physics step); path: the planned `HandPath`; torque_low, torque_high
     (n,) N·m: the motors' limits (the human arm's: the subject's strength); ik: the `IKResult` of
-    solving for the target. `note`: what the reach needed beyond the subject's strength, if anything.
+    solving for the target from q0 (it sets the planned end; a redundant arm that follows the path gets
+    there in a posture of its own, `q[-1]`). `note`: what the reach needed beyond the subject's strength, if anything.
     With the muscles controller: muscles (names); activation, excitation (N, m) 0-1 and
     muscle_force (N, m) N (tension) per muscle; reserve (N, n) N·m (N for a slide joint), the reserve torques (included
     in `applied_torque`, zero where the muscles sufficed). A torque-driven reach has m = 0 and zero reserves.
@@ -708,7 +711,8 @@ def simulate_reach(arm: Arm, target: ArrayLike | None = None, duration: float = 
             between (`hold_controls`). MyoSuite's 100 Hz control on MyoArm's 2 ms physics: substeps=5.
         **ik_options: method options (e.g. damping=0.05 (m) for "dls") and `solve` options
             (limits, step_cap, ...) for all IK; tol (m), max_iter, restarts only for the per-step
-            IK (defaults `STEP_IK_DEFAULTS`).
+            IK (defaults `STEP_IK_DEFAULTS`); not orientation, secondary or posture (`NOT_FOR_A_REACH`:
+            the motion comes from the velocity IK, which they would not steer).
 
     Returns:
         The `SimResult`: per-step arrays (rad, m, N·m over time in s) and the reach's status.
@@ -839,6 +843,13 @@ def _check_methods_and_budget(arm: Arm, method: Any, velocity_method: Any, durat
         if not isinstance(m, str) or m not in METHOD_INFO:
             raise ArmikError(f"unknown {name} {m!r} for a simulated reach; choose one of: "
                              f"{', '.join(METHOD_INFO)}")
+    given = [k for k in NOT_FOR_A_REACH if ik_options.get(k) is not None]
+    if given:
+        raise ArmikError(f"{', '.join(given)} {'is' if len(given) == 1 else 'are'} for solve(), not simulate_reach: "
+                         "the reach follows a hand path of positions, its joint velocities from the velocity IK "
+                         "(velocity_method), the IK at each step only correcting their drift; an orientation or a "
+                         "null-space objective there would not shape the motion (an orientation snapped to at the "
+                         "first steps, or a posture the feed-forward does not move toward)")
     check_keywords(method, {**STEP_IK_DEFAULTS, **ik_options})
     check_simulation(arm, duration, dt, hold)
 

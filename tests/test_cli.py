@@ -194,6 +194,7 @@ def test_max_iter_takes_the_ceiling_as_its_help_writes_it():
     (["--simulate", "--tol", "1e-3"], "--tol is for a single IK solve (without --simulate)"),
     (["--simulate", "--time-limit", "1"], "--time-limit is for a single IK solve"),
     (["--simulate", "--orientation", "0", "0", "0"], "--orientation is for a single IK solve"),
+    (["--simulate", "--secondary", "posture"], "--secondary is for a single IK solve"),
 ])
 def test_an_option_this_reach_would_not_read_is_refused(args, says, capsys):
     """An option that would be ignored (a simulation's without --simulate, a single solve's with it) is an error

@@ -315,6 +315,9 @@ def no_simulation(monkeypatch):
     ({"substeps": 0}, "substeps"),
     ({"substeps": 2.5}, "substeps"),
     ({"substeps": True}, "substeps"),
+    ({"orientation": np.eye(3)}, "orientation is for solve"),  # the hand snapped to it in the first steps
+    ({"secondary": "posture"}, "secondary is for solve"),  # the velocity IK would not follow it
+    ({"secondary": "posture", "posture": [0.1, 0.2, 0.3]}, "secondary, posture are for solve"),
 ])
 def test_bad_input(planar, no_simulation, kwargs, message):
     args = {"target": (0.5, 0.5), **kwargs}
