@@ -115,6 +115,8 @@ def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[n
     dims = (2, 3) if arm.task_dims == 2 else (3,)
     if T.ndim == 1 and T.size in dims:
         T = T[None, :]
+    if T.shape == (0,):  # no targets (a sweep's filter that left none): no results
+        T = np.zeros((0, dims[-1]))
     if T.ndim != 2 or T.shape[1] not in dims:
         raise ArmikError(f"targets must be an (N, {' or '.join(map(str, dims[::-1]))}) array in m, got shape {T.shape}")
     bad = ~np.all(np.isfinite(T), axis=1)

@@ -166,7 +166,12 @@ def test_bad_input_is_refused_before_any_work(planar, kwargs, match):
 
 
 def test_empty_batch(planar):
+    """No targets, as an empty (0, 2) array or a plain empty list (a sweep's filter that left none): no
+    results, not an error; an empty array of the wrong width is still one."""
     assert solve_many(planar, np.zeros((0, 2))) == []
+    assert solve_many(planar, []) == [] and solve_many(planar, [], q0=planar.q_home) == []
+    with pytest.raises(armik.ArmikError, match="shape"):
+        solve_many(planar, np.zeros((0, 5)))
 
 
 def test_a_changed_range_and_held_joint_reach_the_threads():
