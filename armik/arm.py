@@ -536,14 +536,17 @@ class Arm:
         return lock
 
     # --- input checking ----------------------------------------------------------------
-    def check_q(self, q: ArrayLike | None, name: str = "q", within_limits: bool = False) -> np.ndarray:
+    def check_q(self, q: ArrayLike | None, name: str = "q", within_limits: bool = False,
+                slack: float = 1e-9) -> np.ndarray:
         """Check joint angles and return them as a float array.
 
         Args:
             q: n joint angles (rad; m for a slide joint), or None for `q_home`.
             name: what to call q in an error message.
-            within_limits: also require q within the joint ranges (to 1e-9 rad of rounding slack,
-                clipped onto them).
+            within_limits: also require q within the joint ranges, to `slack`.
+            slack: how far past a range q may lie (rad, or m): the default 1e-9 is rounding, and q is
+                clipped onto the ranges; a larger one (a posture a simulation's soft limits reach) leaves
+                q as it is.
 
         Returns:
             q as an (n,) float array (rad).
@@ -560,11 +563,13 @@ class Arm:
         if not np.all(np.isfinite(v)):
             raise ArmikError(f"{name} must be finite, got {v}")
         if within_limits:
-            out = (v < self.lower - 1e-9) | (v > self.upper + 1e-9)
+            out = (v < self.lower - slack) | (v > self.upper + slack)
             if np.any(out):
                 bad = ", ".join(self._value_and_range(int(i), float(v[i])) for i in np.flatnonzero(out))
-                raise ArmikError(f"{name} is outside the joint ranges: {bad}")
-            v = np.clip(v, self.lower, self.upper)  # within the rounding slack: onto the range
+                hint = " (angles in radians: degrees given?)" if np.any(np.abs(v) > 2 * np.pi) else ""
+                raise ArmikError(f"{name} is outside the joint ranges{hint}: {bad}")
+            if slack <= 1e-9:
+                v = np.clip(v, self.lower, self.upper)  # within the rounding slack: onto the range
         return v
 
     def check_target(self, target: ArrayLike) -> np.ndarray:

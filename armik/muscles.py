@@ -371,6 +371,12 @@ def _bisect_excitation(prm: np.ndarray, act: float, target: float, dt: float) ->
     return 0.5 * (lo + hi)
 
 
+POSTURE_SLACK = 0.2
+"""How far past its joint ranges (rad, or m) `muscle_activations` and `muscle_strength` take a posture: a
+simulated arm presses into its soft limits by milliradians, a posture in degrees given as radians is tens of
+radians out (it had all activations 0 and a reserve of 1,135 N·m, without a word)."""
+
+
 def muscle_activations(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None, qacc: ArrayLike | None = None,
                        exponent: float = 2.0, reserve_weight: float = RESERVE_WEIGHT) -> MuscleSolution:
     """Static optimization: the muscle activations that produce the joint torques of a motion.
@@ -381,7 +387,7 @@ def muscle_activations(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None, qa
 
     Args:
         arm: an arm with muscle actuators (`arm.muscles`).
-        q: joint angles (n,) rad.
+        q: joint angles (n,) rad, within the joint ranges to `POSTURE_SLACK`.
         qvel: joint velocities (n,) rad/s, default zero.
         qacc: joint accelerations (n,) rad/s², default zero.
         exponent: p in Σ aᵖ (≥ 2; default 2).
@@ -395,7 +401,7 @@ def muscle_activations(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None, qa
         ArmikError: for an arm without muscles, or bad input.
     """
     muscles = MuscleSet(arm, arm.model, exponent, reserve_weight)
-    q = arm.check_q(q, "q")
+    q = arm.check_q(q, "q", within_limits=True, slack=POSTURE_SLACK)
     v = np.zeros(arm.n) if qvel is None else arm.check_q(qvel, "qvel")
     acc = np.zeros(arm.n) if qacc is None else arm.check_q(qacc, "qacc")
     model = arm.model
@@ -425,7 +431,8 @@ def muscle_strength(arm: Arm, q: ArrayLike) -> np.ndarray:
 
     Args:
         arm: an arm with muscle actuators.
-        q: joint angles (n,) rad; the arm's other joints stay where arm.data has them.
+        q: joint angles (n,) rad, within the ranges to `POSTURE_SLACK`; the arm's other joints stay where
+            arm.data has them.
 
     Returns:
         (n, 2) N·m: the magnitudes toward the joint's negative and its positive direction (a dependent
@@ -435,7 +442,7 @@ def muscle_strength(arm: Arm, q: ArrayLike) -> np.ndarray:
         ArmikError: for an arm without muscles, or bad input.
     """
     muscles = MuscleSet(arm, arm.model)
-    data = _data_at(arm, arm.check_q(q, "q"), np.zeros(arm.n), np.zeros(arm.n))
+    data = _data_at(arm, arm.check_q(q, "q", within_limits=True, slack=POSTURE_SLACK), np.zeros(arm.n), np.zeros(arm.n))
     mujoco.mj_fwdPosition(arm.model, data)
     mujoco.mj_fwdVelocity(arm.model, data)
     gain = muscles.force_terms(data)[0]

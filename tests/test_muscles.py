@@ -169,6 +169,20 @@ def test_bad_input_is_an_armik_error(planar):
         muscle_activations(planar, [np.nan, 0, 0])
 
 
+def test_a_posture_far_outside_the_ranges_is_refused(planar):
+    """Degrees given as radians (30, 90, 0) had every activation 0 and a reserve of 1,135 N·m, without a word:
+    now an error that names the joints and the likely mistake; a posture a simulation's soft limits reach
+    (a few mrad past a range) is still taken, as it is."""
+    for fn in (muscle_activations, armik.muscle_strength):
+        with pytest.raises(ArmikError, match="degrees given"):
+            fn(planar, [30.0, 90.0, 0.0])
+        with pytest.raises(ArmikError, match="elbow"):
+            fn(planar, [0.3, planar.upper[1] + 0.3, 0.0])
+    pressed = planar.q_home.copy()
+    pressed[1] = planar.upper[1] + 0.003
+    assert muscle_activations(planar, pressed).feasible
+
+
 # --- activation dynamics --------------------------------------------------------------------------
 
 def test_excitation_reaches_the_planned_activation_in_one_mujoco_step(planar):
