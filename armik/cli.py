@@ -29,7 +29,7 @@ import numpy as np
 
 from armik import tables
 from armik.arm import Arm
-from armik.errors import ArmikError, SimulationInterrupted
+from armik.errors import ArmikError, SimulationInterrupted, positive
 from armik.files import exclusive
 from armik.ik.options import as_quat
 from armik.ik.result import IKResult
@@ -501,10 +501,14 @@ def _check_run_args(args: argparse.Namespace) -> None:
     Returns:
         None.
     """
-    from armik.ik.options import whole
+    from armik.ik.options import MAX_ITER_CEILING, whole
 
     if getattr(args, "seed", None) is not None:
         whole("--seed", args.seed, 0)
+    if getattr(args, "tol", None) is not None:
+        positive("--tol", args.tol, "m")
+    if getattr(args, "max_iter", None) is not None:
+        whole("--max-iter", args.max_iter, 1, MAX_ITER_CEILING)
     from armik import files
 
     for flag, what in (("out", "the output"), ("record", "the recording")):
@@ -745,6 +749,12 @@ def _stdout_may_close() -> None:
     stream.write, stream.flush = safe_write, safe_flush  # type: ignore[method-assign]
 
 
+def _subcommand(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    """The parser of sub-command `name` (argparse keeps them in its sub-parsers action's choices)."""
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[name]
+
+
 def _main(argv: Sequence[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -752,9 +762,11 @@ def _main(argv: Sequence[str] | None) -> int:
         argv = ["reach", *argv]
     elif argv == ["--verbose"]:
         argv = ["--verbose", "reach"]
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
     if args.command is None:
-        args = parser.parse_args([*argv, "reach"])
+        args, extra = parser.parse_known_args([*argv, "reach"])
+    if extra:  # named by the subcommand's parser, so that the help it points to is the one that lists its options
+        _subcommand(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except ArmikError as exc:

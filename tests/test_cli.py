@@ -330,3 +330,21 @@ def test_the_default_target_of_an_unlimited_arm_is_one_it_can_reach(tmp_path):
     assert np.linalg.norm(t - arm.forward(arm.q_home)) >= 0.1 * arm.max_reach
     p = run("reach", "--arm", str(path), "--no-record")
     assert p.returncode == 0 and "converged" in p.stdout and "Warning" not in p.stderr, p.stdout + p.stderr
+
+
+@pytest.mark.parametrize("args, says", [
+    (["reach", "--foo"], "armik reach: error: unrecognized arguments: --foo (see armik reach --help)"),
+    (["models", "planar"], "(see armik models --help)"),
+    (["compare", "--tol", "0"], "--tol must be positive"),
+    (["compare", "--max-iter", "0"], "--max-iter must be a whole number >= 1"),
+])
+def test_a_usage_error_points_to_the_help_that_lists_the_options(args, says, capsys):
+    """An unknown option after a sub-command is named by that sub-command (whose --help lists its options, not
+    the top level's); compare's --tol and --max-iter are checked before its suites are built (one line, no bar)."""
+    try:
+        code = main(args)
+    except SystemExit as exit_:  # argparse's errors exit; armik's return the code
+        code = exit_.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert says in err and len(err.strip().splitlines()) == 1, err
