@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import inspect
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -233,6 +234,11 @@ class Arm:
         builder = models.BUILDERS.get(name)
         if builder is None:
             raise ArmikError(f"model {name!r} takes no options")
+        takes = list(inspect.signature(builder).parameters)
+        unknown = sorted(set(options) - set(takes))
+        if unknown:
+            raise ArmikError(f"model {name!r} takes no option {', '.join(map(repr, unknown))}; its options: "
+                             f"{', '.join(takes)}")
         try:
             spec = builder(**options)
         except TypeError as exc:

@@ -116,6 +116,12 @@ def build_planar(
     human = lengths is None
     if muscles and not human:
         raise ValueError("muscles=True is the human planar arm's: leave out lengths")
+    subject = (("height", height, anth.REFERENCE_HEIGHT_M), ("mass", mass, anth.REFERENCE_MASS_KG),
+               ("sex", sex, "male"))
+    given = [k for k, v, default in subject if v != default]
+    if not human and given:
+        raise ValueError(f"{', '.join(given)}: for the human planar arm only, leave out lengths (a chain of lengths "
+                         "takes masses, kg per link)")
     if lengths is None:
         links = _planar_human_links(height, mass, sex)
         if ranges is None:

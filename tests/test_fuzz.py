@@ -289,7 +289,10 @@ def test_site_on_the_hinge_axis(tmp_path, method):
     (dict(lengths=[1.0, 1.0], ranges=[(10, -10), (0, 1)]), "low < high"),
     (dict(lengths=[1.0, 1.0], ranges=[(math.nan, 1), (0, 1)]), "low < high"),
     (dict(lengths=[1.0, 1.0], ranges=[(0, 1)]), "2 \\(low, high\\) pairs"),
-    (dict(lengths=[1.0], bogus=1), "bad options"),
+    (dict(lengths=[1.0], bogus=1), "takes no option 'bogus'; its options: lengths, ranges"),
+    (dict(side="left"), "takes no option 'side'"),  # the human arm's: it leaked build_planar's TypeError
+    (dict(lengths=[0.3, 0.3], height=1.8), "height: for the human planar arm only"),  # it was ignored
+    (dict(lengths=[0.3, 0.3], mass=60.0, sex="female"), "mass, sex: for the human planar arm only"),
     (dict(height=-1.0), "positive"),
     (dict(lengths=[1e300, 1.0]), "between 1e-6 and 1e4 m"),
     (dict(lengths=[1e-300, 1.0]), "between 1e-6 and 1e4 m"),
