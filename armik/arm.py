@@ -245,7 +245,8 @@ class Arm:
             raise ArmikError(f"bad options for model {name!r}: {exc}") from None
         except ValueError as exc:
             raise ArmikError(str(exc)) from None
-        label = f"{name}_muscles" if options.get("muscles") else name  # the bundled muscle arm is another arm
+        # the bundled muscle arm and the left arm are other arms: their results and recordings say so
+        label = name + ("_muscles" if options.get("muscles") else "") + ("_left" * (options.get("side") == "left"))
         arm = cls(_compile_spec(spec, f"model {name!r}"), site=site, joints=joints, name=label)
         arm.source = ("builder", name, copy.deepcopy(options))
         return arm

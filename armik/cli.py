@@ -228,7 +228,7 @@ def default_target(arm: Arm) -> np.ndarray:
     """
     if arm.task_dims == 2 and arm.n == 3 and np.hypot(*np.subtract(LECTURE_TARGET, arm.base[:2])) < arm.max_reach:
         return np.array(LECTURE_TARGET, dtype=float)
-    if arm.name == "human":  # straight ahead of the shoulder, a little above it: 0.8 of the reach
+    if arm.name in ("human", "human_left"):  # straight ahead of the shoulder, a little above it: 0.8 of the reach
         return arm.base + arm.max_reach * np.array(HUMAN_TARGET_DIRECTION)
     home = arm.forward(arm.q_home)
     ranged = np.isfinite(arm.lower) & np.isfinite(arm.upper)

@@ -33,8 +33,10 @@ BUNDLED = {
     "human": "human_arm.xml",
 }
 
-VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {"planar_muscles": ("planar", {"muscles": True})}
-"""Bundled arms built with options, by name: `Arm.load("planar_muscles")` is `Arm.load("planar", muscles=True)`."""
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {"planar_muscles": ("planar", {"muscles": True}),
+                                                   "human_left": ("human", {"side": "left"})}
+"""Bundled arms built with options, by name: `Arm.load("planar_muscles")` is `Arm.load("planar", muscles=True)`,
+`Arm.load("human_left")` is `Arm.load("human", side="left")` (the names results and recordings carry)."""
 
 
 DATA_SOURCES = ("segments de Leva 1996 (1.75 m, 75 kg male; hand to the fingertip); ranges AAOS (Norkin & White); "

@@ -152,6 +152,7 @@ def test_left_arm_is_the_mirror_image(sex):
     right = Arm.load("human", sex=sex, side="right")
     left = Arm.load("human", sex=sex, side="left")
     assert left.joint_names == right.joint_names
+    assert (right.name, left.name) == ("human", "human_left")  # results and their tables tell them apart
     np.testing.assert_array_equal(left.lower, right.lower)
     np.testing.assert_array_equal(left.upper, right.upper)
     M = np.diag([1.0, -1.0, 1.0])
@@ -284,3 +285,15 @@ def test_a_height_or_mass_no_person_has_is_refused(name):
             Arm.load(name, **options)
     short, tall = Arm.load(name, height=0.5), Arm.load(name, height=2.8, mass=650.0)
     assert tall.max_reach / short.max_reach == pytest.approx(2.8 / 0.5)
+
+
+def test_a_left_arm_s_results_say_so_and_record_without_arm(tmp_path):
+    """A left arm's results carry its name (they said "human", as the right arm's, and a sweep over both
+    sides could not tell them apart), which is also a bundled name: `record` finds its geometry by itself."""
+    import armik
+
+    left = Arm.load("human_left")
+    r = armik.solve(left, left.forward(left.random_q(np.random.default_rng(1))))
+    assert r.arm == "human_left" and set(r.to_frame()["arm"]) == {"human_left"}
+    assert Arm.load("human", side="left").forward(r.q) == pytest.approx(left.forward(r.q), abs=1e-12)
+    assert armik.record([r], tmp_path / "left.rrd").stat().st_size > 0  # it asked for arm= (a 'human' not the default)
