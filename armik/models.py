@@ -118,12 +118,8 @@ def build_planar(
     human = lengths is None
     if muscles and not human:
         raise ValueError("muscles=True is the human planar arm's: leave out lengths")
-    subject = (("height", height, anth.REFERENCE_HEIGHT_M), ("mass", mass, anth.REFERENCE_MASS_KG),
-               ("sex", sex, "male"))
-    given = [k for k, v, default in subject if v != default]
-    if not human and given:
-        raise ValueError(f"{', '.join(given)}: for the human planar arm only, leave out lengths (a chain of lengths "
-                         "takes masses, kg per link)")
+    if not human:
+        _no_subject_for_a_chain(height, mass, sex)
     if lengths is None:
         links = _planar_human_links(height, mass, sex)
         if ranges is None:
@@ -201,6 +197,17 @@ def _new_spec(modelname: str) -> mujoco.MjSpec:
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.option.timestep = 0.002
     return spec
+
+
+def _no_subject_for_a_chain(height: Any, mass: Any, sex: Any) -> None:
+    """Raise ValueError where a subject's height, mass or sex is given for a chain of lengths (they would be
+    ignored: a chain's links take masses, kg per link)."""
+    subject = (("height", height, anth.REFERENCE_HEIGHT_M), ("mass", mass, anth.REFERENCE_MASS_KG),
+               ("sex", sex, "male"))
+    given = [k for k, v, default in subject if v != default]
+    if given:
+        raise ValueError(f"{', '.join(given)}: for the human planar arm only, leave out lengths (a chain of lengths "
+                         "takes masses, kg per link)")
 
 
 def _check_subject(height: Any, mass: Any, sex: Any) -> None:
