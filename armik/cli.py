@@ -441,7 +441,8 @@ def _arm_options(args: argparse.Namespace) -> dict[str, Any]:
     """`Arm.load`'s options from --muscles and the subject's --height, --mass, --sex, --side (a usage error
     for an arm they do not scale)."""
     subject = {k: getattr(args, k) for k in ("height", "mass", "sex", "side") if getattr(args, k) is not None}
-    scaled = {"planar": ("height", "mass", "sex"), "human": ("height", "mass", "sex", "side")}.get(args.arm, ())
+    scaled = {"planar": ("height", "mass", "sex"), "planar_muscles": ("height", "mass", "sex"),
+              "human": ("height", "mass", "sex", "side"), "human_left": ("height", "mass", "sex")}.get(args.arm, ())
     wrong = [k for k in subject if k not in scaled]
     if wrong:
         flags = ", ".join(f"--{k}" for k in wrong)

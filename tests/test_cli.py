@@ -217,6 +217,7 @@ def test_the_subject_of_a_reach_is_scaled_from_the_command_line(capsys):
     assert main(["reach", "--arm", "examples/my_arm.xml", "--height", "1.6", "--no-record"]) == 2
     assert "only the bundled subject arms take --height" in capsys.readouterr().err
     assert main(["reach", "--side", "left", "--no-record"]) == 2  # the planar arm has no side
+    assert main(["reach", "--arm", "human_left", "--height", "1.6", "--no-record"]) == 0  # the variants scale too
     assert main(["reach", "--height", "175", "--no-record"]) == 2
     assert "1.75 for 175 cm" in capsys.readouterr().err
 
