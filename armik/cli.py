@@ -45,7 +45,10 @@ HUMAN_TARGET_DIRECTION = (0.8, 0.0, 0.1)  # × max_reach from the shoulder: forw
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as one line and exit code 2."""
+    """argparse that reports a usage error as one line and exit code 2; `subcommands`: the parsers of the
+    top level's sub-commands, by name."""
+
+    subcommands: dict[str, _Parser]
 
     def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -74,7 +77,7 @@ def _count(text: str) -> int:
     return int(v)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> _Parser:
     """The `armik` argument parser.
 
     Returns:
@@ -85,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"armik {package_version()}",
                    help="print armik's version and exit")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
+    p.subcommands = sub.choices
 
     r = sub.add_parser("reach", help="solve one reach (default: the lecture's 2D example)",
                        description="Solve one reach and print the status, iterations, final joint angles "
@@ -438,16 +442,9 @@ def cmd_reach(args: argparse.Namespace) -> int:
 
 
 def _arm_options(args: argparse.Namespace) -> dict[str, Any]:
-    """`Arm.load`'s options from --muscles and the subject's --height, --mass, --sex, --side (a usage error
-    for an arm they do not scale)."""
+    """`Arm.load`'s options from --muscles and the subject's --height, --mass, --sex, --side (`Arm.load` says
+    which arms take which)."""
     subject = {k: getattr(args, k) for k in ("height", "mass", "sex", "side") if getattr(args, k) is not None}
-    scaled = {"planar": ("height", "mass", "sex"), "planar_muscles": ("height", "mass", "sex"),
-              "human": ("height", "mass", "sex", "side"), "human_left": ("height", "mass", "sex")}.get(args.arm, ())
-    wrong = [k for k in subject if k not in scaled]
-    if wrong:
-        flags = ", ".join(f"--{k}" for k in wrong)
-        raise ArmikError(f"only the bundled subject arms take {flags} (--arm planar: --height, --mass, --sex; "
-                         f"--arm human: also --side), not --arm {args.arm}")
     return {**subject, **({"muscles": True} if args.muscles else {})}
 
 
@@ -750,12 +747,6 @@ def _stdout_may_close() -> None:
     stream.write, stream.flush = safe_write, safe_flush  # type: ignore[method-assign]
 
 
-def _subcommand(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
-    """The parser of sub-command `name` (argparse keeps them in its sub-parsers action's choices)."""
-    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return action.choices[name]
-
-
 def _main(argv: Sequence[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
@@ -767,7 +758,7 @@ def _main(argv: Sequence[str] | None) -> int:
     if args.command is None:
         args, extra = parser.parse_known_args([*argv, "reach"])
     if extra:  # named by the subcommand's parser, so that the help it points to is the one that lists its options
-        _subcommand(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
+        parser.subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except ArmikError as exc:

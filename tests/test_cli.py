@@ -215,8 +215,9 @@ def test_the_subject_of_a_reach_is_scaled_from_the_command_line(capsys):
     assert np.max(np.abs(subject_target - default)) > 0.05  # (so the comparison below tells the arms apart)
     np.testing.assert_allclose(target, subject_target, atol=1e-4)  # printed to 0.1 mm; the left arm's: y > 0
     assert main(["reach", "--arm", "examples/my_arm.xml", "--height", "1.6", "--no-record"]) == 2
-    assert "only the bundled subject arms take --height" in capsys.readouterr().err
+    assert "options ['height'] apply to bundled models only" in capsys.readouterr().err
     assert main(["reach", "--side", "left", "--no-record"]) == 2  # the planar arm has no side
+    assert "model 'planar' takes no option 'side'" in capsys.readouterr().err
     assert main(["reach", "--arm", "human_left", "--height", "1.6", "--no-record"]) == 0  # the variants scale too
     assert main(["reach", "--height", "175", "--no-record"]) == 2
     assert "1.75 for 175 cm" in capsys.readouterr().err
