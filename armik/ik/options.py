@@ -268,11 +268,14 @@ def check(method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed
     bad one."""
     key = None
     if posture is None:
-        given = (method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation is None,
-                 orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, singular_tol,
-                 stall_window, stall_rtol, stall_qtol, fast, time_limit, *sorted(options.items()))
+        given: tuple[Any, ...] = (
+            method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation is None,
+            orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, singular_tol,
+            stall_window, stall_rtol, stall_qtol, fast, time_limit)
+        if options:
+            given += (*sorted(options.items()), *(type(v) for v in options.values()))
         # with the types: equal values of other types (0.0 == False, True == 1, 1 + 0j == 1) must be checked anew
-        key = (*given, *map(type, given), *(type(v) for v in options.values()))
+        key = (given, tuple(map(type, given)))
         try:
             hit = _CACHE.get(key)
         except TypeError:  # an unhashable value: checked below, not cached

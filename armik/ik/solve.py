@@ -30,6 +30,8 @@ from armik.ik import compiled, options, reference
 from armik.ik.methods import METHOD_INFO
 from armik.ik.result import STATUSES, History, IKResult, Status, make_result
 
+_F64 = np.dtype(np.float64)
+
 METHODS: tuple[str, ...] = (*METHOD_INFO, "mink")
 """Every method `solve` takes: the armik inverses, then "mink" (the reference solver)."""
 
@@ -45,6 +47,11 @@ def _floats(value: Any) -> list[float] | None:
 
 def checked_target(arm: Arm, target: Any) -> np.ndarray:
     """`arm.check_target(target)` (a new (3,) array, m), with a cheap path for a valid target."""
+    if type(target) is np.ndarray and target.shape == (3,) and target.dtype is _F64 and arm.task_dims == 3:
+        x, y, z = target.tolist()
+        b = 1e3 * max(arm.max_reach, 1e-9)
+        if -b <= x <= b and -b <= y <= b and -b <= z <= b:  # (false for NaN and inf: they take the checks below)
+            return target.copy()
     t = _floats(target)
     if t is not None and t and all(map(math.isfinite, t)) and max(map(abs, t)) <= 1e3 * max(arm.max_reach, 1e-9):
         if arm.task_dims == 2 and len(t) == 2:
@@ -107,30 +114,10 @@ def solve(arm: Arm, target: Any, q0: Any = None, method: str = "dls", tol: float
     """
     if type(method) is not str:
         options.method_options(method, {})  # raises: the method is a name
-    busy = arm.claim()
-    try:
-        return _solve(arm, target, q0, method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search,
-                      orientation, orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters,
-                      posture, singular_tol, stall_window, stall_rtol, stall_qtol, fast, time_limit, method_options)
-    finally:
-        busy.release()
-
-
-def _solve(arm: Arm, target: Any, q0: Any, method: str, tol: Any, max_iter: Any, limits: Any, restarts: Any,
-           seed: Any, step_cap: Any, clamp: Any, line_search: Any, orientation: Any, orientation_weight: Any,
-           orientation_tol: Any, secondary: Any, secondary_weight: Any, secondary_iters: Any, posture: Any,
-           singular_tol: Any, stall_window: Any, stall_rtol: Any, stall_qtol: Any, fast: Any, time_limit: Any,
-           method_options: dict[str, Any]) -> IKResult:
-    """`solve`'s work, with the arm claimed."""
     if method == "mink":
-        from armik.ik import mink as mink_adapter  # mink loads only when asked for
-
-        return mink_adapter.solve_mink(arm, target, q0=q0, tol=tol, max_iter=max_iter, orientation=orientation,
-                                       orientation_tol=orientation_tol, singular_tol=singular_tol,
-                                       _ignored=_not_for_mink(limits, restarts, seed, step_cap, clamp, line_search,
-                                                              orientation_weight, secondary, posture,
-                                                              time_limit),
-                                       **method_options)
+        return _solve_mink(arm, target, q0, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search,
+                           orientation, orientation_weight, orientation_tol, secondary, posture, singular_tol,
+                           time_limit, method_options)
     opts = options.check(method, tol, max_iter, limits, restarts, seed, step_cap, clamp, line_search, orientation,
                          orientation_weight, orientation_tol, secondary, secondary_weight, secondary_iters, posture,
                          singular_tol, stall_window, stall_rtol, stall_qtol, fast, method_options,
@@ -138,8 +125,31 @@ def _solve(arm: Arm, target: Any, q0: Any, method: str, tol: Any, max_iter: Any,
     quat = None if orientation is None else options.as_quat(orientation)
     target = checked_target(arm, target)
     q0 = checked_q0(arm, q0, opts.limits)
-    meta, rows = run(arm, opts, target, q0, quat)
-    return result(arm, opts, meta[0], rows, target, q0, quat)
+    busy = arm.claim()  # the input is checked: only the solve itself works in arm.data
+    try:
+        meta, rows = run(arm, opts, target, q0, quat)
+        return result(arm, opts, meta[0], rows, target, q0, quat)
+    finally:
+        busy.release()
+
+
+def _solve_mink(arm: Arm, target: Any, q0: Any, tol: Any, max_iter: Any, limits: Any, restarts: Any, seed: Any,
+                step_cap: Any, clamp: Any, line_search: Any, orientation: Any, orientation_weight: Any,
+                orientation_tol: Any, secondary: Any, posture: Any, singular_tol: Any, time_limit: Any,
+                method_options: dict[str, Any]) -> IKResult:
+    """`solve` with method="mink", the arm claimed (mink loads only when asked for)."""
+    from armik.ik import mink as mink_adapter
+
+    busy = arm.claim()
+    try:
+        return mink_adapter.solve_mink(arm, target, q0=q0, tol=tol, max_iter=max_iter, orientation=orientation,
+                                       orientation_tol=orientation_tol, singular_tol=singular_tol,
+                                       _ignored=_not_for_mink(limits, restarts, seed, step_cap, clamp, line_search,
+                                                              orientation_weight, secondary, posture,
+                                                              time_limit),
+                                       **method_options)
+    finally:
+        busy.release()
 
 
 def run(arm: Arm, opts: options.Options, target: np.ndarray, q0: np.ndarray, quat: np.ndarray | None = None
@@ -198,18 +208,35 @@ def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray,
     """
     n, td, pose = arm.n, arm.task_dims, opts.pose
     first, count = meta[:, 3].astype(np.intp), meta[:, 4].astype(np.intp)
-    bounds = (first.tolist(), (first + count).tolist())
     Q = rows[first + count - 1, :n]  # (fancy indexing: a copy) the returned postures
     starts = np.repeat(Q0, len(meta), axis=0) if len(Q0) == 1 else Q0.copy()
+    notes = body_notes(arm, opts, meta[:, 0], Q)
+    names, arm_name, slides, method, tol = arm.joint_names, arm.name, arm.slides, opts.method, opts.tol
     out = []
-    for j, (code, iters, restarts, err, rot) in enumerate(meta[:, [0, 1, 2, 5, 6]].tolist()):
-        a, b = bounds[0][j], bounds[1][j]
-        out.append(make_result(STATUSES[int(code)], Q[j], err, int(iters), opts.method,
-                               (History.from_rows, rows[a:b], n, td, pose), T[j], starts[j], opts.tol,
-                               int(restarts), rot if pose else None, arm.joint_names, arm.name,
-                               body_note(arm, opts, int(code), Q[j]), arm.slides,
+    # (rows of Q, T and starts by iteration, the arm's fields looked up once: a batch builds thousands)
+    for (code, iters, restarts, err, rot), q, t, q0, a, b, note in zip(
+            meta[:, [0, 1, 2, 5, 6]].tolist(), Q, T, starts, first.tolist(), (first + count).tolist(), notes,
+            strict=True):
+        out.append(make_result(STATUSES[int(code)], q, err, int(iters), method,
+                               (History.from_rows, rows[a:b], n, td, pose), t, q0, tol, int(restarts),
+                               rot if pose else None, names, arm_name, note, slides,
                                None if quat is None else quat.copy()))
     return out
+
+
+def body_notes(arm: Arm, opts: options.Options, codes: np.ndarray, Q: np.ndarray) -> list[str]:
+    """`body_note` of each of a batch's solves (only those that can have one are looked at).
+
+    Args:
+        arm, opts: the arm and the solves' options; codes: (N,) status codes; Q: (N, n) returned postures, rad.
+    Returns:
+        N notes ("" for most).
+    """
+    notes = [""] * len(codes)
+    if opts.limits and arm.constraints.has_body:
+        for i in np.flatnonzero(codes != Status.CONVERGED.code).tolist():
+            notes[i] = body_note(arm, opts, int(codes[i]), Q[i])
+    return notes
 
 
 def _not_for_mink(limits: Any, restarts: Any, seed: Any, step_cap: Any, clamp: Any, line_search: Any,
