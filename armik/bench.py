@@ -389,25 +389,40 @@ def constraints_cost(arm: Arm, targets: np.ndarray, repeats: int, methods: Seque
                      ) -> list[dict[str, Any]]:
     """What the human arm's posture constraints (coupled shoulder ranges, keeping out of the body) cost:
     µs per iteration on the same targets against the same arm without them (`constraints.remove_from_spec`
-    of its model), passes interleaved; `cost` = with / without, the median over passes; and both arms' µs
-    per iteration inside `solve_many` (`kernel_us_per_iter`)."""
+    of its model), through `solve()` and inside `solve_many` (`kernel_us_per_iter`), and each over MuJoCo's
+    Python floor (`floor_us`, the same kinematics on both arms). Each pass times all four and the floor
+    side by side; a figure is the median over passes (`cost` = with / without, `x_floor` = over the floor
+    of the same pass), so that the shared machine's changes of speed fall on both sides of each ratio."""
     from armik import constraints, models
 
     bare = Arm.load(constraints.remove_from_spec(models.build_human()))
     rows = []
     for method in methods:
-        passes = [(time_method(arm, targets, method, 1), time_method(bare, targets, method, 1))
-                  for _ in range(repeats)]
-        with_, without = passes[0]
-        rows.append({"arm": arm.name, "method": method, "n": len(targets),
-                     "us_per_iter": statistics.median(p[0]["us_per_iter"] for p in passes),
-                     "bare_us_per_iter": statistics.median(p[1]["us_per_iter"] for p in passes),
-                     "cost": statistics.median(p[0]["us_per_iter"] / p[1]["us_per_iter"] for p in passes),
-                     "success_rate": with_["success_rate"], "bare_success_rate": without["success_rate"],
-                     "iterations_per_solve": with_["iterations_per_solve"],
-                     "bare_iterations_per_solve": without["iterations_per_solve"],
-                     "solve_many_us_per_iter": kernel_us_per_iter(arm, targets, method),
-                     "bare_solve_many_us_per_iter": kernel_us_per_iter(bare, targets, method)})
+        solves: list[tuple[dict[str, Any], dict[str, Any]]] = []
+        per_iter: dict[str, list[float]] = {k: [] for k in ("us_per_iter", "bare_us_per_iter", "solve_many_us_per_iter",
+                                                            "bare_solve_many_us_per_iter", "floor_us")}
+        for _ in range(repeats):
+            with_, without = time_method(arm, targets, method, 1), time_method(bare, targets, method, 1)
+            many, bare_many = kernel_us_per_iter(arm, targets, method), kernel_us_per_iter(bare, targets, method)
+            solves.append((with_, without))
+            for key, value in zip(per_iter, (with_["us_per_iter"], without["us_per_iter"], many, bare_many,
+                                             floor_us(bare, calls=2000, repeats=5)), strict=True):
+                if value is not None:
+                    per_iter[key].append(value)
+        with_, without = solves[0]
+        row: dict[str, Any] = {
+            "arm": arm.name, "method": method, "n": len(targets),
+            "cost": statistics.median(a / b for a, b in zip(per_iter["us_per_iter"], per_iter["bare_us_per_iter"],
+                                                            strict=True)),
+            "success_rate": with_["success_rate"], "bare_success_rate": without["success_rate"],
+            "iterations_per_solve": with_["iterations_per_solve"],
+            "bare_iterations_per_solve": without["iterations_per_solve"]}
+        for key, values in per_iter.items():
+            row[key] = statistics.median(values) if values else None
+            if key != "floor_us":  # each pass's time over its own floor
+                row[key.replace("us_per_iter", "x_floor")] = statistics.median(
+                    a / b for a, b in zip(values, per_iter["floor_us"], strict=True)) if values else None
+        rows.append(row)
     return rows
 
 
@@ -695,6 +710,13 @@ def _task_lines(f: dict[str, Any]) -> list[str]:
                   f"{r['iterations_per_solve']:>9.1f}{r['bare_iterations_per_solve']:>8.1f}{r['us_per_iter']:>9.2f}"
                   f"{r['bare_us_per_iter']:>8.2f}{r['cost']:>5.2f}x{_f(r.get('solve_many_us_per_iter'), '.2f'):>17}"
                   f"{_f(r.get('bare_solve_many_us_per_iter'), '.2f'):>8}" for r in f["constraints"]]
+        lines += ["The same over MuJoCo's Python floor (measured in each pass, on the arm without its constraints: "
+                  "the same kinematics; medians over passes of each pass's ratio)",
+                  f"{'method':<8}{'floor us':>9}{'solve() x floor':>16}{'without':>8}{'solve_many x floor':>19}"
+                  f"{'without':>8}"]
+        lines += [f"{r['method']:<8}{_f(r.get('floor_us'), '.2f'):>9}{_f(r.get('x_floor'), '.2f'):>16}"
+                  f"{_f(r.get('bare_x_floor'), '.2f'):>8}{_f(r.get('solve_many_x_floor'), '.2f'):>19}"
+                  f"{_f(r.get('bare_solve_many_x_floor'), '.2f'):>8}" for r in f["constraints"]]
     if f.get("pose_peer"):
         lines += ["", "6-D pose on robot arms (1e-4 m and 1e-3 rad by MuJoCo's FK; over rtb: median / rtb's)",
                   f"{'arm':<12}{'solver':<20}{'success':>8}{'median us':>10}{'over rtb':>9}"]
