@@ -3,6 +3,7 @@ the restarts a pose gets by default, the Robotics Toolbox peer built from any ch
 where the sphere of max_reach is not the workspace's bound (the Panda, a finger-like chain), whose
 closest points are checked by oracles that know nothing of armik's rules."""
 
+import math
 from pathlib import Path
 
 import mujoco
@@ -185,10 +186,13 @@ def test_a_finger_held_off_the_line_says_unreachable_at_its_closest_point_only(m
     bounds = list(zip(arm.lower, arm.upper, strict=True))
     for t in arm.base + 3 * arm.max_reach * d / np.linalg.norm(d, axis=1)[:, None]:
         r = armik.solve(arm, t, method=method)
-        def dist(q, t=t):
-            return float(np.linalg.norm(arm.forward(q) - t))
-        local = minimize(dist, r.q, method="L-BFGS-B", bounds=bounds).fun
-        closest = min(local, *(minimize(dist, q, method="L-BFGS-B", bounds=bounds).fun for q in starts))
+        def half_square(q, t=t):  # ½‖x(q) − t‖² and its gradient Jᵀ(x − t): the same minimizers as the distance
+            e = arm.forward(q) - t
+            return 0.5 * float(e @ e), arm.jacobian_full()[0].T @ e
+        def least(q0):
+            return math.sqrt(2 * minimize(half_square, q0, jac=True, method="L-BFGS-B", bounds=bounds).fun)
+        local = least(r.q)
+        closest = min(local, *map(least, starts))
         assert np.isfinite(r.error) and r.status is not armik.Status.CONVERGED
         if r.error <= closest + 1e-4:
             assert r.status is armik.Status.UNREACHABLE, (t, r.status, r.error - closest)
