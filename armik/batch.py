@@ -62,7 +62,8 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         progress: a tqdm bar on stderr: True, False, or None = for batches of >= PROGRESS_MIN targets
             when stderr is a terminal.
         on_result: called as on_result(index, result) as each result arrives (chunk by chunk).
-        chunksize: targets per chunk (default: about four chunks per thread, 8 to 512 targets).
+        chunksize: targets per chunk (default: guided, each chunk a quarter of what is left per thread, 8
+            to 512 targets, so that the threads finish together).
         executor: a `concurrent.futures.Executor` to solve the chunks on instead (e.g. a Dask client's).
     Returns:
         The results in input order. Raises ArmikError for bad input (naming the row) before any solve;
@@ -94,7 +95,7 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         else:
             orientation = solve_options.get("orientation")
             quat = None if orientation is None else options.as_quat(orientation)
-            _threads(arm, opts, quat, T, Q0, k, chunksize or _chunk(n, k), results, on_result, bar)
+            _threads(arm, opts, quat, T, Q0, k, _spans(n, k, chunksize), results, on_result, bar)
     except KeyboardInterrupt as exc:
         raise SolveManyInterrupted(results) from exc
     finally:
@@ -164,9 +165,17 @@ def _workers(workers: int | None) -> int:
     return (os.cpu_count() or 1) if workers == -1 else int(workers)
 
 
-def _chunk(n: int, threads: int) -> int:
-    """About four chunks per thread, 8 to 512 targets each."""
-    return max(8, min(512, math.ceil(n / (4 * threads))))
+def _spans(n: int, threads: int, size: int | None) -> list[tuple[int, int]]:
+    """The chunks' index ranges [a, b): `size` targets each when given; else guided self-scheduling
+    (Polychronopoulos & Kuck 1987): each chunk a quarter of what is left per thread, 8 to 512 targets,
+    so that the last chunks are small and the threads finish together (equal chunks left one thread
+    idle for up to a whole chunk at the end)."""
+    spans, a = [], 0
+    while a < n:
+        b = min(n, a + (size or max(8, min(512, math.ceil((n - a) / (4 * threads))))))
+        spans.append((a, b))
+        a = b
+    return spans
 
 
 def _bar(n: int, progress: bool | None) -> Any:
@@ -222,11 +231,11 @@ def _solve_chunk(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray,
 
 
 def _threads(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.ndarray, Q0: np.ndarray | None,
-             k: int, size: int,
+             k: int, spans: list[tuple[int, int]],
              results: list[IKResult | None], on_result: Callable[[int, IKResult], None] | None, bar: Any) -> None:
-    """The chunks on k threads (k = 1: in this thread); results built here as chunks finish."""
+    """The chunks (index ranges `spans`) on k threads (k = 1: in this thread); results built here as
+    chunks finish."""
     home = arm.q_home[None, :].copy()
-    spans = [(a, min(a + size, len(T))) for a in range(0, len(T), size)]
     starts = [home if Q0 is None else Q0 if len(Q0) == 1 else Q0[a:b] for a, b in spans]
     if k == 1 or len(spans) == 1:
         for (a, b), Q in zip(spans, starts, strict=True):

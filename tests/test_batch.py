@@ -181,3 +181,20 @@ def test_a_changed_range_and_held_joint_reach_the_threads():
     _, targets = random_reachable(armik.Arm.load("planar"), 30, seed=10)
     assert all(same(r, s) for r, s in zip(solve_many(arm, targets, workers=2, chunksize=4), loop(arm, targets)))
     assert all(np.all(r.q <= arm.upper + 1e-12) for r in solve_many(arm, targets, workers=2, chunksize=4))
+
+
+@pytest.mark.parametrize("n, threads", [(1, 2), (7, 1), (10000, 2), (999, 3), (5000, 8)])
+def test_the_default_chunks_cover_the_batch_and_shrink_toward_its_end(n, threads):
+    """Guided chunks: every index once, in order, 8 to 512 targets a chunk (but a last remainder), never
+    growing, and the last ones small (the threads finish together); a given chunksize is kept."""
+    from armik.batch import _spans
+
+    spans = _spans(n, threads, None)
+    assert [a for a, _ in spans] == [0] + [b for _, b in spans[:-1]] and spans[-1][1] == n
+    sizes = [b - a for a, b in spans]
+    assert all(8 <= s <= 512 for s in sizes[:-1]) and 1 <= sizes[-1] <= 512
+    assert sizes == sorted(sizes, reverse=True)
+    assert sizes[0] == min(n, max(8, min(512, -(-n // (4 * threads)))))
+    if n >= 4096:
+        assert max(sizes[-threads:]) <= 8 < sizes[0]
+    assert [b - a for a, b in _spans(n, threads, 5)][:-1] == [5] * (len(_spans(n, threads, 5)) - 1)
