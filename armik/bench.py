@@ -334,6 +334,9 @@ def solve_many_speed(arm: Arm, n: int, seed: int, repeats: int, budget_s: float 
             "one_over_loop": statistics.median(r["loop"] / r["one"] for r in rounds),
             "all_over_one": statistics.median(r["one"] / r["all"] for r in rounds),
             "all_over_one_range": [min(r["one"] / r["all"] for r in rounds), max(r["one"] / r["all"] for r in rounds)],
+            # the fastest round of each over the other's: load only ever slows a run down (timeit's min)
+            "one_over_loop_best": min(r["loop"] for r in rounds) / min(r["one"] for r in rounds),
+            "all_over_one_best": min(r["one"] for r in rounds) / min(r["all"] for r in rounds),
             "targets_per_s_all": n / statistics.median(r["all"] for r in rounds),
             "identical": all(same), "capacity": parallel_capacity(cores) if cores > 1 else 1.0}
 
@@ -682,13 +685,16 @@ def format_table(f: dict[str, Any]) -> str:
     if f["solve_many"]:
         lines += ["", "solve_many (human arm): a loop of solve() against solve_many on one thread and on every core",
                   f"{'targets':>8}{'cores':>6}{'loop us/it':>11}{'1 thread us/it':>15}{'1 thread/loop':>14}"
-                  f"{'all/1 thread':>13}{'min/max':>12}{'rounds':>7}{'identical':>10}{'capacity':>9}"]
+                  f"{'all/1 thread':>13}{'min/max':>12}{'best: 1/loop':>13}{'all/1':>6}{'rounds':>7}"
+                  f"{'identical':>10}{'capacity':>9}"]
         lines += [f"{r['n']:>8}{r['cores']:>6}{r['loop_us_per_iter']:>11.2f}{r['one_us_per_iter']:>15.2f}"
                   f"{r['one_over_loop']:>14.2f}{r['all_over_one']:>13.2f}"
-                  f"{'/'.join(format(x, '.2f') for x in r['all_over_one_range']):>12}{r['rounds']:>7}"
-                  f"{r['identical']!s:>10}{r['capacity']:>9.2f}" for r in f["solve_many"]]
-        lines.append("(ratios: medians over rounds timed side by side; capacity: the cores a CPU-bound loop got "
-                     "in parallel processes just after, the speedup's ceiling here)")
+                  f"{'/'.join(format(x, '.2f') for x in r['all_over_one_range']):>12}"
+                  f"{_f(r.get('one_over_loop_best'), '.2f'):>13}{_f(r.get('all_over_one_best'), '.2f'):>6}"
+                  f"{r['rounds']:>7}{r['identical']!s:>10}{r['capacity']:>9.2f}" for r in f["solve_many"]]
+        lines.append("(ratios: medians over rounds timed side by side; best: the fastest round of each over the "
+                     "other's fastest; capacity: the cores a CPU-bound loop got in parallel processes just after, "
+                     "the speedup's ceiling here)")
     if f["interrupted"]:
         lines += ["", "INTERRUPTED: finished sections: " + (", ".join(f["finished"]) or "none")]
     return "\n".join(lines)

@@ -39,6 +39,7 @@ def test_every_section_has_its_figures(figures):
     assert f["simulate"][0]["steps"] == 501
     assert f["record"][0]["steps"] == 301 and f["record"][0]["steps_per_s"] > 0
     assert all(r["identical"] and r["one_over_loop"] > 0 and r["all_over_one"] > 0 for r in f["solve_many"])
+    assert all(r["one_over_loop_best"] > 0 and r["all_over_one_best"] > 0 for r in f["solve_many"])
     tasks = {(r["method"], r["task"]): r for r in f["tasks"]}
     assert set(tasks) == set(bench.TASKS) and all(r["mink_over_armik"] > 0 for r in tasks.values())
     assert tasks[("mink", "pose")]["mink_over_armik"] == 1.0
