@@ -262,6 +262,21 @@ def reduce(arm: Arm, qpos: np.ndarray, force: np.ndarray) -> np.ndarray:
     return row[0, arm.dof_adr]
 
 
+def check_torques(tau: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> None:
+    """Refuse the inverse dynamics of a motion whose torques are not finite: finite velocities or
+    accelerations so large that M q̈ + c(q, q̇) overflows (a mistake of units or scale, not a motion).
+
+    Args:
+        tau: the torques (N·m); qvel, qacc: the motion's velocities (rad/s) and accelerations (rad/s²).
+    Raises:
+        ArmikError: naming how large they were.
+    """
+    if not np.all(np.isfinite(tau)):
+        raise ArmikError(f"the torques of this motion overflow: |qvel| up to {np.max(np.abs(qvel)):.3g} rad/s and "
+                         f"|qacc| up to {np.max(np.abs(qacc)):.3g} rad/s²; give a moving arm's velocities and "
+                         "accelerations (rad/s, rad/s²)")
+
+
 def implicit_damping(model: mujoco.MjModel) -> np.ndarray:
     """h·B: the joint damping the integrator treats implicitly in one step.
 

@@ -47,6 +47,12 @@ from armik.ik.rules import njit
 RESERVE_WEIGHT = 1e4
 """Cost of a reserve torque per (N·m)²: one N·m costs as much as 10⁴ fully active muscles."""
 
+MAX_EXPONENT = 100.0
+"""The largest p of the effort criterion Σ aᵖ taken. Published criteria use 2 or 3 (Crowninshield &
+Brand 1981: cubed stresses); as p grows the criterion tends to min-max activation, which the
+activations reach long before p = 100 (1.0 and 0.9 differ by 10⁴⁶ in aᵖ there). Far beyond it the
+Newton model's p(p − 1)·a^(p−2) overflows."""
+
 _DAQP_INF = 1e30  # daqp's "no bound"
 _DAQP = {"primal_tol": 1e-10}  # N·m on the torque rows (daqp's default, 1e-6, shows in the torques)
 _ZERO_ROW = 1e-12  # a joint no muscle crosses (its row of R·G), N·m per unit activation
@@ -85,7 +91,7 @@ class MuscleSet:
         Args:
             arm: the arm (its joints are the ones balanced).
             model: the arm's model, or a copy of it.
-            exponent: p in Σ aᵖ, ≥ 2.
+            exponent: p in Σ aᵖ, from 2 to `MAX_EXPONENT`.
             reserve_weight: cost per (N·m)² of reserve torque, > 0.
 
         Raises:
@@ -98,8 +104,9 @@ class MuscleSet:
         if np.any(model.actuator_actnum[self.ids] != 1):
             raise ArmikError("each muscle needs one activation state (MuJoCo's muscle dynamics)")
         p, w = real_number("exponent", exponent), real_number("reserve_weight", reserve_weight, "per (N·m)²")
-        if not (np.isfinite(p) and p >= 2):
-            raise ArmikError(f"exponent must be a number >= 2 (the effort criterion Σ a^p), got {exponent!r}")
+        if not (np.isfinite(p) and 2 <= p <= MAX_EXPONENT):
+            raise ArmikError(f"exponent must be a number from 2 to {MAX_EXPONENT:g} (the effort criterion Σ a^p), "
+                             f"got {exponent!r}")
         if not (np.isfinite(w) and w > 0):
             raise ArmikError(f"reserve_weight must be positive and finite (per (N·m)²), got {reserve_weight!r}")
         self.arm, self.model, self.exponent, self.reserve_weight = arm, model, p, w
@@ -390,7 +397,7 @@ def muscle_activations(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None, qa
         q: joint angles (n,) rad, within the joint ranges to `POSTURE_SLACK`.
         qvel: joint velocities (n,) rad/s, default zero.
         qacc: joint accelerations (n,) rad/s², default zero.
-        exponent: p in Σ aᵖ (≥ 2; default 2).
+        exponent: p in Σ aᵖ (2 to `MAX_EXPONENT`; default 2).
         reserve_weight: cost per (N·m)² of reserve torque.
 
     Returns:
@@ -409,6 +416,7 @@ def muscle_activations(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None, qa
     with control.inverse_flags(model):
         mujoco.mj_inverse(model, data)
     required = control.reduce(arm, data.qpos, data.qfrc_inverse)
+    control.check_torques(required, v, acc)
     mujoco.mj_fwdPosition(model, data)
     mujoco.mj_fwdVelocity(model, data)
     gain, bias = muscles.force_terms(data)
@@ -450,4 +458,4 @@ def muscle_strength(arm: Arm, q: ArrayLike) -> np.ndarray:
     return np.column_stack([-np.minimum(torque, 0.0).sum(axis=1), np.maximum(torque, 0.0).sum(axis=1)])
 
 
-__all__ = ["RESERVE_WEIGHT", "MuscleSet", "MuscleSolution", "muscle_activations", "muscle_strength"]
+__all__ = ["MAX_EXPONENT", "RESERVE_WEIGHT", "MuscleSet", "MuscleSolution", "muscle_activations", "muscle_strength"]

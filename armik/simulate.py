@@ -1007,7 +1007,7 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
         The `InverseDynamics`: total (rigid-body), gravity, dynamic, armature and damping torques, each (N, n) N·m.
 
     Raises:
-        ArmikError: for arrays of the wrong shape or non-finite values.
+        ArmikError: for arrays of the wrong shape or non-finite values, or a motion whose torques overflow.
     """
     want = f"joint values, (N, {arm.n}) or ({arm.n},)"
     q = np.atleast_2d(real_array(q, "q", want))
@@ -1034,4 +1034,5 @@ def inverse_dynamics(arm: Arm, q: ArrayLike, qvel: ArrayLike | None = None,
             total[k] = control.reduce(arm, data.qpos, data.qfrc_inverse)
             armature[k] = control.reduce(arm, data.qpos, A * data.qacc)
             damping[k] = control.reduce(arm, data.qpos, B * data.qvel)
+    control.check_torques(np.concatenate([total, armature, damping]), qvel, qacc)
     return InverseDynamics(total, gravity, total - gravity, armature, damping)

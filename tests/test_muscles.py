@@ -11,7 +11,7 @@ import pytest
 from scipy.optimize import minimize
 
 import armik
-from armik import Arm, ArmikError, anthropometry, control, myo
+from armik import Arm, ArmikError, anthropometry, control, muscles, myo
 from armik.muscle_drive import MuscleDrive
 from armik.muscles import MuscleSet, muscle_activations
 from armik.simulate import simulation_settings
@@ -167,6 +167,22 @@ def test_bad_input_is_an_armik_error(planar):
         muscle_activations(planar, planar.q_home, qvel=[1.0, 2.0])
     with pytest.raises(ArmikError):
         muscle_activations(planar, [np.nan, 0, 0])
+
+
+def test_an_exponent_or_a_motion_past_what_the_criterion_and_the_physics_hold_is_refused(planar):
+    """The fuzzer's cases (the long hypothesis profile): an exponent of 1.34e154 made the Newton model's
+    p(p − 1)·a^(p−2) inf · 0 (a RuntimeWarning, then NaN), and a velocity of 1e200 rad/s torques that
+    overflow; both are now named errors. At the largest exponent taken the solution is the one p = 30 and
+    p = 10 give (the criterion is min-max there already), within the solver's tolerance."""
+    with pytest.raises(ArmikError, match="from 2 to 100"):
+        muscle_activations(planar, planar.q_home, exponent=1.3407807929942597e154)
+    with pytest.raises(ArmikError, match="overflow"):
+        muscle_activations(planar, planar.q_home, qvel=[0.0, 0.0, 1e200])
+    with pytest.raises(ArmikError, match="overflow"):
+        armik.inverse_dynamics(Arm.load("planar"), np.zeros(3), qvel=[1e200, 0.0, 0.0])
+    top = muscle_activations(planar, planar.q_home, exponent=muscles.MAX_EXPONENT).activation
+    for p in (10.0, 30.0):
+        np.testing.assert_allclose(muscle_activations(planar, planar.q_home, exponent=p).activation, top, atol=1e-3)
 
 
 def test_a_posture_far_outside_the_ranges_is_refused(planar):
