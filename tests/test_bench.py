@@ -47,6 +47,8 @@ def test_every_section_has_its_figures(figures):
     assert set(cons) == {"dls", "sdls"}
     assert all(r["cost"] > 0 and r["bare_us_per_iter"] > 0 and 0 <= r["bare_success_rate"] <= 1 for r in cons.values())
     assert all(r["solve_many_us_per_iter"] > 0 and r["bare_solve_many_us_per_iter"] > 0 for r in cons.values())
+    assert all(r["floor_us"] > 0 and min(r["x_floor"], r["bare_x_floor"], r["solve_many_x_floor"],
+                                         r["bare_solve_many_x_floor"]) > 0 for r in cons.values())
     assert f["pose_peer"] or "not run" in f["pose_peer_note"]
     muscles = {(r["arm"], r["mode"]): r for r in f["muscles"]}
     assert {m for a, m in muscles if a == "planar_muscles"} == {"simulate_reach", "simulate_reach, 100 Hz control",
