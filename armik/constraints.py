@@ -432,7 +432,7 @@ def _overlapping(pairs, xpos, xmat, aabb, shape, reach, out):
 
 
 def clearance(model: mujoco.MjModel, data: mujoco.MjData, pairs: np.ndarray, reach: float, shapes: np.ndarray,
-              fromto: np.ndarray | None = None) -> tuple[float, int]:
+              fromto: np.ndarray | None = None, limit: float = -math.inf) -> tuple[float, int]:
     """The least distance (m) over the pairs at the posture in data (kinematics done), looking no
     farther than `reach` (m; farther pairs count as `reach`), and which pair it is (-1 if none is nearer).
 
@@ -440,18 +440,30 @@ def clearance(model: mujoco.MjModel, data: mujoco.MjData, pairs: np.ndarray, rea
         model, data: the model and its data after `mj_kinematics`.
         pairs: (P, 2) geom ids; reach: how far to look (m); shapes: `geom_shapes(model)`; fromto: (6,)
             out, the nearest points (arm side first) of the least pair.
+        limit: stop at the first pair found nearer than this (m, `clear_limit`; `certainly_nearer` before
+            any of MuJoCo's distances): the distance returned is then below it, not always the least
+            (-inf: look at every pair).
     Returns:
         (distance m, pair index).
     """
     best, which = reach, -1
     ft = np.zeros(6) if fromto is None else fromto
     scratch = np.zeros(6)
-    for p in np.flatnonzero(overlapping(model, data, pairs, reach, shapes)):
+    near = np.flatnonzero(overlapping(model, data, pairs, reach, shapes))
+    if limit > -math.inf and near.size:
+        xpos, xmat = data.geom_xpos.reshape(-1), data.geom_xmat.reshape(-1)
+        flat = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1)
+        p = certainly_nearer(flat, 2, near.astype(float), near.size, xpos, xmat, shapes, limit)
+        if p >= 0:
+            return distance_bound(flat[2 * p], flat[2 * p + 1], xpos, xmat, shapes), p
+    for p in near:
         a, b = pairs[p]
         dist = mujoco.mj_geomDistance(model, data, int(a), int(b), reach, scratch)
         if dist < best:
             best, which = dist, int(p)
             ft[:] = scratch
+        if dist < limit:
+            break
     return best, which
 
 
@@ -515,10 +527,75 @@ def keep_clear(dq, G, d, count, margin, J):
 
 
 @njit
+def clear_limit(clear_now, margin):
+    """The least distance (m) a trial posture may have, from one whose least distance is clear_now (m):
+    it keeps the margin, or (from inside it) does not go deeper (`clear_enough`)."""
+    return min(margin, clear_now) - 1e-12
+
+
+@njit
 def clear_enough(clear_try, clear_now, margin):
-    """Whether a trial posture with least distance clear_try (m) may be accepted from one with clear_now:
-    it keeps the margin, or (from inside it) does not go deeper."""
-    return clear_try >= min(margin, clear_now) - 1e-12
+    """Whether a trial posture with least distance clear_try (m) may be accepted from one with clear_now
+    (`clear_limit`)."""
+    return clear_try >= clear_limit(clear_now, margin)
+
+
+CERTAIN_M = 1e-5
+"""How far (m) below a limit a pair's upper bound (`distance_bound`) must be for the pair to count as
+nearer without MuJoCo's distance: far more than mj_geomDistance's own error (its convex solver's
+tolerance is 1e-6 of the geoms' size)."""
+
+
+@njit
+def certainly_nearer(pairs, stride, which, count, xpos, xmat, shape, limit):
+    """The first of the pairs `which[:count]` (indices into pairs, stride as `next_near`) whose distance
+    is certainly below `limit` m (`distance_bound` under it by `CERTAIN_M`), or -1: a trial posture that
+    has one is refused whatever MuJoCo's distances of the others, and those need not be computed (for a
+    pair inside the body, mj_geomDistance's penetration depth costs tens of times its distance)."""
+    for i in range(count):
+        p = int(which[i])
+        if distance_bound(pairs[stride * p], pairs[stride * p + 1], xpos, xmat, shape) < limit - CERTAIN_M:
+            return p
+    return -1
+
+
+@njit
+def distance_bound(a, b, xpos, xmat, shape):
+    """An upper bound (m) on the distance between geoms a and b (negative: they overlap at least that
+    deep), inf where there is none to hand: between capsules and spheres the distance itself
+    (`segments_gap`); against an ellipsoid `_ellipsoid_bound`."""
+    ka, kb = shape[5 * a + 1], shape[5 * b + 1]
+    if _round(ka) and _round(kb):
+        return segments_gap(a, b, xpos, xmat, shape) + 1e-9  # rounding
+    if kb == _ELLIPSOID and (_round(ka) or ka == _ELLIPSOID):
+        return _ellipsoid_bound(b, a, xpos, xmat, shape)
+    if ka == _ELLIPSOID and _round(kb):
+        return _ellipsoid_bound(a, b, xpos, xmat, shape)
+    return math.inf
+
+
+@njit
+def _ellipsoid_bound(e, g, xpos, xmat, shape):
+    """An upper bound (m) on the distance between ellipsoid e and geom g (a capsule, sphere or ellipsoid),
+    from a ball inside g: about the point of its segment nearest e's centre in e's frame scaled by its
+    semi-axes (where `ellipsoid_gap` looks), of g's radius (an ellipsoid's least semi-axis, about its
+    centre). A ball centre inside e (scaled radius ρ ≤ 1) overlaps e by at least the radius; one outside
+    is |p|(1 − 1/ρ) from p/ρ, a point of e's surface."""
+    kind, h = shape[5 * g + 1], 0.0
+    r = min(shape[5 * g + 2], shape[5 * g + 3], shape[5 * g + 4]) if kind == _ELLIPSOID else shape[5 * g + 2]
+    if kind == _CAPSULE:
+        h = shape[5 * g + 3]
+    u0x, dux = _scaled_axis(0, e, g, h, xpos, xmat, shape)
+    u0y, duy = _scaled_axis(1, e, g, h, xpos, xmat, shape)
+    u0z, duz = _scaled_axis(2, e, g, h, xpos, xmat, shape)
+    ud, dd = u0x * dux + u0y * duy + u0z * duz, dux * dux + duy * duy + duz * duz
+    t = min(max(-ud / dd, 0.0), 1.0) if dd > 0.0 else 0.0
+    ux, uy, uz = u0x + t * dux, u0y + t * duy, u0z + t * duz
+    rho = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if rho <= 1.0:
+        return -r
+    sx, sy, sz = shape[5 * e + 2], shape[5 * e + 3], shape[5 * e + 4]
+    return math.sqrt((sx * ux) ** 2 + (sy * uy) ** 2 + (sz * uz) ** 2) * (1.0 - 1.0 / rho) - r
 
 
 @njit

@@ -275,6 +275,49 @@ def test_the_capsule_distance_is_mujocos(human):
             mujoco.mj_geomDistance(mm, dd, 0, 1, 10.0, None), abs=1e-9)
 
 
+def test_the_distance_upper_bound_is_never_below_mujocos_distance(human):
+    """`constraints.distance_bound`, which lets a trial inside the body be refused before MuJoCo's
+    penetration depth is computed, is an upper bound of `mj_geomDistance` on every pair of the human arm
+    at random postures (in and out of the body) and on free capsules, spheres and ellipsoids against
+    ellipsoids in random placements; a pair it calls overlapping overlaps; and it is a useful one (it
+    finds most overlapping pairs)."""
+    kinds = {"capsule": ([0.03, 0.1, 0], mujoco.mjtGeom.mjGEOM_CAPSULE),
+             "sphere": ([0.04, 0, 0], mujoco.mjtGeom.mjGEOM_SPHERE),
+             "ellipsoid": ([0.05, 0.03, 0.08], mujoco.mjtGeom.mjGEOM_ELLIPSOID)}
+    spec = mujoco.MjSpec()
+    for name in ("capsule", "sphere", "ellipsoid", "body"):
+        body = spec.worldbody.add_body(name=name)
+        body.add_freejoint()
+        size, kind = kinds["ellipsoid"] if name == "body" else kinds[name]
+        body.add_geom(name=name, type=kind, size=[0.12, 0.07, 0.2] if name == "body" else size)
+    free = spec.compile()
+    cases = [(human.model, human.constraints.pairs, human.constraints.shapes,
+              np.random.default_rng(13).uniform(*human.sample_bounds(), size=(300, human.n)))]
+    rng = np.random.default_rng(14)
+    Q = np.zeros((3000, free.nq))
+    for j in range(4):
+        Q[:, 7 * j:7 * j + 3] = rng.uniform(-0.2, 0.2, (3000, 3))
+        quat = rng.normal(size=(3000, 4))
+        Q[:, 7 * j + 3:7 * j + 7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    cases.append((free, np.array([[0, 3], [1, 3], [2, 3], [3, 0]]), constraints.geom_shapes(free), Q))
+    bounds, dists = [], []
+    for m, pairs, shapes, postures in cases:
+        data = mujoco.MjData(m)
+        flat = (data.geom_xpos.reshape(-1), data.geom_xmat.reshape(-1), shapes)
+        for q in postures:
+            data.qpos[:] = q
+            mujoco.mj_kinematics(m, data)
+            for a, b in pairs:
+                bounds.append(constraints.distance_bound(int(a), int(b), *flat))
+                dists.append(mujoco.mj_geomDistance(m, data, int(a), int(b), 10.0, None))
+    bounds, dists = np.array(bounds), np.array(dists)
+    known = np.isfinite(bounds)
+    assert known.all()  # every pair of these kinds has one
+    assert np.all(bounds >= dists - constraints.CERTAIN_M / 10), float(np.max(dists - bounds))
+    assert np.all(dists[bounds < 0] < 0)
+    assert np.mean(bounds[dists < 0] < 0) > 0.5
+
+
 def test_the_arm_without_its_constraints_is_the_box_only_arm(human):
     """`constraints.remove_from_spec` (the bench's comparison) leaves the joints' own ranges and nothing else."""
     bare = armik.Arm.load(constraints.remove_from_spec(models.build_human()))

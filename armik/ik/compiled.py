@@ -39,8 +39,11 @@ from numba.extending import intrinsic
 from armik.arm import Arm
 from armik.constraints import (
     BODY_ZONE_M,
+    certainly_nearer,
     clear_enough,
+    clear_limit,
     clip_posture,
+    distance_bound,
     distance_gradient,
     keep_clear,
     next_near,
@@ -286,23 +289,37 @@ def _objective(c, q, d):
 
 
 @njit
-def _clearance(c, near):
+def _clearance(c, near, limit):
     """The least arm-body distance (m) at the posture last evaluated, looked for up to margin +
-    BODY_ZONE_M (`armik.constraints.clearance`). near (1 + 8·pairs,) out: [count, then (pair, distance m,
-    nearest points (6,)) of each pair nearer than that], which `_body_rows` reuses at the same posture."""
+    BODY_ZONE_M, stopping at a pair nearer than `limit` m as `armik.constraints.clearance` does (-inf: every
+    pair). near (1 + 9·pairs,) out: [count, then (pair, distance m, nearest points (6,)) of each pair nearer
+    than margin + BODY_ZONE_M], which `_body_rows` reuses at the same posture (left unset, -1, after a stop);
+    its last `pairs` values hold the pairs the broad phase passes."""
     W, Iv, pairs, gx, gm, box, shape = c[0], c[1], c[19], c[20], c[21], c[22], c[23]
     reach = W[F.MARGIN] + BODY_ZONE_M
-    best, count, npairs = reach, 0, Iv[I.PAIRS]
+    npairs, found = Iv[I.PAIRS], 0
+    passed = near[1 + 8 * npairs:]
     p = next_near(pairs, 3, 0, npairs, gx, gm, box, shape, reach)
     while p < npairs:
-        a, b = pairs[3 * p], pairs[3 * p + 1]
+        passed[found] = p
+        found += 1
+        p = next_near(pairs, 3, p + 1, npairs, gx, gm, box, shape, reach)
+    near[0] = -1.0
+    if limit > -math.inf:
+        p = certainly_nearer(pairs, 3, passed, found, gx, gm, shape, limit)
+        if p >= 0:
+            return distance_bound(pairs[3 * p], pairs[3 * p + 1], gx, gm, shape)
+    best, count = reach, 0
+    for i in range(found):
+        p = int(passed[i])
         k = 1 + 8 * count
-        dist = _geomdist(Iv[I.MP], Iv[I.DP], a, b, reach, near.ctypes.data + 8 * (k + 2))
+        dist = _geomdist(Iv[I.MP], Iv[I.DP], pairs[3 * p], pairs[3 * p + 1], reach, near.ctypes.data + 8 * (k + 2))
         best = min(best, dist)
+        if dist < limit:
+            return best
         if dist < reach:
             near[k], near[k + 1] = p, dist
             count += 1
-        p = next_near(pairs, 3, p + 1, npairs, gx, gm, box, shape, reach)
     near[0] = count
     return best
 
@@ -317,7 +334,7 @@ def _body_rows(c, G, d, near):
     W, Iv, dofs, jacp, pairs = c[0], c[1], c[6], c[7], c[19]
     reach, nv, count = W[F.MARGIN] + BODY_ZONE_M, Iv[I.NV], 0
     stale = near[0] < 0  # q's distances not known: q was not the last trial (a rejected step), nor its com
-    least = _clearance(c, near) if stale else reach
+    least = _clearance(c, near, -math.inf) if stale else reach
     normal = np.empty(3)
     if near[0] > 0 and stale:  # else `_jacobian` has just computed the com at q, the accepted trial
         _com(Iv[I.MP], Iv[I.DP])
@@ -424,7 +441,7 @@ def _line_search(c, tgt, q, dq, peak, merit, e, J, polished, trial, clear, near)
         else:
             ok = rules.accepts(merit, merit_try, armijo, Iv[I.LINE_SEARCH] != 0)
         if ok and Iv[I.PAIRS] > 0:
-            ok = clear_enough(_clearance(c, near), clear, W[F.MARGIN])
+            ok = clear_enough(_clearance(c, near, clear_limit(clear, W[F.MARGIN])), clear, W[F.MARGIN])
         if ok:
             return True, merit_try, pos_try, rot_try, peak
         for j in range(n):
@@ -452,19 +469,19 @@ def _attempt(c, tgt, q0, rows, st):
     m = td + 3 * c[1][I.HAS_QUAT]
     size = rules.ring_size(c[1][I.STALL_WINDOW])
     npairs = c[1][I.PAIRS]
-    buf = np.zeros(4 * n + 6 + 5 * m + m * m + m * n + 2 * size + 1 + 8 * npairs + npairs * (n + 1))
+    buf = np.zeros(4 * n + 6 + 5 * m + m * m + m * n + 2 * size + 1 + 9 * npairs + npairs * (n + 1))
     ints, flags = np.zeros(size, dtype=np.int64), np.ones(n, dtype=np.bool_)
     a = buf.ctypes.data
     b = a + 8 * (2 * n + 3 + m + m * n)
     s = b + 8 * (n + 3 + m)
     r = s + 8 * (2 * m + m * m + n)
-    g = r + 8 * (2 * size + 1 + 8 * npairs)
+    g = r + 8 * (2 * size + 1 + 9 * npairs)
     views = (_f64(a, n), _f64(a + 8 * n, n), _f64(a + 16 * n, 3), _f64(a + 8 * (2 * n + 3), m),
              _f64_2d(a + 8 * (2 * n + 3 + m), m, n),
              (_f64(b, n), _f64(b + 8 * n, 3), _f64(b + 8 * (n + 3), m)),
              (_f64(s, m), _f64_2d(s + 8 * m, m, m), _f64(s + 8 * (m + m * m), m), _f64(s + 8 * (2 * m + m * m), n)),
              _f64(r, size), _f64(r + 8 * size, size), numba.carray(_voidptr(ints.ctypes.data), (size,), np.int64),
-             numba.carray(_voidptr(flags.ctypes.data), (n,), np.bool_), _f64(r + 16 * size, 1 + 8 * npairs),
+             numba.carray(_voidptr(flags.ctypes.data), (n,), np.bool_), _f64(r + 16 * size, 1 + 9 * npairs),
              (_f64_2d(g, npairs, n), _f64(g + 8 * npairs * n, npairs)))
     code, rows = _iterate(c, tgt, q0, rows, st, views)
     buf[0], ints[0], flags[0] = 0.0, 0, True  # the buffers live until here
@@ -658,8 +675,8 @@ def _probe_gain(c, tgt, q):
     merit = _evaluate(c, tgt, q, x, e)[0]
     _jacobian(c, J)
     low, high, g = _gradient_at(c, J, e, q)
-    near = np.empty(1 + 8 * Iv[I.PAIRS])
-    clear = _clearance(c, near) if Iv[I.PAIRS] > 0 else math.inf
+    near = np.empty(1 + 9 * Iv[I.PAIRS])
+    clear = _clearance(c, near, -math.inf) if Iv[I.PAIRS] > 0 else math.inf
     D = np.empty((1 + 2 * n, n))
     k = rules.probe_from(J, e, q, low, high, g, D)
     if k == 0:
@@ -702,7 +719,7 @@ def _probe_try(c, tgt, q, step, d, q_try, x, e, near, clear):
     if Iv[I.RANGES] > 0:
         clip_posture(q_try, lo, hi, c[18], q_try)
     merit = _evaluate(c, tgt, q_try, x, e)[0]
-    if Iv[I.PAIRS] > 0 and not clear_enough(_clearance(c, near), clear, W[F.MARGIN]):
+    if Iv[I.PAIRS] > 0 and not clear_enough(_clearance(c, near, clear_limit(clear, W[F.MARGIN])), clear, W[F.MARGIN]):
         return math.inf
     return merit
 

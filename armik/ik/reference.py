@@ -77,7 +77,7 @@ def clamped_step(inverse, J: np.ndarray, e: np.ndarray, q: np.ndarray, lo: np.nd
 
 def probe_gain(q: np.ndarray, evaluate: Callable[..., Any], jacobian: Callable[[], np.ndarray],
                gradient_at: Callable[..., Any], clip: Callable[[np.ndarray], np.ndarray],
-               clearance: Callable[[], float], margin: float) -> float:
+               clearance: Callable[..., float], margin: float) -> float:
     """How much less error (m) than at q a closest-point probe finds: each free joint alone moved both ways
     by each of `rules.PROBE_STEPS`, and a projected gradient descent of up to `rules.PROBE_DESCENT` steps
     (`rules.probe_step`, `rules.probe_accepts`); within the ranges, a posture counted only where it keeps clear of
@@ -85,8 +85,8 @@ def probe_gain(q: np.ndarray, evaluate: Callable[..., Any], jacobian: Callable[[
 
     Args:
         q: the posture (n,) rad; evaluate(q) -> (e, merit m, ...) with the arm set there; jacobian() -> the
-        task J there; gradient_at(J, e, q) -> (lo, hi, g); clip(q) -> q in the ranges; clearance() -> the
-        least arm-body distance (m) at the posture last set; margin: the body margin, m.
+        task J there; gradient_at(J, e, q) -> (lo, hi, g); clip(q) -> q in the ranges; clearance(limit) -> the
+        least arm-body distance (m) at the posture last set (`Loop.clearance`); margin: the body margin, m.
     Returns:
         The largest decrease of the error found, m (≥ 0); inf where q is too far from stationary to be a
         closest point (`rules.probe_from`).
@@ -99,10 +99,11 @@ def probe_gain(q: np.ndarray, evaluate: Callable[..., Any], jacobian: Callable[[
     if k == 0:
         return math.inf
     clear, best = clearance(), merit
+    limit = constraints.clear_limit(clear, margin)
     for d in D[1:k]:
         for step in rules.PROBE_STEPS:
             merit_try = evaluate(clip(q + step * d))[1]
-            if merit_try < best and constraints.clear_enough(clearance(), clear, margin):
+            if merit_try < best and constraints.clear_enough(clearance(limit), clear, margin):
                 best = merit_try
     p, merit_p = q, merit
     for _ in range(rules.PROBE_DESCENT):
@@ -111,7 +112,7 @@ def probe_gain(q: np.ndarray, evaluate: Callable[..., Any], jacobian: Callable[[
             p_try = clip(p + alpha * D[0])
             e_try, merit_try = evaluate(p_try)[:2]
             if rules.probe_accepts(merit_p, merit_try, float(g @ (p_try - p))) \
-                    and constraints.clear_enough(clearance(), clear, margin):
+                    and constraints.clear_enough(clearance(limit), clear, margin):
                 break
             alpha *= 0.5
         else:
@@ -172,13 +173,15 @@ class Loop:
         e = self.evaluate(q)[0]
         return self.task.jacobian(), e
 
-    def clearance(self) -> float:
+    def clearance(self, limit: float = -math.inf) -> float:
         """The least arm-body distance (m) at the posture last set, looked for up to margin +
-        `constraints.BODY_ZONE_M` (as far as `body_rows` looks: the compiled loop reuses these distances)."""
+        `constraints.BODY_ZONE_M` (as far as `body_rows` looks: the compiled loop reuses these distances);
+        a value below `limit` (m) as soon as a pair is found nearer (`constraints.clearance`)."""
         if not len(self.pairs):
             return math.inf
         return constraints.clearance(self.arm.model, self.arm.data, self.pairs,
-                                     self.margin + constraints.BODY_ZONE_M, self.arm.constraints.shapes)[0]
+                                     self.margin + constraints.BODY_ZONE_M, self.arm.constraints.shapes,
+                                     limit=limit)[0]
 
     def body_rows(self) -> tuple[np.ndarray, np.ndarray, float]:
         """(G (k, n) m/rad, d (k,) m, least m): the distance gradients and distances of the pairs within
@@ -260,7 +263,8 @@ class Loop:
             e_try, merit_try, pos_try, rot_try = self.evaluate(q_try)
             ok = (self.done(pos_try, rot_try) if polished
                   else rules.accepts(merit, merit_try, armijo, self.opts.line_search))
-            ok = ok and constraints.clear_enough(self.clearance(), clear, self.margin)
+            ok = ok and constraints.clear_enough(self.clearance(constraints.clear_limit(clear, self.margin)), clear,
+                                                 self.margin)
             if ok:
                 return dq, (q_try, e_try, merit_try, pos_try, rot_try)
             dq, armijo = 0.5 * dq, 0.5 * armijo
