@@ -144,8 +144,9 @@ def _context(W, Iv):
 
 
 @inline
-def _rotation_error(c, rot):
-    """rot = the site's orientation error as a world-frame rotation vector (rad): q_target · q_site⁻¹."""
+def _rotation_error(c):
+    """The site's orientation error as a world-frame rotation vector (rad): q_target · q_site⁻¹, in the
+    context's scratch s[12:15] (the quaternions on the way in s[0:12])."""
     W, Iv, xmat, s = c[0], c[1], c[4], c[15]
     site = Iv[I.SITE]
     p = s.ctypes.data
@@ -153,8 +154,6 @@ def _rotation_error(c, rot):
     _negquat(p + 32, p)  # s[4:8] its inverse
     _mulquat(p + 64, W[F.QUAT:].ctypes.data, p + 32)  # s[8:12] the difference
     _quat2vel(p + 96, p + 64, 1.0)  # s[12:15] the rotation vector
-    for k in range(3):
-        rot[k] = s[12 + k]
 
 
 @inline
@@ -177,9 +176,8 @@ def _evaluate(c, tgt, q, x, e):
     pos = math.sqrt(s)
     if Iv[I.HAS_QUAT] == 0:
         return pos, pos, 0.0
-    rot = np.empty(3)
-    _rotation_error(c, rot)
-    w, r2 = W[F.OWEIGHT], 0.0
+    _rotation_error(c)
+    rot, w, r2 = c[15][12:15], W[F.OWEIGHT], 0.0
     for k in range(3):
         e[td + k] = w * rot[k]
         r2 += rot[k] * rot[k]
@@ -272,7 +270,9 @@ def _objective(c, q, d):
     Iv, lo, hi = c[1], c[9], c[10]
     code = Iv[I.SECONDARY]
     if code == 1:
-        d[:] = c[13] - q
+        posture = c[13]
+        for i in range(q.size):
+            d[i] = posture[i] - q[i]
     elif code == 2:
         d[:] = limits_direction(q, c[11], c[12])
     else:
@@ -325,17 +325,16 @@ def _clearance(c, near, limit):
 
 
 @njit
-def _body_rows(c, G, d, near):
+def _body_rows(c, G, d, near, normal):
     """G[k] (m/rad) and d[k] (m): distance gradient and distance of each pair within margin +
     BODY_ZONE_M at the posture last evaluated (the reference's `Loop.body_rows`), from the distances the
     line search found there (near, `_clearance`; computed here if it holds none: near[0] < 0). Returns
     (their count, the least distance m, capped at margin + BODY_ZONE_M: the clearance the line search
-    starts from); near is left empty (-1) for the next posture."""
+    starts from); near is left empty (-1) for the next posture. normal (3,): scratch."""
     W, Iv, dofs, jacp, pairs = c[0], c[1], c[6], c[7], c[19]
     reach, nv, count = W[F.MARGIN] + BODY_ZONE_M, Iv[I.NV], 0
     stale = near[0] < 0  # q's distances not known: q was not the last trial (a rejected step), nor its com
     least = _clearance(c, near, -math.inf) if stale else reach
-    normal = np.empty(3)
     if near[0] > 0 and stale:  # else `_jacobian` has just computed the com at q, the accepted trial
         _com(Iv[I.MP], Iv[I.DP])
     for i in range(int(near[0])):
@@ -361,19 +360,19 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch, near, b
     Returns (dq, its largest |component| rad, settled: the null-space step has become negligible, the
     least arm-body distance m at q (inf without a body))."""
     W, Iv, lo, hi = c[0], c[1], c[9], c[10]
-    e_step, A, y, dq = scratch
+    e_step, A, y, dq, low, high, d, dn, normal = scratch
     m, n = J.shape
     rules.clamp_error(e, m, merit, W[F.CLAMP], e_step)
     (G, dists), rows, clear = body, 0, math.inf  # the body rows' gradients and distances
     if Iv[I.PAIRS] > 0:
-        rows, clear = _body_rows(c, G, dists, near)
+        rows, clear = _body_rows(c, G, dists, near, normal)
     p0 = W[F.P0] if boost == 1.0 else max(W[F.P0], W[F.BOOST_FLOOR]) * boost
     code = Iv[I.METHOD]
     free[:] = True
     dispatch.step(code, J, m, free, e_step, p0, W[F.P1], W[F.KAPPA], A, y, dq)
     if Iv[I.RANGES] > 0:  # the bounds at q, coupled ranges included
-        lo, hi = np.empty(n), np.empty(n)
-        range_bounds(q, c[9], c[10], c[18], lo, hi)
+        range_bounds(q, c[9], c[10], c[18], low, high)
+        lo, hi = low, high
     pinned = False
     for j in range(n):
         pinned = pinned or q[j] <= lo[j] or q[j] >= hi[j]
@@ -389,7 +388,6 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch, near, b
             dq[j] = 0.0
     settled = False
     if Iv[I.SECONDARY] > 0:
-        d, dn = np.empty(n), np.empty(n)
         _objective(c, q, d)
         null_step_compiled(J, m, free, d, A, y, dn)
         peak_null = 0.0
@@ -469,17 +467,20 @@ def _attempt(c, tgt, q0, rows, st):
     m = td + 3 * c[1][I.HAS_QUAT]
     size = rules.ring_size(c[1][I.STALL_WINDOW])
     npairs = c[1][I.PAIRS]
-    buf = np.zeros(4 * n + 6 + 5 * m + m * m + m * n + 2 * size + 1 + 9 * npairs + npairs * (n + 1))
+    buf = np.zeros(8 * n + 9 + 5 * m + m * m + m * n + 2 * size + 1 + 9 * npairs + npairs * (n + 1))
     ints, flags = np.zeros(size, dtype=np.int64), np.ones(n, dtype=np.bool_)
     a = buf.ctypes.data
     b = a + 8 * (2 * n + 3 + m + m * n)
     s = b + 8 * (n + 3 + m)
-    r = s + 8 * (2 * m + m * m + n)
+    r = s + 8 * (2 * m + m * m + 5 * n + 3)
     g = r + 8 * (2 * size + 1 + 9 * npairs)
     views = (_f64(a, n), _f64(a + 8 * n, n), _f64(a + 16 * n, 3), _f64(a + 8 * (2 * n + 3), m),
              _f64_2d(a + 8 * (2 * n + 3 + m), m, n),
              (_f64(b, n), _f64(b + 8 * n, 3), _f64(b + 8 * (n + 3), m)),
-             (_f64(s, m), _f64_2d(s + 8 * m, m, m), _f64(s + 8 * (m + m * m), m), _f64(s + 8 * (2 * m + m * m), n)),
+             (_f64(s, m), _f64_2d(s + 8 * m, m, m), _f64(s + 8 * (m + m * m), m), _f64(s + 8 * (2 * m + m * m), n),
+              _f64(s + 8 * (2 * m + m * m + n), n), _f64(s + 8 * (2 * m + m * m + 2 * n), n),
+              _f64(s + 8 * (2 * m + m * m + 3 * n), n), _f64(s + 8 * (2 * m + m * m + 4 * n), n),
+              _f64(s + 8 * (2 * m + m * m + 5 * n), 3)),
              _f64(r, size), _f64(r + 8 * size, size), numba.carray(_voidptr(ints.ctypes.data), (size,), np.int64),
              numba.carray(_voidptr(flags.ctypes.data), (n,), np.bool_), _f64(r + 16 * size, 1 + 9 * npairs),
              (_f64_2d(g, npairs, n), _f64(g + 8 * npairs * n, npairs)))

@@ -270,7 +270,7 @@ class _MinkRun:
         def gradient_at(J: np.ndarray, e: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             return arm.lower, arm.upper, J.T @ e
 
-        def clearance() -> float:
+        def clearance(limit: float = -math.inf) -> float:  # the least distance: below any limit it is under
             return arm.body_clearance(last[0], arm.constraints.margin + constraints.BODY_ZONE_M)
 
         gain = probe_gain(q, evaluate, self.task.jacobian, gradient_at, clip, clearance, arm.constraints.margin)
