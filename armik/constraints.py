@@ -29,7 +29,7 @@ import numpy as np
 
 from armik.errors import ArmikError
 from armik.ik.methods.linalg import gram, jt, sym_solve
-from armik.ik.rules import inline, njit
+from armik.ik.rules import inline, leaf, njit
 
 RANGE_PREFIX, BODY_TEXT, MARGIN_NUMERIC = "armik_range:", "armik_body", "armik_body_margin"
 _OBJ_GEOM, _OBJ_JOINT = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_JOINT
@@ -113,7 +113,7 @@ def _range_table(model: mujoco.MjModel, joint_names: Sequence[str], numeric: dic
     return np.array(rows, dtype=float)
 
 
-@njit
+@leaf
 def _segment(p, xs):
     """The index i of the breakpoint segment [xs[i-1], xs[i]] that holds p, or -1 beyond the ends."""
     k = xs.size
@@ -125,7 +125,7 @@ def _segment(p, xs):
     return i
 
 
-@njit
+@leaf
 def _interp(p, xs, ys):
     """ys interpolated at p between the ascending breakpoints xs, held at the ends."""
     i = _segment(p, xs)
@@ -135,12 +135,12 @@ def _interp(p, xs, ys):
     return ys[i - 1] + t * (ys[i] - ys[i - 1])
 
 
-@njit
+@leaf
 def range_bounds(q, lo, hi, table, lo_out, hi_out):
     """lo_out, hi_out (rad) = the joints' bounds at posture q: their own (lo, hi) narrowed by the coupled
     ranges of `table` evaluated at q's drivers (a driver's bound is taken at q, as it stands)."""
-    lo_out[:] = lo
-    hi_out[:] = hi
+    for i in range(q.size):
+        lo_out[i], hi_out[i] = lo[i], hi[i]
     k = 0
     while k < table.size:
         j, d, K = int(table[k]), int(table[k + 1]), int(table[k + 2])
@@ -152,7 +152,7 @@ def range_bounds(q, lo, hi, table, lo_out, hi_out):
         k += 3 + 3 * K
 
 
-@njit
+@leaf
 def _slope(p, xs, ys):
     """The slope of `_interp`'s segment at p (0 beyond the ends, where it holds)."""
     i = _segment(p, xs)
@@ -188,7 +188,7 @@ def reduced_gradient(J, e, q, lo, hi, table, out):
             out[j] = 0.0
 
 
-@njit
+@leaf
 def clip_posture(q, lo, hi, table, out):
     """out = q clipped into the joints' ranges, then each coupled joint into its range at its driver's
     clipped value (in the table's order, drivers first)."""
@@ -284,7 +284,7 @@ def geom_shapes(model: mujoco.MjModel) -> np.ndarray:
     return np.column_stack([model.geom_rbound, model.geom_type, model.geom_size]).astype(float).reshape(-1)
 
 
-@njit
+@leaf
 def next_near(pairs, stride, start, count, xpos, xmat, aabb, shape, reach):
     """The broad phase: the first pair p, start ≤ p < count, whose geoms a = pairs[stride·p] and
     b = pairs[stride·p + 1] may come within `reach` (m): their bounding spheres (`geom_rbound` about
@@ -304,7 +304,7 @@ def next_near(pairs, stride, start, count, xpos, xmat, aabb, shape, reach):
     return count
 
 
-@njit
+@leaf
 def _boxes_overlap(a, b, xpos, xmat, aabb, shape, reach):
     """`next_near` past the bounding spheres: the boxes, then an ellipsoid's gap."""
     for k in range(3):
@@ -325,12 +325,12 @@ def _boxes_overlap(a, b, xpos, xmat, aabb, shape, reach):
     return True
 
 
-@njit
+@leaf
 def _round(kind):
     return kind == _CAPSULE or kind == _SPHERE
 
 
-@njit
+@leaf
 def segments_gap(a, b, xpos, xmat, shape):
     """The distance (m) between two capsules or spheres: between their axis segments (a sphere's is a
     point), less both radii (negative where they overlap). The closed form of Ericson, Real-Time
@@ -375,7 +375,7 @@ def _scaled_axis(j, e, g, h, xpos, xmat, shape):
     return s0 / size, (s1 - s0) / size
 
 
-@njit
+@leaf
 def ellipsoid_gap(e, g, xpos, xmat, shape):
     """A lower bound (m) on the distance between ellipsoid geom e and geom g, the larger of two. In the
     ellipsoid's frame scaled by its semi-axes it is the unit sphere, and the scaling stretches no
@@ -526,14 +526,14 @@ def keep_clear(dq, G, d, count, margin, J):
                     dq[j] += f * w[k, j]
 
 
-@njit
+@leaf
 def clear_limit(clear_now, margin):
     """The least distance (m) a trial posture may have, from one whose least distance is clear_now (m):
     it keeps the margin, or (from inside it) does not go deeper (`clear_enough`)."""
     return min(margin, clear_now) - 1e-12
 
 
-@njit
+@leaf
 def clear_enough(clear_try, clear_now, margin):
     """Whether a trial posture with least distance clear_try (m) may be accepted from one with clear_now
     (`clear_limit`)."""
@@ -546,7 +546,7 @@ nearer without MuJoCo's distance: far more than mj_geomDistance's own error (its
 tolerance is 1e-6 of the geoms' size)."""
 
 
-@njit
+@leaf
 def certainly_nearer(pairs, stride, which, count, xpos, xmat, shape, limit):
     """The first of the pairs `which[:count]` (indices into pairs, stride as `next_near`) whose distance
     is certainly below `limit` m (`distance_bound` under it by `CERTAIN_M`), or -1: a trial posture that
@@ -559,7 +559,7 @@ def certainly_nearer(pairs, stride, which, count, xpos, xmat, shape, limit):
     return -1
 
 
-@njit
+@leaf
 def distance_bound(a, b, xpos, xmat, shape):
     """An upper bound (m) on the distance between geoms a and b (negative: they overlap at least that
     deep), inf where there is none to hand: between capsules and spheres the distance itself
@@ -574,7 +574,7 @@ def distance_bound(a, b, xpos, xmat, shape):
     return math.inf
 
 
-@njit
+@leaf
 def _ellipsoid_bound(e, g, xpos, xmat, shape):
     """An upper bound (m) on the distance between ellipsoid e and geom g (a capsule, sphere or ellipsoid),
     from a ball inside g: about the point of its segment nearest e's centre in e's frame scaled by its
@@ -598,7 +598,7 @@ def _ellipsoid_bound(e, g, xpos, xmat, shape):
     return math.sqrt((sx * ux) ** 2 + (sy * uy) ** 2 + (sz * uz) ** 2) * (1.0 - 1.0 / rho) - r
 
 
-@njit
+@leaf
 def pair_normal(fromto, dist, out):
     """out (3,) = the unit direction in which moving the arm's nearest point increases the pair's
     distance dist (m), from `mj_geomDistance`'s nearest points fromto (arm side first); False where
@@ -616,7 +616,7 @@ def pair_normal(fromto, dist, out):
     return True
 
 
-@njit
+@leaf
 def distance_gradient(normal, jacp, nv, dofs, out):
     """out (n,) m/rad = normal · (the nearest point's Jacobian) over the IK's dofs: how the pair's distance
     changes with each joint. jacp: `mj_jac`'s (3, nv) position Jacobian, flat."""

@@ -56,7 +56,7 @@ from armik.ik.methods import METHOD_INFO, dispatch
 from armik.ik.methods.linalg import svd
 from armik.ik.options import F, I, Options
 from armik.ik.redundancy import FD_STEP, limits_direction, null_step_compiled
-from armik.ik.rules import inline, njit
+from armik.ik.rules import inline, leaf, njit
 
 
 def _libmujoco_path() -> str:
@@ -184,7 +184,7 @@ def _evaluate(c, tgt, q, x, e):
     return math.sqrt(s + w * w * r2), pos, math.sqrt(r2)
 
 
-@njit
+@leaf
 def _couple(c):
     """Set the dependent joints in qpos from their drivers, in the table's order (`Couplings.apply`)."""
     qpos, ti, tf = c[2], c[16], c[17]
@@ -194,7 +194,7 @@ def _couple(c):
         qpos[ti[4 * k]] = f[0] + f[2] + x * (f[3] + x * (f[4] + x * (f[5] + x * f[6])))
 
 
-@njit
+@leaf
 def _chain_rule(c, rows, pose):
     """Fold the dependents' Jacobian columns into their drivers', last coupling first
     (`Couplings.chain_rule`), in jacp (the first `rows` rows) and, for a pose, jacr."""
@@ -288,7 +288,7 @@ def _objective(c, q, d):
         _evaluate(c, np.zeros(3), q, x, e)  # back at q (kinematics only, as the reference)
 
 
-@njit
+@leaf
 def _clearance(c, near, limit):
     """The least arm-body distance (m) at the posture last evaluated, looked for up to margin +
     BODY_ZONE_M, stopping at a pair nearer than `limit` m as `armik.constraints.clearance` does (-inf: every
@@ -324,7 +324,7 @@ def _clearance(c, near, limit):
     return best
 
 
-@njit
+@leaf
 def _body_rows(c, G, d, near, normal):
     """G[k] (m/rad) and d[k] (m): distance gradient and distance of each pair within margin +
     BODY_ZONE_M at the posture last evaluated (the reference's `Loop.body_rows`), from the distances the

@@ -40,6 +40,13 @@ nan, as in the reference loop, not an exception)."""
 inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 """For the kernel's small helpers: numba then compiles them into their callers (a call that passes
 the kernel's arrays costs more than the helper's own work)."""
+_NO_RUNTIME: dict[str, Any] = {"_nrt": False}  # numba's option (its type stubs leave it out)
+leaf = numba.njit(cache=True, nogil=True, error_model="numpy", **_NO_RUNTIME)
+"""For compiled functions that allocate no array, return none and call only such functions: compiled
+without numba's runtime, they count no references. A function that passes arrays on to another one
+otherwise increments and decrements the count of each of its own on every call: a small helper taking
+four arrays measured twice as slow (tens of such calls per iteration: the body's broad phase, the
+coupled ranges, the stall test)."""
 
 ARMIJO = 0.1
 """Fraction of the linearly predicted decrease of ½‖e‖² a step must achieve."""
@@ -92,13 +99,13 @@ def out_of_time(deadline):
     return deadline < math.inf and monotonic() > deadline
 
 
-@njit
+@leaf
 def ring_size(stall_window):
     """Entries of the stall test's ring buffers: the last 4·w + 1 rows (`stalled` looks no further back)."""
     return 4 * stall_window + 1
 
 
-@njit
+@leaf
 def clamp_error(e, m, merit, clamp, out):
     """Buss's target clamping: out[:m] = e scaled to length `clamp` (m) when ‖e‖ = merit exceeds it."""
     s = clamp / merit if merit > clamp else 1.0
@@ -106,7 +113,7 @@ def clamp_error(e, m, merit, clamp, out):
         out[r] = e[r] * s
 
 
-@njit
+@leaf
 def pushed_hardest(free, q, lo, hi, dq):
     """The free joint at a limit that dq pushes out of its range the most, or -1 when there is none."""
     worst, push = -1, -1.0
@@ -117,20 +124,20 @@ def pushed_hardest(free, q, lo, hi, dq):
     return worst
 
 
-@njit
+@leaf
 def accepts(merit, merit_try, armijo, line_search):
     """Armijo's sufficient decrease on f = ½‖e‖²: the step from merit to merit_try (m) achieves
     `armijo` (= ARMIJO·max(eᵀJΔθ, 0), halved with the step). Always True without the line search."""
     return not line_search or (merit_try < merit and 0.5 * (merit * merit - merit_try * merit_try) >= armijo)
 
 
-@njit
+@leaf
 def is_reversal(dot, norm, prev_norm, have_prev):
     """Whether a step (norm, and dot with the previous step) turns back on the previous one."""
     return have_prev and dot < REVERSAL_COS * norm * prev_norm
 
 
-@njit
+@leaf
 def guard(reversed_, boostable, boost, trust, peak, cap):
     """The reversal guard's new (damping boost, step bound rad) after an accepted step of largest joint
     motion `peak` rad: a reversal raises the damping (or halves the bound); agreement relaxes both."""
@@ -141,7 +148,7 @@ def guard(reversed_, boostable, boost, trust, peak, cap):
     return max(1.0, 0.5 * boost), min(cap, 1.5 * trust)
 
 
-@njit
+@leaf
 def stalled(merits, steps, revs, k, w, rtol, qtol, floor, tol, budget):
     """The stall test on an attempt's k rows so far (ring buffers of `ring_size(w)` entries: error m,
     largest joint step rad, 1 if the step turned back), row i at index i % size.
@@ -249,7 +256,7 @@ def turned_toward(x, t, base, td):
     return dot / math.sqrt(dd * ee) if dd * ee > 0.0 else 0.0
 
 
-@njit
+@leaf
 def at_floor(excess, limit, tol):
     """Whether an error excess (m) over the least possible error (the floor, from the arm's reach) says the
     hand is as close as it gets: at most `limit` m above it, and not more than tol below it. An error

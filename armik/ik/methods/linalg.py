@@ -14,14 +14,14 @@ import math
 
 import numpy as np
 
-from armik.ik.rules import RANK_EPS, inline, njit
+from armik.ik.rules import RANK_EPS, inline, leaf, njit
 
 NEGLIGIBLE = 1e-14
 """A row of the Jacobi sweeps this much shorter than the longest counts as zero (`jacobi_sweeps`): below
 RANK_EPS, so every method already treats its singular value as zero."""
 
 
-@njit
+@leaf
 def gram(J, m, free, A):
     """A[:m, :m] = J_f J_fᵀ with the columns outside `free` left out."""
     n = free.size
@@ -35,7 +35,7 @@ def gram(J, m, free, A):
             A[c, r] = s
 
 
-@njit
+@leaf
 def jt(J, m, free, y, dq):
     """dq = J_fᵀ y (zero for the joints outside `free`)."""
     for j in range(free.size):
@@ -58,7 +58,7 @@ def clamp_max_abs(x, bound):
             x[j] = x[j] * s
 
 
-@njit
+@leaf
 def _solve2(A, e, shift, kappa, y):
     a, b, d = A[0, 0] + shift, A[0, 1], A[1, 1] + shift
     det = a * d - b * b
@@ -73,7 +73,7 @@ def _solve2(A, e, shift, kappa, y):
     return True
 
 
-@njit
+@leaf
 def _solve3(A, e, shift, kappa, y):
     a, b, c = A[0, 0] + shift, A[0, 1], A[0, 2]
     d, f, g = A[1, 1] + shift, A[1, 2], A[2, 2] + shift
