@@ -318,6 +318,32 @@ def test_the_distance_upper_bound_is_never_below_mujocos_distance(human):
     assert np.mean(bounds[dists < 0] < 0) > 0.5
 
 
+def test_a_clearance_stopped_at_a_limit_decides_as_the_least_distance(human):
+    """`constraints.clearance` with a limit (the line search's, `clear_limit`) stops at the first pair it finds
+    nearer, by the distance bound or by MuJoCo's distance: below the limit exactly when the least distance
+    over every pair is, and the least distance itself when that is not below it; the line search's
+    decision (`clear_enough`) is the same either way."""
+    m, pairs, shapes = human.model, human.constraints.pairs, human.constraints.shapes
+    data = mujoco.MjData(m)
+    reach = human.constraints.margin + constraints.BODY_ZONE_M
+    below, early = 0, 0
+    for q in np.random.default_rng(15).uniform(*human.sample_bounds(), size=(300, human.n)):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(m, data)
+        least = constraints.clearance(m, data, pairs, reach, shapes)[0]
+        for clear_now in (reach, human.constraints.margin, 0.004, -0.01):
+            limit = constraints.clear_limit(clear_now, human.constraints.margin)
+            stopped = constraints.clearance(m, data, pairs, reach, shapes, limit=limit)[0]
+            assert (stopped < limit) == (least < limit)
+            assert constraints.clear_enough(stopped, clear_now, human.constraints.margin) == \
+                constraints.clear_enough(least, clear_now, human.constraints.margin)
+            if least >= limit:
+                assert stopped == least
+            below += least < limit
+            early += stopped != least
+    assert 50 < below < 1100 and early > 10  # both outcomes met, and stops before the least pair
+
+
 def test_the_arm_without_its_constraints_is_the_box_only_arm(human):
     """`constraints.remove_from_spec` (the bench's comparison) leaves the joints' own ranges and nothing else."""
     bare = armik.Arm.load(constraints.remove_from_spec(models.build_human()))
