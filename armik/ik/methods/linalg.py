@@ -170,12 +170,17 @@ def _columns(J, m, free, wide, k, length, Qt):
     Bt = np.zeros((k, length))
     for p in range(k):
         for r in range(m):
-            for j in range(free.size):
-                if free[j]:
-                    if wide:
-                        Bt[p, j] += Qt[p, r] * J[r, j]
-                    else:
-                        Bt[p, r] += Qt[p, j] * J[r, j]
+            if wide:
+                qpr = Qt[p, r]
+                for j in range(free.size):
+                    if free[j]:
+                        Bt[p, j] += qpr * J[r, j]
+            else:
+                acc = 0.0
+                for j in range(free.size):
+                    if free[j]:
+                        acc += Qt[p, j] * J[r, j]
+                Bt[p, r] = acc
     return Bt
 
 
@@ -220,7 +225,7 @@ def jacobi_sweeps(Bt, Qt, k, length):
             norm2[p] = acc
             big = max(big, acc)
         tiny = NEGLIGIBLE * NEGLIGIBLE * big
-        off = 0.0
+        off2 = 0.0  # the largest squared cosine met in this sweep
         for p in range(k - 1):
             for q in range(p + 1, k):
                 alpha, beta, gamma = norm2[p], norm2[q], 0.0
@@ -228,16 +233,21 @@ def jacobi_sweeps(Bt, Qt, k, length):
                     continue
                 for i in range(length):
                     gamma += Bt[p, i] * Bt[q, i]
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                if gamma == 0.0 or gamma * gamma <= 1e-30 * (alpha * beta):
                     continue
-                off = max(off, abs(gamma) / math.sqrt(alpha * beta))
-                zeta = (beta - alpha) / (2.0 * gamma)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + t * t)
-                _rotate(Bt, p, q, c, c * t, length)
-                _rotate(Qt, p, q, c, c * t, k)
+                off2 = max(off2, gamma * gamma / (alpha * beta))
+                # the rotation that zeroes γ: tan θ = t = sign(ζ)/(|ζ| + √(1 + ζ²)), ζ = (β − α)/2γ, taken as
+                # cos θ = w/h, sin θ = sign(β − α)·2γ/h with w = |β − α| + √((β − α)² + 4γ²), h = √(w² + 4γ²)
+                # (the same angle with two divisions fewer in the chain each pair waits on)
+                d, g = beta - alpha, 2.0 * gamma
+                w = abs(d) + math.sqrt(d * d + g * g)
+                h = math.sqrt(w * w + g * g)
+                c, sn = w / h, math.copysign(1.0, d) * g / h
+                _rotate(Bt, p, q, c, sn, length)
+                _rotate(Qt, p, q, c, sn, k)
+                t = sn / c
                 norm2[p], norm2[q] = max(alpha - t * gamma, 0.0), max(beta + t * gamma, 0.0)
-        if off < 1e-8:
+        if off2 < 1e-16:
             return sweep + 1
     return 60
 
