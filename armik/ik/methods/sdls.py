@@ -49,10 +49,11 @@ def kernel_params(options: dict[str, Any]) -> tuple[float, float, float]:
 
 
 @njit
-def _block_norm(x, lo, hi):
+def _block_norm(X, j, lo, hi):
+    """‖X[lo:hi, j]‖: one end effector's rows of column j."""
     s = 0.0
     for r in range(lo, hi):
-        s += x[r] * x[r]
+        s += X[r, j] * X[r, j]
     return math.sqrt(s)
 
 
@@ -68,12 +69,9 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     U, s, Vt = svd_from(J, m, free, Qt)
     split = m if p1 == 1.0 else m - 3
     rho = np.zeros(n)
-    col = np.empty(m)
     for j in range(n):
         if free[j]:
-            col[:] = J[:m, j]
-            rho[j] = _block_norm(col, 0, split) + (_block_norm(col, split, m) if split < m else 0.0)
-    phi, u = np.empty(n), np.empty(m)
+            rho[j] = _block_norm(J, j, 0, split) + (_block_norm(J, j, split, m) if split < m else 0.0)
     dq[:] = 0.0
     for i in range(s.size):
         sigma = s[i]
@@ -81,16 +79,16 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
             continue
         alpha = 0.0
         for r in range(m):
-            u[r] = U[r, i]
-            alpha += u[r] * e[r]
-        N = _block_norm(u, 0, split) + (_block_norm(u, split, m) if split < m else 0.0)
+            alpha += U[r, i] * e[r]
+        N = _block_norm(U, i, 0, split) + (_block_norm(U, i, split, m) if split < m else 0.0)
         M = 0.0
         for j in range(n):
             M += abs(Vt[i, j]) * rho[j]
         gamma = (min(1.0, N / (M / sigma)) if M > 0.0 else 1.0) * p0  # N/M = inf when M = 0
+        f, peak = alpha / sigma, 0.0  # φᵢ = f·vᵢ, then ClampMaxAbs(φᵢ, γᵢ) (`clamp_max_abs`, in place)
         for j in range(n):
-            phi[j] = alpha / sigma * Vt[i, j]
-        clamp_max_abs(phi, gamma)
+            peak = max(peak, abs(f * Vt[i, j]))
+        scale = gamma / peak if peak > gamma else 1.0
         for j in range(n):
-            dq[j] += phi[j]
+            dq[j] += f * Vt[i, j] * scale if peak > gamma else f * Vt[i, j]
     clamp_max_abs(dq, p0)
