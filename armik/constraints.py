@@ -441,8 +441,8 @@ def clearance(model: mujoco.MjModel, data: mujoco.MjData, pairs: np.ndarray, rea
         pairs: (P, 2) geom ids; reach: how far to look (m); shapes: `geom_shapes(model)`; fromto: (6,)
             out, the nearest points (arm side first) of the least pair.
         limit: stop at the first pair found nearer than this (m, `clear_limit`; `certainly_nearer` before
-            any of MuJoCo's distances): the distance returned is then below it, not always the least
-            (-inf: look at every pair).
+            any of MuJoCo's distances): the distance returned is then below it, not always the least,
+            and `fromto` is not filled if the bound decided (-inf: look at every pair).
     Returns:
         (distance m, pair index).
     """
