@@ -70,12 +70,16 @@ def listening(pids: set[int]) -> list[tuple[str, int]]:
     inodes = set()
     for pid in pids:
         try:
-            for fd in os.listdir(f"/proc/{pid}/fd"):
-                target = os.readlink(f"/proc/{pid}/fd/{fd}")
-                if target.startswith("socket:["):
-                    inodes.add(target[8:-1])
-        except OSError:
+            fds = os.listdir(f"/proc/{pid}/fd")
+        except OSError:  # the process has ended
             continue
+        for fd in fds:
+            try:
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:  # this fd closed meanwhile (a busy server): the others still count
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
     out = []
     for table, family in (("/proc/net/tcp", 4), ("/proc/net/tcp6", 6)):
         if not os.path.exists(table):
