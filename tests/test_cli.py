@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import armik
+import cli_cases
 from armik.cli import default_target, main
 
 
@@ -38,27 +39,42 @@ def test_unconverged_exit_code_1(capsys, tmp_path, monkeypatch):
     assert "unreachable" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("args", [
-    ["reach", "--method", "newton"],
-    ["reach", "--target", "1", "2", "3", "4"],
-    ["reach", "--target", "abc", "1"],
-    ["reach", "--target", "nan", "1"],
-    ["reach", "--q0", "10", "20"],
-    ["reach", "--q0", "10", "-20", "30"],
-    ["reach", "--arm", "octopus"],
-    ["reach", "--arm", "/nonexistent/arm.xml"],
-    ["reach", "--tol", "-1"],
-    ["reach", "--max-iter", "0"],
-    ["reach", "--duration", "0.5"],
-    ["reach", "--simulate", "--max-iter", "50"],
-    ["reach", "--arm", "human", "--orientation", "10", "20"],
-    ["reach", "--arm", "human", "--orientation", "0", "0", "0", "0"],
-])
-def test_usage_errors_one_line_exit_2(args):
-    p = run(*args)
-    assert p.returncode == 2, p.stderr
-    lines = [line for line in p.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+USAGE_ERRORS = [
+    ("reach", "--method", "newton"),
+    ("reach", "--target", "1", "2", "3", "4"),
+    ("reach", "--target", "abc", "1"),
+    ("reach", "--target", "nan", "1"),
+    ("reach", "--q0", "10", "20"),
+    ("reach", "--q0", "10", "-20", "30"),
+    ("reach", "--arm", "octopus"),
+    ("reach", "--arm", "/nonexistent/arm.xml"),
+    ("reach", "--tol", "-1"),
+    ("reach", "--max-iter", "0"),
+    ("reach", "--duration", "0.5"),
+    ("reach", "--simulate", "--max-iter", "50"),
+    ("reach", "--arm", "human", "--orientation", "10", "20"),
+    ("reach", "--arm", "human", "--orientation", "0", "0", "0", "0"),
+]
+
+
+@pytest.fixture(scope="module")
+def usage_runs():
+    """Every case of USAGE_ERRORS run by the command line, in one process (`cli_cases`)."""
+    return {r.args: r for r in cli_cases.run(USAGE_ERRORS)}
+
+
+@pytest.mark.parametrize("args", USAGE_ERRORS)
+def test_usage_errors_one_line_exit_2(args, usage_runs):
+    p = usage_runs[args]
+    err = p.stderr.decode()
+    assert p.returncode == 2, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+
+
+def test_a_usage_error_in_a_process_of_its_own_is_one_line_exit_2():
+    p = run("reach", "--method", "newton")
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
 
 
 def test_models_lists_planar(capsys):

@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 import armik
 from armik import ArmikError, Status
 from armik.ik.options import DEFAULT_RESTARTS, POSE_RESTARTS
+import cli_cases
 from conftest_hypothesis import check_result, examples
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -459,19 +460,28 @@ def test_any_option_values(planar, method, options, target, q0):
 
 # --- the command line ------------------------------------------------------------------------
 
-@pytest.mark.parametrize("args", [
-    ["--tol", "0"], ["--tol", "-1"], ["--tol", "nan"], ["--max-iter", "0"], ["--max-iter", "1.5"],
-    ["--target", "1"], ["--target", "nan", "0"], ["--target", "0.1", "0.2", "0.3", "0.4"], ["--q0", "999", "0", "0"],
-    ["--q0", "1"], ["--method", "bogus"], ["--arm", "/nonexistent/arm.xml"], ["--arm", "no_such_model"],
-    ["--site", "nosuch", "--arm", str(FIXTURES / "scene_arm.xml")], ["--arm", str(FIXTURES / "ball_arm.xml")],
-    ["--target", "1e300", "1e300"],
-])
-def test_cli_bad_input_is_one_line_and_exit_2(args):
-    proc = subprocess.run([sys.executable, "-m", "armik.cli", "reach", *args], capture_output=True, text=True,
-                          timeout=120, cwd=ROOT)
-    assert proc.returncode == 2, (proc.returncode, proc.stderr[-500:])
-    assert "Traceback" not in proc.stderr
-    assert proc.stderr.count("\n") == 1 and "error" in proc.stderr, proc.stderr
+BAD_INPUT = [
+    ("--tol", "0"), ("--tol", "-1"), ("--tol", "nan"), ("--max-iter", "0"), ("--max-iter", "1.5"),
+    ("--target", "1"), ("--target", "nan", "0"), ("--target", "0.1", "0.2", "0.3", "0.4"), ("--q0", "999", "0", "0"),
+    ("--q0", "1"), ("--method", "bogus"), ("--arm", "/nonexistent/arm.xml"), ("--arm", "no_such_model"),
+    ("--site", "nosuch", "--arm", str(FIXTURES / "scene_arm.xml")), ("--arm", str(FIXTURES / "ball_arm.xml")),
+    ("--target", "1e300", "1e300"),
+]
+
+
+@pytest.fixture(scope="module")
+def bad_input_runs():
+    """`armik reach` with each case of BAD_INPUT, in one process (`cli_cases`)."""
+    return {r.args[1:]: r for r in cli_cases.run([("reach", *args) for args in BAD_INPUT], cwd=ROOT)}
+
+
+@pytest.mark.parametrize("args", BAD_INPUT)
+def test_cli_bad_input_is_one_line_and_exit_2(args, bad_input_runs):
+    proc = bad_input_runs[args]
+    err = proc.stderr.decode()
+    assert proc.returncode == 2, (proc.returncode, err[-500:])
+    assert "Traceback" not in err
+    assert err.count("\n") == 1 and "error" in err, err
 
 
 def test_cli_truncated_model_file(tmp_path):

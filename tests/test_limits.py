@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import armik
+import cli_cases
 from armik import ArmikError, Status
 from armik import files
 from armik.budget import MEMORY_BUDGET, simulation_bytes
@@ -231,7 +232,7 @@ def test_a_character_device_is_written_in_place_never_replaced(tmp_path, what):
 
 # --- the command line: one line, exit 2, before any work ---------------------------------------
 
-@pytest.mark.parametrize("args", [
+MISTAKES = [
     ("reach", "--out", "a" * 300 + ".rrd"),
     ("reach", "--out", "/tmp/" + "d/" * 2500 + "x.rrd"),
     ("reach", "--out", b"/tmp/\xff\xfe.rrd"),
@@ -241,12 +242,25 @@ def test_a_character_device_is_written_in_place_never_replaced(tmp_path, what):
     ("compare", "--n", "1", "--out", "/nonexistent/c.csv"),
     ("bench", "--out", "/nonexistent/b.json"),
     ("bench", "--seed", "-1"),
-])
-def test_cli_user_mistakes_are_one_line_and_exit_2(args):
-    t0 = time.perf_counter()
-    one_line_exit_2(cli(*args))
-    assert time.perf_counter() - t0 < 30  # start-up only: no work was done
+]
+
+
+@pytest.fixture(scope="module")
+def mistake_runs():
+    """Every case of MISTAKES run by the command line, in one process (`cli_cases`)."""
+    return {r.args: r for r in cli_cases.run(MISTAKES, cwd=ROOT)}
+
+
+@pytest.mark.parametrize("args", MISTAKES)
+def test_cli_user_mistakes_are_one_line_and_exit_2(args, mistake_runs):
+    p = mistake_runs[args]
+    one_line_exit_2(p)
+    assert p.seconds < 30  # start-up only: no work was done
     assert not Path("/nonexistent").exists()
+
+
+def test_a_user_mistake_in_a_process_of_its_own_is_one_line_and_exit_2():
+    one_line_exit_2(cli("reach", "--out", b"/tmp/\xff\xfe.rrd"))
 
 
 def test_ctrl_c_at_any_moment_exits_130(monkeypatch, capsys):
