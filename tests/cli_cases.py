@@ -42,7 +42,7 @@ def run(cases: list[tuple[str | bytes, ...]], cwd: str | Path | None = None, tim
         One `Ran` per case, in order.
     """
     packed = json.dumps([[_pack(os.fsencode(a)) for a in args] for args in cases])
-    p = subprocess.run([sys.executable, __file__], input=packed, capture_output=True, text=True, cwd=cwd,
+    p = subprocess.run([sys.executable, __file__], check=False, input=packed, capture_output=True, text=True, cwd=cwd,
                        timeout=timeout)
     assert p.returncode == 0, p.stderr[-2000:]
     rows = json.loads(p.stdout.splitlines()[-1])
@@ -65,7 +65,7 @@ def _one(argv: list[str]) -> dict:
             code = armik.cli.main(argv)
         except SystemExit as exc:  # argparse's usage errors, as the process would exit
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-        except BaseException:  # noqa: BLE001 -- what a process of its own would print and exit 1 on
+        except BaseException:  # what a process of its own would print and exit 1 on
             traceback.print_exc()
             code = 1
         finally:
