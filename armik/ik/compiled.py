@@ -214,7 +214,7 @@ def _chain_rule(c, rows, pose):
                 jacr[r * nv + drv] += slope * jacr[r * nv + dep]
 
 
-@inline
+@leaf
 def _jacobian(c, J):
     """J = the task Jacobian at the posture last evaluated (position rows, then weighted rotation rows)."""
     W, Iv, dofs, jacp, jacr = c[0], c[1], c[6], c[7], c[8]
@@ -413,11 +413,13 @@ def _done(pos, rot, W, Iv):
     return pos <= W[F.TOL] and (Iv[I.HAS_QUAT] == 0 or rot <= W[F.OTOL])
 
 
-@inline
+@leaf
 def _line_search(c, tgt, q, dq, peak, merit, e, J, polished, trial, clear, near):
     """Halve dq until the step is accepted (`rules.accepts`; while polishing: the task stays converged; with
     a body: `clear_enough` from the clearance `clear` m at q). Returns (accepted, merit, position and
-    rotation errors, peak) of the step; trial = (q, x, e) there."""
+    rotation errors, peak) of the step; trial = (q, x, e) there. A `leaf`, not inlined: the loop's own
+    code counts the references of each array it names (as views without a count, each count is a call
+    that does nothing), and this part of it (half the iteration's calls) then counts none."""
     W, Iv, lo, hi = c[0], c[1], c[9], c[10]
     q_try, x_try, e_try = trial
     m, n = J.shape
