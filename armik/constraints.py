@@ -364,15 +364,33 @@ def segments_gap(a, b, xpos, xmat, shape):
 
 
 @inline
-def _scaled_axis(j, e, g, h, xpos, xmat, shape):
-    """Axis j of u at the segment's two ends, in ellipsoid e's frame over its semi-axis: (u0_j, du_j)."""
+def _scaled_axis(j, e, g, h, ax, xpos, xmat, shape):
+    """Axis j of u at the two ends of g's segment (half-length h m along g's local axis ax), in ellipsoid
+    e's frame over its semi-axis: (u0_j, du_j)."""
     s0, s1 = 0.0, 0.0
     for i in range(3):
         rel = xpos[3 * g + i] - xpos[3 * e + i]
-        s0 += xmat[9 * e + 3 * i + j] * (rel - h * xmat[9 * g + 3 * i + 2])
-        s1 += xmat[9 * e + 3 * i + j] * (rel + h * xmat[9 * g + 3 * i + 2])
+        s0 += xmat[9 * e + 3 * i + j] * (rel - h * xmat[9 * g + 3 * i + ax])
+        s1 += xmat[9 * e + 3 * i + j] * (rel + h * xmat[9 * g + 3 * i + ax])
     size = shape[5 * e + 2 + j]
     return s0 / size, (s1 - s0) / size
+
+
+@inline
+def _enclosing_capsule(g, shape):
+    """(radius m, half-length m, local axis) of a capsule that holds ellipsoid g: along its longest
+    semi-axis c, of radius r, the larger of the other two, and half-length c − r. A point of the
+    ellipsoid at height z along that axis lies within r·√(1 − z²/c²) ≤ r of it, and for |z| > c − r
+    within r of the segment's end, since (|z| − c + r)² ≤ r²z²/c² there. Tighter than its bounding
+    sphere (radius c): with that sphere the forearm's muscle (semi-axes 4, 4 and 10 cm) passed the broad
+    phase against the chest at 3 % of the postures along the human arm's solves, and it never came within
+    reach of it."""
+    sx, sy, sz = shape[5 * g + 2], shape[5 * g + 3], shape[5 * g + 4]
+    if sz >= sx and sz >= sy:
+        return max(sx, sy), sz - max(sx, sy), 2
+    if sy >= sx:
+        return max(sx, sz), sy - max(sx, sz), 1
+    return max(sy, sz), sx - max(sy, sz), 0
 
 
 @leaf
@@ -382,16 +400,19 @@ def ellipsoid_gap(e, g, xpos, xmat, shape):
     distance by more than 1 / (least semi-axis): the distance from a point at scaled radius ρ is ≥
     least semi-axis × (ρ − 1). And the ellipsoid lies behind its tangent plane at the radial projection
     of g's nearest scaled point (normal n, support h = ‖S n‖): every point p is ≥ n·p − h away, least at
-    an end of g's segment. g is its segment and radius (a capsule), or its centre and bounding sphere."""
-    kind, r, h = shape[5 * g + 1], shape[5 * g], 0.0
+    an end of g's segment. g is its segment and radius: a capsule's own, a sphere's centre, the capsule
+    that holds an ellipsoid (`_enclosing_capsule`), or else its centre and bounding sphere."""
+    kind, r, h, ax = shape[5 * g + 1], shape[5 * g], 0.0, 2
     if kind == _CAPSULE or kind == _SPHERE:
         r = shape[5 * g + 2]
         h = shape[5 * g + 3] if kind == _CAPSULE else 0.0
-    # u = diag(1/size) Rᵀ (p − c) at the segment's ends p = centre ∓ h·z_g: u0 and du = u1 − u0 per axis
+    elif kind == _ELLIPSOID:
+        r, h, ax = _enclosing_capsule(g, shape)
+    # u = diag(1/size) Rᵀ (p − c) at the segment's ends p = centre ∓ h·axis_g: u0 and du = u1 − u0 per axis
     # (scalars, not arrays: this runs for most pairs the bounding spheres pass, and an allocation costs more)
-    u0x, dux = _scaled_axis(0, e, g, h, xpos, xmat, shape)
-    u0y, duy = _scaled_axis(1, e, g, h, xpos, xmat, shape)
-    u0z, duz = _scaled_axis(2, e, g, h, xpos, xmat, shape)
+    u0x, dux = _scaled_axis(0, e, g, h, ax, xpos, xmat, shape)
+    u0y, duy = _scaled_axis(1, e, g, h, ax, xpos, xmat, shape)
+    u0z, duz = _scaled_axis(2, e, g, h, ax, xpos, xmat, shape)
     ud, dd, uu = u0x * dux + u0y * duy + u0z * duz, dux * dux + duy * duy + duz * duz, u0x * u0x + u0y * u0y + u0z * u0z
     t = min(max(-ud / dd, 0.0), 1.0) if dd > 0.0 else 0.0
     rho = math.sqrt(max(uu + 2.0 * t * ud + t * t * dd, 0.0))  # ‖u0 + t·du‖
@@ -585,9 +606,9 @@ def _ellipsoid_bound(e, g, xpos, xmat, shape):
     r = min(shape[5 * g + 2], shape[5 * g + 3], shape[5 * g + 4]) if kind == _ELLIPSOID else shape[5 * g + 2]
     if kind == _CAPSULE:
         h = shape[5 * g + 3]
-    u0x, dux = _scaled_axis(0, e, g, h, xpos, xmat, shape)
-    u0y, duy = _scaled_axis(1, e, g, h, xpos, xmat, shape)
-    u0z, duz = _scaled_axis(2, e, g, h, xpos, xmat, shape)
+    u0x, dux = _scaled_axis(0, e, g, h, 2, xpos, xmat, shape)
+    u0y, duy = _scaled_axis(1, e, g, h, 2, xpos, xmat, shape)
+    u0z, duz = _scaled_axis(2, e, g, h, 2, xpos, xmat, shape)
     ud, dd = u0x * dux + u0y * duy + u0z * duz, dux * dux + duy * duy + duz * duz
     t = min(max(-ud / dd, 0.0), 1.0) if dd > 0.0 else 0.0
     ux, uy, uz = u0x + t * dux, u0y + t * duy, u0z + t * duz

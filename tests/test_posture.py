@@ -216,6 +216,53 @@ def test_the_ellipsoid_bound_never_exceeds_the_distance(human):
     assert np.mean(gaps > 0.8 * dists) > 0.85  # a tight one (the tangent plane): 92 % of 54,000 pairs
 
 
+def test_an_ellipsoid_against_an_ellipsoid_is_bounded_through_the_capsule_that_holds_it():
+    """An arm's ellipsoid (the forearm's muscle, the palm) enters `constraints.ellipsoid_gap` as the capsule
+    that holds it (`_enclosing_capsule`): every point of its surface lies within the capsule, and the gap
+    stays a lower bound of MuJoCo's distance with the longest semi-axis along each of the three axes, in
+    random placements against a torso-sized ellipsoid; and it is tighter than the same gap from the
+    ellipsoid's bounding sphere (a sphere geom of that radius about its centre), which it used before."""
+    rng = np.random.default_rng(21)
+    u = rng.normal(size=(2000, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    sizes = [(0.1, 0.03, 0.05), (0.03, 0.1, 0.05), (0.05, 0.03, 0.1), (0.04, 0.014, 0.052)]
+    spec = mujoco.MjSpec()
+    for k, size in enumerate(sizes):  # geoms 2k: the ellipsoid, 2k + 1: its bounding sphere
+        body = spec.worldbody.add_body(name=f"b{k}")
+        body.add_freejoint()
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, size=size)
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[max(size), 0, 0])
+    torso = spec.worldbody.add_body(name="torso")
+    torso.add_freejoint()
+    torso.add_geom(type=mujoco.mjtGeom.mjGEOM_ELLIPSOID, size=[0.12, 0.07, 0.2])
+    m = spec.compile()
+    e, shapes = 2 * len(sizes), constraints.geom_shapes(m)
+    for k, size in enumerate(sizes):
+        r, h, ax = constraints._enclosing_capsule(2 * k, shapes)
+        p = u * np.array(size)  # the surface, in the ellipsoid's frame
+        off = p.copy()
+        off[:, ax] -= np.clip(p[:, ax], -h, h)
+        assert np.max(np.linalg.norm(off, axis=1)) <= r + 1e-12
+        assert r + h == pytest.approx(max(size)) and r < max(size)
+    data = mujoco.MjData(m)
+    flat = (data.geom_xpos.reshape(-1), data.geom_xmat.reshape(-1), shapes)
+    gaps, spheres, dists = [], [], []
+    for _ in range(1500):
+        quat = rng.normal(size=(len(sizes) + 1, 4))
+        data.qpos[:] = np.column_stack([rng.uniform(-0.3, 0.3, (len(sizes) + 1, 3)),
+                                        quat / np.linalg.norm(quat, axis=1, keepdims=True)]).reshape(-1)
+        mujoco.mj_kinematics(m, data)
+        for k in range(len(sizes)):
+            gaps.append(constraints.ellipsoid_gap(e, 2 * k, *flat))
+            spheres.append(constraints.ellipsoid_gap(e, 2 * k + 1, *flat))
+            dists.append(mujoco.mj_geomDistance(m, data, 2 * k, e, 10.0, None))
+    gaps, spheres, dists = np.array(gaps), np.array(spheres), np.array(dists)
+    apart = gaps > 0.0
+    assert apart.mean() > 0.3
+    assert np.all(gaps[apart] <= dists[apart] + 1e-9), float(np.max(gaps[apart] - dists[apart]))
+    assert np.mean(gaps > spheres) > 0.9 and np.mean(gaps[dists > 0] > 0.8 * dists[dists > 0]) > 0.6
+
+
 def test_keep_clear_bends_the_step_in_the_damped_task_metric():
     """One violated pair: the step moves along H⁻¹Gᵀ, H = JᵀJ + μ²I (numpy's solve as the oracle), just far
     enough that G·dq reaches margin + buffer − d; a pair that the step keeps clear leaves it alone."""
