@@ -2,6 +2,8 @@
 the compiled SVD against numpy's, whole solves (position, pose, secondary objectives) step for step,
 velocity IK; and a method added by the documented route alone runs."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -199,6 +201,30 @@ def test_secondary_solves_equal_the_reference(method, secondary, human):
     ok, its, dq = agreement(human, T, method=method, secondary=secondary)
     # the manipulability gradient is a central difference (÷ 2·1e-6 rad): rounding grows to ~1e-7 rad
     assert ok and its >= 0.8 and dq < 1e-6, (ok, its, dq)
+
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+@pytest.mark.parametrize("fixture, site, method, secondary", [
+    ("slide_arm.xml", "tool", "transpose", "posture"), ("slide_arm.xml", "tool", "dls", "posture"),
+    ("free_base_arm.xml", None, "lm", None), ("free_base_arm.xml", None, "dls", "posture"),
+    ("puma560.xml", "flange", "dls", None)])
+def test_robot_fixtures_solve_as_the_reference(fixture, site, method, secondary):
+    """Other chains than the bundled arms (slide joints, an unlimited hinge on a free base, the PUMA), six
+    reachable targets and one beyond reach each: the same status, iterations and posture. Two forks this
+    found: the reference's null-space step left ~1e-17 on a joint dropped at its limit, which moved it one
+    rounding inside, where it was no longer dropped (the slide arm, transpose, posture: converged against
+    max_iter); and two attempts 2π apart on the unlimited hinge reached the same closest point, whose
+    merits rounding ordered differently in the two loops (free base, lm, beyond reach: q 2π apart)."""
+    arm = armik.Arm.load(str(FIXTURES / fixture), **({"site": site} if site else {}))
+    Q = arm.random_q(np.random.default_rng(7), 6)
+    far = arm.base + 1.4 * arm.max_reach * np.array([1.0, 0.3, 0.2])
+    for t in [*(arm.forward(q) for q in Q), far]:
+        a = armik.solve(arm, t, method=method, secondary=secondary)
+        b = armik.solve(arm, t, method=method, secondary=secondary, fast=False)
+        assert (a.status, a.iterations) == (b.status, b.iterations), (t, a, b)
+        assert np.max(np.abs(a.q - b.q)) < 1e-8, (t, a.q - b.q)
 
 
 def test_the_history_rows_are_the_references(planar):

@@ -457,7 +457,7 @@ def _attempt(c, tgt, q0, rows, st):
     """One attempt from q0 until it converges, runs out of budget, reaches the closest point or stalls.
 
     st (float64): [0] iterations, [1] attempt, [2] next history row, [3] best merit, [4] best row,
-    [5] floor (m, the least error any posture can have), [6] beyond reach (1/0), [7] last merit,
+    [5] floor (m, the least error any posture can have), [6] beyond reach (1/0), [7] unused,
     [8] the solve's deadline (s on `rules.monotonic`'s clock; inf without a time limit).
     Returns (outcome code of `rules`, the history block, possibly grown).
 
@@ -566,9 +566,9 @@ def _keep(rows, st, q, x, pos, rot, merit, J, td):
     """Record the current posture as the next history row; track the best one."""
     k = int(st[2])
     rows = _record(rows, k, q, x, pos, rot, st[1], J, td)
-    if merit < st[3]:
+    if rules.improves(merit, st[3]):
         st[3], st[4] = merit, k
-    st[2], st[7] = k + 1, merit
+    st[2] = k + 1
     return rows
 
 
@@ -641,8 +641,9 @@ def _solve_one(c, tgt, q0, rows, st):
         q = np.empty(n)
         clip_posture(table[(int(st[1]) - 1) * n:int(st[1]) * n], lo, hi, c[18], q)
     stalled = status < 0  # every attempt stalled: the status is decided at the best posture
-    if status < 0 or (status != rules.S_CONVERGED and st[3] < st[7]):
-        if st[3] < st[7]:  # return the best posture: the history's last row repeats it
+    best = rules.returns_best(st[3], int(st[4]), int(st[2]) - 1)
+    if status < 0 or (status != rules.S_CONVERGED and best):
+        if best:  # return the best posture: the history's last row repeats it
             k = int(st[2])
             rows = _record(rows, k, rows[int(st[4]), :n], rows[int(st[4]), n:n + 3], rows[int(st[4]), n + 3],
                            rows[int(st[4]), n + 4], rows[int(st[4]), n + 5], np.zeros((0, n)), 0)

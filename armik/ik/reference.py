@@ -141,7 +141,7 @@ class Loop:
         self.beyond, self.floor = arm.reach_floor(target, opts.limits)
         self.deadline = math.inf  # s on time.monotonic()'s clock; `run` sets it from opts.time_limit
         self.rows: list[np.ndarray] = []
-        self.iterations, self.attempt, self.best, self.best_row, self.last_merit = 0, 0, math.inf, 0, math.inf
+        self.iterations, self.attempt, self.best, self.best_row = 0, 0, math.inf, 0
 
     def clip(self, q: np.ndarray) -> np.ndarray:
         """q clipped into the joint ranges and the coupled ranges (`constraints.clip_posture`)."""
@@ -217,9 +217,8 @@ class Loop:
         J = self.task.jacobian()
         Jp = J[: self.arm.task_dims]
         self.rows.append(np.concatenate([q, self.arm.endpoint(), [pos, rot, self.attempt], Jp.reshape(-1)]))
-        if merit < self.best:
+        if rules.improves(merit, self.best):
             self.best, self.best_row = merit, len(self.rows) - 1
-        self.last_merit = merit
         return J
 
     def step_inverse(self, boost: float):
@@ -244,7 +243,9 @@ class Loop:
                                                lambda qq: self.arm.jacobian(np.clip(qq, self.lo, self.hi)))
             if self.opts.secondary == "manipulability":
                 self.arm.set_q(q)  # the finite differences moved the arm
-            dq_null = self.opts.secondary_weight * redundancy.null_space_step(J * free, d * free)
+            # exactly 0 on the dropped joints, as in the compiled step: the SVD of J·free leaves ~1e-17 there,
+            # which moves a joint pinned at its limit one rounding inside it, where it is no longer dropped
+            dq_null = self.opts.secondary_weight * np.where(free, redundancy.null_space_step(J * free, d * free), 0.0)
             settled = polished > 0 and float(np.max(np.abs(dq_null))) < rules.SETTLED
             dq = dq + dq_null
         if len(dists):
@@ -350,8 +351,9 @@ class Loop:
             self.attempt += 1
             q = self.clip(self.table[self.attempt - 1])
         stalled = status < 0  # every attempt stalled: the status is decided at the best posture
-        if status < 0 or (status != rules.S_CONVERGED and self.best < self.last_merit):
-            if self.best < self.last_merit:  # return the best posture: the history's last row repeats it
+        best = rules.returns_best(self.best, self.best_row, len(self.rows) - 1)
+        if status < 0 or (status != rules.S_CONVERGED and best):
+            if best:  # return the best posture: the history's last row repeats it
                 self.rows.append(self.rows[self.best_row].copy())
             if status < 0:
                 row = self.rows[-1]

@@ -131,6 +131,28 @@ def accepts(merit, merit_try, armijo, line_search):
     return not line_search or (merit_try < merit and 0.5 * (merit * merit - merit_try * merit_try) >= armijo)
 
 
+BEST_RTOL = 1e-12
+"""A posture becomes the best so far (the one returned when a solve does not converge) only if its merit is
+lower by more than this fraction: merits equal to rounding (the same stretched posture reached again by a
+later attempt, or an unlimited joint's 2π turn of it) keep the first, so that both loops return the same
+posture where rounding alone would pick which. Far above rounding (1e-16) and far below the progress the
+stall test asks of a step (`options.STALL_RTOL`, 1e-6): any real improvement replaces the best."""
+
+
+@leaf
+def improves(merit, best):
+    """Whether a posture of `merit` (m) replaces the best so far, of `best` (`BEST_RTOL`)."""
+    return merit < best * (1.0 - BEST_RTOL)
+
+
+@leaf
+def returns_best(best, best_row, last_row):
+    """Whether a solve that did not converge returns its best posture (row `best_row`, merit `best` m) rather
+    than its last (row `last_row`): whenever they differ, since a later posture that is not better by
+    `improves` does not replace the first (a merit of nan or inf leaves no best)."""
+    return best < math.inf and best_row != last_row
+
+
 @leaf
 def is_reversal(dot, norm, prev_norm, have_prev):
     """Whether a step (norm, and dot with the previous step) turns back on the previous one."""
