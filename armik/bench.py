@@ -24,16 +24,16 @@ Sections, per arm (planar and human), each written to the JSON as soon as it is 
               on the "reachable" targets against the same arm without them, passes interleaved, through
               `solve()` and inside `solve_many` (one chunk, results built).
 - record:     steps per second written to an .rrd (`armik.record` of a simulated reach).
-- solve_many: targets per second on `batch` targets of the human arm with 1 worker (in-process)
-              and with every core, the speedup, and whether the results are identical; on the
-              compiled path and on the Python path (ARMIK_JIT off). Serial and parallel runs are
-              timed in interleaved pairs (7 to 25, see PAIRS); `speedup` is the median of the pairs'
-              ratios (`speedup_range` their extremes), with the worker processes running as they are kept
-              between batches; `speedup_cold` is a first batch, which starts them. `capacity`: how many cores a
-              CPU-bound loop got in parallel processes right after (the cores of an idle machine;
-              fewer when other work shares it): the speedup cannot exceed it. `cpu_efficiency`:
-              CPU seconds of the serial run over those of the parallel run (parent and workers):
-              what the workers' overhead costs, whatever the load.
+- solve_many: on `batch` targets of each arm, a loop of `solve()`, `solve_many` on one thread and
+              `solve_many` on every core, timed in rounds side by side (the order rotated each round;
+              7 to 25 rounds, see PAIRS): µs per iteration of the loop and of one thread, one thread
+              over the loop and every core over one thread (medians of the rounds' ratios, with their
+              extremes, and the fastest round of each over the other's), whether every result of both
+              batches equals the loop's byte for byte, and `capacity`: how many cores a CPU-bound loop
+              got in parallel processes right after (the speedup's ceiling on a shared machine).
+
+The tasks, constraints and record sections are the human arm's: without it in `arms` they are not
+run, and the table says so.
 
 Ratios are taken within the run; the machine may be shared, so compare figures of one run. Ctrl-C
 keeps the finished sections (in the JSON and the printed table) and raises `BenchInterrupted`.
@@ -582,7 +582,7 @@ def _muscles_section(figures: dict[str, Any], settings: dict[str, Any], bar: Any
 
 def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: Sequence[str],
                     settings: dict[str, Any], seed: int, quick: bool, bar: Any, out_path: Path | None) -> None:
-    """The human arm's task table, the robot arms' pose peer, and solve_many."""
+    """The human arm's task table and constraints, the robot arms' pose peer, and solve_many on every arm."""
     human = loaded.get("human")
     if "tasks" in sections and human is not None:
         solves = settings["n"] * sum(1 if method == "mink" else settings["repeats"] for method, _ in TASKS)
@@ -604,12 +604,15 @@ def _extra_sections(figures: dict[str, Any], loaded: dict[str, Arm], sections: S
         except (ArmikError, ImportError, ValueError) as exc:  # ValueError: rtb refusing a chain
             figures["pose_peer_note"] = f"not run: {exc}"
         _done(figures, f"pose_peer:{robot or 'panda'}", out_path)
-    if "solve_many" in sections and human is not None:
-        with bar(total=1, desc="human solve_many") as b:
-            figures["solve_many"].append(solve_many_speed(human, settings["batch"], seed, 1 if quick else 3,
+    for name, arm in loaded.items() if "solve_many" in sections else ():
+        with bar(total=1, desc=f"{name} solve_many") as b:
+            figures["solve_many"].append(solve_many_speed(arm, settings["batch"], seed, 1 if quick else 3,
                                                           0.0 if quick else PAIRS_BUDGET_S))
             b.update(1)
-        _done(figures, "solve_many:human", out_path)
+        _done(figures, f"solve_many:{name}", out_path)
+    skipped = [x for x in ("tasks", "constraints", "record") if x in sections and human is None]
+    if skipped:
+        figures["notes"] = [f"{', '.join(skipped)}: the human arm's section(s), not run: add --arm human"]
 
 
 def _done(figures: dict[str, Any], what: str, out: Path | None) -> None:
@@ -683,11 +686,11 @@ def format_table(f: dict[str, Any]) -> str:
                   f"{r['file_mb']:>7.2f}" for r in f["record"]]
     lines += _task_lines(f)
     if f["solve_many"]:
-        lines += ["", "solve_many (human arm): a loop of solve() against solve_many on one thread and on every core",
-                  f"{'targets':>8}{'cores':>6}{'loop us/it':>11}{'1 thread us/it':>15}{'1 thread/loop':>14}"
+        lines += ["", "solve_many: a loop of solve() against solve_many on one thread and on every core",
+                  f"{'arm':<8}{'targets':>8}{'cores':>6}{'loop us/it':>11}{'1 thread us/it':>15}{'1 thread/loop':>14}"
                   f"{'all/1 thread':>13}{'min/max':>12}{'best: 1/loop':>13}{'all/1':>6}{'rounds':>7}"
                   f"{'identical':>10}{'capacity':>9}"]
-        lines += [f"{r['n']:>8}{r['cores']:>6}{r['loop_us_per_iter']:>11.2f}{r['one_us_per_iter']:>15.2f}"
+        lines += [f"{r['arm']:<8}{r['n']:>8}{r['cores']:>6}{r['loop_us_per_iter']:>11.2f}{r['one_us_per_iter']:>15.2f}"
                   f"{r['one_over_loop']:>14.2f}{r['all_over_one']:>13.2f}"
                   f"{'/'.join(format(x, '.2f') for x in r['all_over_one_range']):>12}"
                   f"{_f(r.get('one_over_loop_best'), '.2f'):>13}{_f(r.get('all_over_one_best'), '.2f'):>6}"
@@ -695,6 +698,7 @@ def format_table(f: dict[str, Any]) -> str:
         lines.append("(ratios: medians over rounds timed side by side; best: the fastest round of each over the "
                      "other's fastest; capacity: the cores a CPU-bound loop got in parallel processes just after, "
                      "the speedup's ceiling here)")
+    lines += ["", *f["notes"]] if f.get("notes") else []
     if f["interrupted"]:
         lines += ["", "INTERRUPTED: finished sections: " + (", ".join(f["finished"]) or "none")]
     return "\n".join(lines)

@@ -38,6 +38,7 @@ def test_every_section_has_its_figures(figures):
     assert modes[0] == "simulate_reach" and all(r["x_real_time"] > 0 for r in f["simulate"])
     assert f["simulate"][0]["steps"] == 501
     assert f["record"][0]["steps"] == 301 and f["record"][0]["steps_per_s"] > 0
+    assert [r["arm"] for r in f["solve_many"]] == ["planar", "human"]  # every arm of the run
     assert all(r["identical"] and r["one_over_loop"] > 0 and r["all_over_one"] > 0 for r in f["solve_many"])
     assert all(r["one_over_loop_best"] > 0 and r["all_over_one_best"] > 0 for r in f["solve_many"])
     tasks = {(r["method"], r["task"]): r for r in f["tasks"]}
@@ -87,6 +88,17 @@ def test_interrupt_keeps_the_finished_sections(tmp_path, monkeypatch):
     assert kept["floor"][0]["arm"] == "planar" and kept["methods"][0]["method"] == "dls"
     text = bench.format_table(info.value.figures)
     assert "INTERRUPTED" in text and "planar  dls" in text
+
+
+def test_human_sections_without_the_human_arm_say_so():
+    """solve_many runs on the arms asked for; the human arm's sections, asked without it, leave a note in
+    the figures and the table instead of nothing."""
+    f = bench.run(arms=["planar"], sections=["solve_many", "tasks", "constraints"], **SMALL)
+    assert [r["arm"] for r in f["solve_many"]] == ["planar"] and f["solve_many"][0]["identical"]
+    assert not f["tasks"] and not f["constraints"]
+    assert f["notes"] == ["tasks, constraints: the human arm's section(s), not run: add --arm human"]
+    text = bench.format_table(f)
+    assert "planar" in text.split("solve_many:")[1] and "add --arm human" in text
 
 
 def test_bad_arguments():
