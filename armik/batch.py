@@ -65,14 +65,22 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         chunksize: targets per chunk (default: guided, each chunk a quarter of what is left per thread, 8
             to 512 targets, so that the threads finish together).
         executor: a `concurrent.futures.Executor` to solve the chunks on instead (e.g. a Dask client's).
+        orientation (in **solve_options): one target orientation for all (3×3 or a quaternion w, x, y, z),
+            or one per target: (N, 3, 3) rotation matrices or (N, 4) quaternions.
     Returns:
         The results in input order. Raises ArmikError for bad input (naming the row) before any solve;
         `SolveManyInterrupted` on Ctrl-C; `SolveManyFailed` when a chunk fails.
     """
     if type(method) is not str:
         options.method_options(method, {})  # raises: the method is a name
-    opts = options.check_keywords(method, solve_options)
+    quats = _per_target_quats(solve_options.get("orientation"))
+    opts = options.check_keywords(method, solve_options if quats is None else
+                                  {**solve_options, "orientation": quats[0] if len(quats) else None})
     T, Q0 = check_batch(arm, targets, q0, opts is None or opts.limits)
+    if quats is not None and len(quats) != len(T):
+        raise ArmikError(f"orientation: one rotation for every target, or one per target ({len(T)}); got {len(quats)}")
+    # the loops of `solve` get each target's orientation as given: converted twice, a quaternion's last bits move
+    given = None if quats is None else np.asarray(solve_options["orientation"], dtype=float)
     k = _workers(workers)
     if executor is not None and workers is not None:
         raise ArmikError("workers= sets solve_many's own threads; with executor= the executor's workers solve: "
@@ -86,15 +94,15 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         from armik.distributed import solve_on_executor
 
         return solve_on_executor(executor, arm, T, None if Q0 is None else list(Q0), method, solve_options,
-                                 chunksize, on_result, interrupted=SolveManyInterrupted)
+                                 chunksize, on_result, interrupted=SolveManyInterrupted, orientations=given)
     results: list[IKResult | None] = [None] * n
     bar = _bar(n, progress)
     try:
         if opts is None or not opts.fast or METHOD_INFO[method].code is None:
-            _serial(arm, T, Q0, method, solve_options, results, on_result, bar)
+            _serial(arm, T, Q0, method, solve_options, given, results, on_result, bar)
         else:
             orientation = solve_options.get("orientation")
-            quat = None if orientation is None else options.as_quat(orientation)
+            quat = quats if quats is not None else None if orientation is None else options.as_quat(orientation)
             _threads(arm, opts, quat, T, Q0, k, _spans(n, k, chunksize), results, on_result, bar)
     except KeyboardInterrupt as exc:
         raise SolveManyInterrupted(results) from exc
@@ -102,6 +110,31 @@ def solve_many(arm: Arm, targets: Any, q0: Any = None, method: str = "dls", work
         if bar is not None:
             bar.close()
     return results  # type: ignore[return-value]
+
+
+def _per_target_quats(orientation: Any) -> np.ndarray | None:
+    """(N, 4) unit quaternions (w, x, y, z) when `orientation` holds one per target, (N, 3, 3) rotation
+    matrices or (N, 4) quaternions; None for one orientation (3×3 or (4,), checked with the options) or
+    none. Raises ArmikError naming the first row that is not a rotation."""
+    if orientation is None or isinstance(orientation, (str, bytes)):
+        return None
+    try:
+        shape = np.shape(orientation)
+    except ValueError:  # ragged
+        raise ArmikError("orientation must be one rotation (3×3 or a quaternion) or one per target: "
+                         "(N, 3, 3) or (N, 4)") from None
+    if len(shape) < 2 or shape == (3, 3):
+        return None  # one orientation (`options` checks it)
+    if not ((len(shape) == 3 and shape[1:] == (3, 3)) or (len(shape) == 2 and shape[1] == 4)):
+        raise ArmikError("orientation must be one rotation (3×3, or a quaternion w, x, y, z) or one per target: "
+                         f"(N, 3, 3) or (N, 4); got shape {shape}")
+    quats = np.empty((shape[0], 4))
+    for i, o in enumerate(np.asarray(orientation)):
+        try:
+            quats[i] = options.as_quat(o)
+        except ArmikError as exc:
+            raise ArmikError(f"orientation row {i}: {exc}") from None
+    return quats
 
 
 def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
@@ -188,11 +221,13 @@ def _bar(n: int, progress: bool | None) -> Any:
 
 
 def _serial(arm: Arm, T: np.ndarray, Q0: np.ndarray | None, method: str, solve_options: dict[str, Any],
-            results: list[IKResult | None], on_result: Callable[[int, IKResult], None] | None, bar: Any) -> None:
-    """A loop of `solve` (methods without a compiled step)."""
+            orientations: np.ndarray | None, results: list[IKResult | None],
+            on_result: Callable[[int, IKResult], None] | None, bar: Any) -> None:
+    """A loop of `solve` (methods without a compiled step); orientations: one per target, or None."""
     for i in range(len(T)):
         q = None if Q0 is None else Q0[i if len(Q0) > 1 else 0]
-        results[i] = r = solve(arm, T[i], q0=q, method=method, **solve_options)
+        kw = solve_options if orientations is None else {**solve_options, "orientation": orientations[i]}
+        results[i] = r = solve(arm, T[i], q0=q, method=method, **kw)
         if on_result is not None:
             on_result(i, r)
         if bar is not None:
@@ -222,9 +257,12 @@ def _give_data(arm: Arm, d: mujoco.MjData) -> None:
 
 def _solve_chunk(arm: Arm, opts: options.Options, T: np.ndarray, Q0: np.ndarray, quat: np.ndarray | None
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """One chunk on a data of its own (the compiled loop releases the GIL)."""
+    """One chunk on a data of its own (the compiled loop releases the GIL). quat: (4,) the orientation of
+    every target, or (N, 4) one per target (they travel in T's columns 3 to 6)."""
     d = _take_data(arm)
     try:
+        if quat is not None and quat.ndim == 2:
+            return compiled.run(arm, opts, np.ascontiguousarray(np.column_stack([T, quat])), Q0, data=d)
         return compiled.run(arm, opts, T, Q0, data=d, quat=quat)
     finally:
         _give_data(arm, d)
@@ -250,7 +288,7 @@ def _threads(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.nda
     futures: list[Future] = []
     try:
         for i, ((a, b), Q) in enumerate(zip(spans, starts, strict=True)):
-            futures.append(pool.submit(_solve_chunk, arm, opts, T[a:b], Q, quat))
+            futures.append(pool.submit(_solve_chunk, arm, opts, T[a:b], Q, _span_of(quat, a, b)))
             futures[-1].add_done_callback(functools.partial(_announce, finished, i))
         for _ in range(len(futures)):
             i = finished.get()
@@ -260,6 +298,11 @@ def _threads(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.nda
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _span_of(quat: np.ndarray | None, a: int, b: int) -> np.ndarray | None:
+    """The orientations of targets a to b - 1: per-target rows (N, 4) sliced, one (4,) for all kept."""
+    return quat[a:b] if quat is not None and quat.ndim == 2 else quat
+
+
 def _announce(finished: queue.SimpleQueue[int], i: int, _: Future) -> None:
     finished.put(i)
 
@@ -267,7 +310,7 @@ def _announce(finished: queue.SimpleQueue[int], i: int, _: Future) -> None:
 def _run_span(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.ndarray, Q: np.ndarray, a: int,
               b: int, results: list[IKResult | None]) -> tuple[np.ndarray, np.ndarray]:
     try:
-        return _solve_chunk(arm, opts, T[a:b], Q, quat)
+        return _solve_chunk(arm, opts, T[a:b], Q, _span_of(quat, a, b))
     except Exception as exc:
         raise SolveManyFailed(f"the chunk of targets {a} to {b - 1} failed: {type(exc).__name__}: {exc}", results,
                               (a, b)) from exc
@@ -288,7 +331,7 @@ def _collect(arm: Arm, opts: options.Options, quat: np.ndarray | None, T: np.nda
     meta, rows = out
     b = a + len(meta)
     starts = home if Q0 is None else Q0 if len(Q0) == 1 else Q0[a:b]
-    for j, r in enumerate(results_of(arm, opts, meta, rows, T[a:b], starts, quat)):
+    for j, r in enumerate(results_of(arm, opts, meta, rows, T[a:b], starts, _span_of(quat, a, b))):
         results[a + j] = r
         if on_result is not None:
             on_result(a + j, r)

@@ -191,11 +191,15 @@ def rebuilds(key: str | None = None) -> int | dict[str, int]:
 
 
 def _solve_chunk(payload: dict[str, Any], targets: np.ndarray, q0: Sequence | None, method: str,
-                 options: dict[str, Any]) -> list[IKResult]:
-    """The task: solve each target of the chunk on the payload's arm (in a worker)."""
+                 options: dict[str, Any], orientations: np.ndarray | None = None) -> list[IKResult]:
+    """The task: solve each target of the chunk on the payload's arm (in a worker); orientations: one
+    per target, or None (then `options` hold the orientation, if any)."""
     arm = rebuild_arm(payload)
     starts = [None] * len(targets) if q0 is None else q0
-    return [solve(arm, t, q0=q, method=method, **options) for t, q in zip(targets, starts, strict=True)]
+    if orientations is None:
+        return [solve(arm, t, q0=q, method=method, **options) for t, q in zip(targets, starts, strict=True)]
+    return [solve(arm, t, q0=q, method=method, **{**options, "orientation": o})
+            for t, q, o in zip(targets, starts, orientations, strict=True)]
 
 
 # --- the batch (in the caller) -----------------------------------------------------------
@@ -208,7 +212,7 @@ def solve_on_executor(executor: Executor, arm: Arm, targets, q0=None, method: st
                       options: dict[str, Any] | None = None, chunk: int | None = None,
                       on_result: Callable[[int, IKResult], None] | None = None, *,
                       interrupted: Callable[[list[IKResult | None]], BaseException] | None = None,
-                      ) -> list[IKResult]:
+                      orientations: np.ndarray | None = None) -> list[IKResult]:
     """Solve every target on `executor`; a list of `IKResult` in input order, equal to
     `[armik.solve(arm, t, q0=q, method=method, **options) for t, q in zip(targets, q0)]`.
 
@@ -222,6 +226,8 @@ def solve_on_executor(executor: Executor, arm: Arm, targets, q0=None, method: st
                  arrive (chunks in the order they finish, targets in order within one).
     interrupted  builds the exception raised on Ctrl-C from the results so far (None where not
                  solved); default `armik.batch.SolveManyInterrupted(results)`.
+    orientations one orientation per target (N, 4) quaternions or (N, 3, 3), in place of the
+                 options' one; None: as the options say.
     Ctrl-C while waiting cancels the chunks not yet started (those running finish, unseen) and
     raises interrupted(results) from the KeyboardInterrupt. A chunk that raises (or is cancelled
     elsewhere) cancels the rest and raises ArmikError naming its targets' index range and the
@@ -237,6 +243,8 @@ def solve_on_executor(executor: Executor, arm: Arm, targets, q0=None, method: st
         Q0 = list(q0)
         if len(Q0) != n:
             raise ArmikError(f"q0 must be None or one start (None or a posture) per target: {n}, got {len(Q0)}")
+    if orientations is not None and len(orientations) != n:
+        raise ArmikError(f"orientations must be one per target: {n}, got {len(orientations)}")
     if n == 0:
         return []
     executor = _executor(executor)
@@ -251,7 +259,8 @@ def solve_on_executor(executor: Executor, arm: Arm, targets, q0=None, method: st
     try:
         for start in range(0, n, size):
             stop = min(n, start + size)
-            f = executor.submit(_solve_chunk, ref, T[start:stop], None if Q0 is None else Q0[start:stop], method, opts)
+            f = executor.submit(_solve_chunk, ref, T[start:stop], None if Q0 is None else Q0[start:stop], method, opts,
+                                None if orientations is None else orientations[start:stop])
             spans[f] = (start, stop)
         pending = set(spans)
         while pending:

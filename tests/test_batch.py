@@ -2,6 +2,7 @@
 callers; every row checked before any work; interruption and a failing chunk keep what finished."""
 
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -48,6 +49,37 @@ def test_threads_give_the_loops_results(planar, workers, method):
     targets = np.vstack([targets, [[0.9, 0.9, 0.0], [-0.1, 0.0, 0.0]]])  # out of reach, at the shoulder
     results = solve_many(planar, targets, method=method, workers=workers, chunksize=7, tol=1e-5)
     assert all(same(r, s) for r, s in zip(results, loop(planar, targets, method=method, tol=1e-5), strict=True))
+
+
+def test_one_orientation_per_target():
+    """6-D pose batches where every target has its own orientation (the Panda, targets and rotations from
+    FK of random postures): (N, 3, 3) matrices or (N, 4) quaternions, on one and two threads, on an
+    executor and on the reference loop, each result equal to `solve` with that target's orientation;
+    a count or shape that does not fit, or a row that is no rotation, is named."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    arm = armik.Arm.load(str(Path(__file__).parent / "fixtures" / "panda.xml"))
+    Q = arm.random_q(np.random.default_rng(3), 20)
+    T, R = np.array([arm.forward(q) for q in Q]), np.array([arm.site_rotation(q) for q in Q])
+    want = [armik.solve(arm, t, orientation=r) for t, r in zip(T, R, strict=True)]
+    assert sum(r.converged for r in want) >= 18
+    assert all(r.orientation_error <= 1e-3 for r in want if r.converged)
+    runs = [solve_many(arm, T, orientation=R), solve_many(arm, T, orientation=R, workers=2, chunksize=3)]
+    with ThreadPoolExecutor(2) as ex:
+        runs.append(solve_many(arm, T, orientation=R, executor=ex, chunksize=6))
+    assert all(same(r, s) for run in runs for r, s in zip(run, want, strict=True))
+    quats = np.array([armik.ik.options.as_quat(r) for r in R[:6]])
+    assert all(same(r, s) for r, s in zip(solve_many(arm, T[:6], orientation=quats, workers=2, chunksize=2),
+                                          [armik.solve(arm, t, orientation=o) for t, o in zip(T, quats)], strict=True))
+    slow = solve_many(arm, T[:4], orientation=R[:4], fast=False)
+    assert all(same(r, s) for r, s in zip(slow, [armik.solve(arm, t, orientation=r, fast=False)
+                                                 for t, r in zip(T, R[:4])], strict=True))
+    bad = R.copy()
+    bad[7] *= -1.0  # det −1: a reflection
+    for orientation, match in [(R[:5], r"one per target \(20\); got 5"), (bad, "orientation row 7: .*det R"),
+                               (R.reshape(20, 9), r"one per target: \(N, 3, 3\) or \(N, 4\); got shape \(20, 9\)")]:
+        with pytest.raises(ArmikError, match=match):
+            solve_many(arm, T, orientation=orientation)
 
 
 @pytest.mark.parametrize("options", [{"secondary": "posture"}, {"secondary": "manipulability", "method": "sdls"},

@@ -137,6 +137,17 @@ def test_dask_options_method_and_client_itself(client):
     assert sorted(seen) == list(range(len(T)))
 
 
+@needs_dask
+def test_dask_one_orientation_per_target(client):
+    """6-D pose targets each with its own orientation (the human arm, rotations from FK) through
+    `solve_many(..., executor=)` on the cluster: the loop of `solve` with each target's own."""
+    arm = _arm("human")
+    Q = arm.random_q(np.random.default_rng(5), 12)
+    T, R = np.array([arm.forward(q) for q in Q]), np.array([arm.site_rotation(q) for q in Q])
+    want = [armik.solve(arm, t, orientation=r) for t, r in zip(T, R, strict=True)]
+    _same(armik.solve_many(arm, T, orientation=R, executor=client.get_executor(), chunksize=4), want)
+
+
 def test_process_pool_matches_serial(pool):
     for kind in ARMS:
         arm = _arm(kind)

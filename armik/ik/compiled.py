@@ -730,7 +730,8 @@ def _probe_try(c, tgt, q, step, d, q_try, x, e, near, clear):
 
 @njit
 def solve_chunk(W, Iv, T, Q0):
-    """Solve the targets T (N, 3) m from the starts Q0 (N or 1, n) rad with the parameters W, Iv.
+    """Solve the targets T (N, 3) m from the starts Q0 (N or 1, n) rad with the parameters W, Iv; T (N, 7):
+    a pose's target orientation (w, x, y, z) per target after its position (else the one in W).
 
     Returns (meta (N, 6): status code, iterations, restarts, first history row, rows, error m, ...;
     the history block (rows, width) of all N solves, one after another)."""
@@ -744,6 +745,8 @@ def solve_chunk(W, Iv, T, Q0):
         return meta, rows[:N].copy()
     st = np.zeros(9)
     for i in range(N):
+        if T.shape[1] == 7:  # one orientation per target (w, x, y, z) beside its position: `armik.batch`
+            W[F.QUAT:F.QUAT + 4] = T[i, 3:7]
         start = st[2]
         status, err, rot, rows = _solve_one(c, T[i], Q0[i if Q0.shape[0] > 1 else 0], rows, st)
         meta[i, 0], meta[i, 1], meta[i, 2] = status, st[0], st[1]
@@ -909,8 +912,9 @@ def workspace(arm: Arm, data: mujoco.MjData | None = None) -> Workspace:
 
 def run(arm: Arm, opts: Options, T: np.ndarray, Q0: np.ndarray, data: mujoco.MjData | None = None,
         quat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Solve targets T (N, 3) m from Q0 (N or 1, n) rad with the compiled loop. T and Q0 must be
-    C-contiguous float64 arrays (other layouts would compile another specialisation of the kernel).
+    """Solve targets T (N, 3) m from Q0 (N or 1, n) rad with the compiled loop (T (N, 7): each target's
+    orientation w, x, y, z after its position, in place of quat). T and Q0 must be C-contiguous float64
+    arrays (other layouts would compile another specialisation of the kernel).
 
     Args:
         arm: the arm; opts: checked options of a compiled method; data: the MjData to work in

@@ -202,7 +202,7 @@ def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray,
     Args:
         arm, opts: the arm and the solves' options; rows: the history block (`compiled.solve_chunk`);
         T: (N, 3) targets, m; Q0: (N or 1, n) starts, rad (each result gets its own row of a copy); quat:
-            a pose's target orientation (w, x, y, z), the same for all.
+            a pose's target orientation (w, x, y, z), the same for all (4,) or one per target (N, 4).
     Returns:
         The results, their histories built on first use (views of `rows`).
     """
@@ -213,14 +213,15 @@ def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray,
     notes = body_notes(arm, opts, meta[:, 0], Q)
     names, arm_name, slides, method, tol = arm.joint_names, arm.name, arm.slides, opts.method, opts.tol
     out = []
+    quats = [None] * len(meta) if quat is None else quat.copy() if quat.ndim == 2 else [quat] * len(meta)
     # (rows of Q, T and starts by iteration, the arm's fields looked up once: a batch builds thousands)
-    for (code, iters, restarts, err, rot), q, t, q0, a, b, note in zip(
+    for (code, iters, restarts, err, rot), q, t, q0, a, b, note, qt in zip(
             meta[:, [0, 1, 2, 5, 6]].tolist(), Q, T, starts, first.tolist(), (first + count).tolist(), notes,
-            strict=True):
+            quats, strict=True):
         out.append(make_result(STATUSES[int(code)], q, err, int(iters), method,
                                (History.from_rows, rows[a:b], n, td, pose), t, q0, tol, int(restarts),
                                rot if pose else None, names, arm_name, note, slides,
-                               None if quat is None else quat.copy()))
+                               None if qt is None else qt.copy()))
     return out
 
 
