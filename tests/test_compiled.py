@@ -83,6 +83,30 @@ def test_compiled_step_equals_the_formula(method, k):
                 np.testing.assert_allclose(got, want, rtol=0, atol=tol, err_msg=f"{method} {options} J#{k}")
 
 
+@pytest.mark.parametrize("method, options", [("truncated", {}), ("svd", {"rcond": 1e-3})])
+def test_a_pose_step_truncates_as_the_formula_just_under_the_threshold(method, options):
+    """6-row Jacobians whose least σ is just under what the method cuts (σ_min/σ_max = 0.0099 for truncated's
+    0.01, 0.00099 for rcond 1e-3): the compiled step cuts it as the formula does. The closed-form solve's
+    condition test above three rows is a lower bound (max Aᵢᵢ over the least Cholesky pivot), which these
+    JJᵀ pass (asserted), so the step must not trust it (a human-arm pose solve with truncated converged in 26
+    iterations compiled and ran out of its budget in the reference)."""
+    info = METHOD_INFO[method]
+    cut = options.get("rcond", 0.01)
+    rng = np.random.default_rng(31)
+    passed = 0
+    for _ in range(20):
+        U, _r = np.linalg.qr(rng.normal(size=(6, 6)))
+        V, _r = np.linalg.qr(rng.normal(size=(7, 7)))
+        J = U @ np.diag([1.0, 0.7, 0.3, 0.14, 0.13, 0.99 * cut]) @ V[:, :6].T
+        A = J @ J.T
+        pivots = np.diag(np.linalg.cholesky(A)) ** 2
+        passed += np.max(np.diag(A)) / np.min(pivots) <= info.kernel_params({**info.options, **options})[2]
+        e = rng.normal(size=6)
+        want = info.inverse(J, e, **{**info.options, **options})
+        np.testing.assert_allclose(compiled_step(method, J, e, np.ones(7, dtype=bool), options), want, atol=1e-10)
+    assert passed >= 5  # the lower bound would have let these through
+
+
 @pytest.mark.parametrize("k", range(len(jacobians())))
 def test_jacobi_svd_equals_numpy(k):
     J = jacobians()[k]

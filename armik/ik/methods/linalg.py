@@ -133,7 +133,10 @@ def _cholesky_solve(A, m, e, shift, kappa, y):
 @njit
 def sym_solve(A, m, e, shift, kappa, y):
     """y = (A + shift·I)⁻¹ e for the symmetric m×m A; False when not positive definite or the
-    condition exceeds kappa (then y is undefined)."""
+    condition exceeds kappa (then y is undefined). The condition test is an upper bound of the 2-norm
+    condition for m ≤ 3 (Frobenius norms of A and its adjugate), a lower bound above (max Aᵢᵢ over the
+    least Cholesky pivot): a method whose closed form is exact only below a condition takes it for
+    m ≤ 3 alone."""
     if m == 2:
         return _solve2(A, e, shift, kappa, y)
     if m == 3:

@@ -35,9 +35,11 @@ def kernel_params(options: dict[str, Any]) -> tuple[float, float, float]:
 
 @njit
 def step(J, m, free, e, p0, p1, kappa, A, y, dq):
-    """Compiled Δθ: the right inverse while nothing would be truncated, else the SVD form."""
+    """Compiled Δθ: the right inverse while nothing would be truncated, else the SVD form. Above three
+    rows (a pose) always the SVD form: there the solve's condition test is a lower bound of cond(JJᵀ)
+    (`linalg.sym_solve`), which let a σ_min at 0.9967 of the threshold through untruncated."""
     gram(J, m, free, A)
-    if m > free.size or not sym_solve(A, m, e, 0.0, kappa, y):
+    if m > 3 or m > free.size or not sym_solve(A, m, e, 0.0, kappa, y):
         svd_filter_step(J, m, free, e, 1, p0, p1, dq)
         return
     jt(J, m, free, y, dq)
