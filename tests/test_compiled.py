@@ -251,6 +251,30 @@ def test_robot_fixtures_solve_as_the_reference(fixture, site, method, secondary)
         assert np.max(np.abs(a.q - b.q)) < 1e-8, (t, a.q - b.q)
 
 
+def test_a_rounding_sized_push_leaves_a_joint_at_its_limit_free():
+    """`rules.pushed_hardest` drops a joint at a limit that the step pushes outward, not one whose component
+    is rounding (a joint the task cannot move: the PUMA's forearm roll, for the flange on its axis). Before,
+    the sign of that rounding decided whether the posture objective could pull the joint off its limit,
+    and the two loops' rounding differed: on this start they parted at the second step."""
+    from armik.ik import rules
+
+    lo, hi, free = np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]), np.ones(3, dtype=bool)
+    q = np.array([-1.0, 0.2, 1.0])
+    assert rules.pushed_hardest(free, q, lo, hi, np.array([-1e-17, 0.3, 1e-3])) == 2
+    assert rules.pushed_hardest(free, q, lo, hi, np.array([-1e-17, 0.3, 1e-17])) == -1
+    assert rules.pushed_hardest(free, q, lo, hi, np.array([-0.2, 0.3, 1e-3])) == 0
+    puma = armik.Arm.load(str(FIXTURES / "puma560.xml"), site="flange")
+    q0 = np.array([0.7698231392612378, -0.09775858011966176, -0.30514896233221167, puma.lower[3],
+                   0.1002569201067931, 2.3520850494585144])  # a sweep's start: the roll at its lower limit
+    t = np.array([0.28647948265162015, -0.004825581178389465, 1.0021821605653327])
+    a = armik.solve(puma, t, q0=q0, secondary="posture")
+    b = armik.solve(puma, t, q0=q0, secondary="posture", fast=False)
+    assert a.converged and b.converged
+    rows = min(len(a.history), len(b.history)) - 1  # (the polishing may end a step apart: its settle test)
+    np.testing.assert_allclose(a.history.q[:rows], b.history.q[:rows], atol=1e-8)
+    assert min(a.q[3], b.q[3]) > puma.lower[3] + 1.0  # off its limit, toward q_home's 0
+
+
 def test_the_history_rows_are_the_references(planar):
     a = armik.solve(planar, (0.5, 0.5), q0=np.radians([10, 20, 30]))
     b = armik.solve(planar, (0.5, 0.5), q0=np.radians([10, 20, 30]), fast=False)

@@ -113,12 +113,24 @@ def clamp_error(e, m, merit, clamp, out):
         out[r] = e[r] * s
 
 
+PUSH_RTOL = 1e-9
+"""A joint at a limit counts as pushed out of its range only by a component of the step above this fraction
+of the step's largest: a joint the task cannot move (a wrist roll about the axis through the tracked point)
+gets a rounding-sized component of either sign, and dropping it for that pinned it at its limit for good,
+out of the secondary objective's reach, in whichever loop the rounding happened to point outward."""
+
+
 @leaf
 def pushed_hardest(free, q, lo, hi, dq):
-    """The free joint at a limit that dq pushes out of its range the most, or -1 when there is none."""
+    """The free joint at a limit that dq pushes out of its range the most (by more than `PUSH_RTOL` of
+    dq's largest component), or -1 when there is none."""
+    peak = 0.0
+    for j in range(q.size):
+        peak = max(peak, abs(dq[j])) if free[j] else peak
+    tiny = PUSH_RTOL * peak
     worst, push = -1, -1.0
     for j in range(q.size):
-        if free[j] and ((q[j] <= lo[j] and dq[j] < 0) or (q[j] >= hi[j] and dq[j] > 0)):
+        if free[j] and ((q[j] <= lo[j] and dq[j] < -tiny) or (q[j] >= hi[j] and dq[j] > tiny)):
             if abs(dq[j]) > push:
                 worst, push = j, abs(dq[j])
     return worst
