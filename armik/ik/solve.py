@@ -213,7 +213,7 @@ def results(arm: Arm, opts: options.Options, meta: np.ndarray, rows: np.ndarray,
     notes = body_notes(arm, opts, meta[:, 0], Q)
     names, arm_name, slides, method, tol = arm.joint_names, arm.name, arm.slides, opts.method, opts.tol
     out = []
-    quats = [None] * len(meta) if quat is None else quat.copy() if quat.ndim == 2 else [quat] * len(meta)
+    quats = [None] * len(meta) if quat is None else quat if quat.ndim == 2 else [quat] * len(meta)  # rows copied below
     # (rows of Q, T and starts by iteration, the arm's fields looked up once: a batch builds thousands)
     for (code, iters, restarts, err, rot), q, t, q0, a, b, note, qt in zip(
             meta[:, [0, 1, 2, 5, 6]].tolist(), Q, T, starts, first.tolist(), (first + count).tolist(), notes,
