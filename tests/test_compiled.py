@@ -119,6 +119,29 @@ def test_jacobi_svd_equals_numpy(k):
     np.testing.assert_allclose(Vt[keep] @ Vt[keep].T, np.eye(keep.sum()), atol=1e-12)
 
 
+@pytest.mark.parametrize("k2", [2, 4, 6, 8])
+def test_round_robin_meets_every_pair_once_a_sweep(k2):
+    pairs = [tuple(sorted(linalg._partner(k2, r, i))) for r in range(k2 - 1) for i in range(k2 // 2)]
+    assert sorted(pairs) == [(a, b) for a in range(k2) for b in range(a + 1, k2)]
+    for r in range(k2 - 1):  # a round's pairs share no row: the processor may overlap them
+        rows = [x for i in range(k2 // 2) for x in linalg._partner(k2, r, i)]
+        assert sorted(rows) == list(range(k2))
+
+
+@pytest.mark.parametrize("m", range(1, 7))
+def test_jacobi_svd_of_every_shape_equals_numpy(m):
+    """Every k = min(m, n) the arms give (odd ones sit a row out each round), wide and tall."""
+    rng = np.random.default_rng(m)
+    for n in range(1, 8):
+        J = rng.normal(size=(m, n)) * rng.uniform(0.01, 2.0, size=n)
+        U, s, Vt = linalg.svd(J, m, np.ones(n, dtype=bool))
+        want = np.linalg.svd(J, compute_uv=False)
+        np.testing.assert_allclose(s, want, rtol=0, atol=1e-13 * want[0])
+        np.testing.assert_allclose((U * s) @ Vt, J, atol=1e-13 * want[0])
+        np.testing.assert_allclose(U.T @ U, np.eye(min(m, n)), atol=1e-13)
+        np.testing.assert_allclose(Vt @ Vt.T, np.eye(min(m, n)), atol=1e-13)
+
+
 @pytest.mark.parametrize("rank", [6, 5, 4, 2])
 def test_jacobi_svd_of_a_rank_deficient_j_settles(rank):
     """Pinned joints or a stretched arm make J rank-deficient: the sweeps still stop within a few
@@ -127,8 +150,8 @@ def test_jacobi_svd_of_a_rank_deficient_j_settles(rank):
     J = rng.normal(size=(6, rank)) @ rng.normal(size=(rank, 7))  # 6×7 of rank `rank`
     for free in (np.ones(7, dtype=bool), np.arange(7) != 3, np.arange(7) < 5, np.arange(7) % 2 == 0):
         Jf = np.ascontiguousarray(J * free)
-        Bt, Qt = Jf.copy(), np.eye(6)  # the wide case: the rows of Jf, rotated
-        sweeps = linalg.jacobi_sweeps(Bt, Qt, 6, 7)
+        X = np.hstack([Jf, np.eye(6)])  # the wide case: the rows of Jf, rotated, and the rotation beside them
+        sweeps = linalg.jacobi_sweeps(X, 6, 7)
         assert sweeps <= 12, sweeps
         U, s, Vt = linalg.svd(Jf, 6, free)
         want = np.linalg.svd(Jf, compute_uv=False)

@@ -168,23 +168,26 @@ def eig_min(A, m):
 
 @njit
 def _columns(J, m, free, wide, k, length, Qt):
-    """The columns of B = J_fᵀ Q (wide) or J_f Q (tall), Q = Qtᵀ the start rotation (k, k), as the k
-    rows of a (k, length) array (contiguous: the Jacobi sweeps run along them)."""
-    Bt = np.zeros((k, length))
+    """The rows the Jacobi sweeps turn, (k, length + k): first the columns of B = J_fᵀ Q (wide) or J_f Q
+    (tall), Q = Qtᵀ the start rotation (k, k), then Qt's rows beside them, so that one loop turns both
+    (contiguous: the sweeps run along them)."""
+    X = np.zeros((k, length + k))
     for p in range(k):
         for r in range(m):
             if wide:
                 qpr = Qt[p, r]
                 for j in range(free.size):
                     if free[j]:
-                        Bt[p, j] += qpr * J[r, j]
+                        X[p, j] += qpr * J[r, j]
             else:
                 acc = 0.0
                 for j in range(free.size):
                     if free[j]:
                         acc += Qt[p, j] * J[r, j]
-                Bt[p, r] = acc
-    return Bt
+                X[p, r] = acc
+        for i in range(k):
+            X[p, length + i] = Qt[p, i]
+    return X
 
 
 @njit
@@ -201,41 +204,50 @@ def is_rotation(Qt, k):
 
 
 @inline
-def _rotate(X, p, q, c, sn, length):
-    """Rows p, q of X turned by the plane rotation (c, sn)."""
-    for i in range(length):
-        xp, xq = X[p, i], X[q, i]
-        X[p, i] = c * xp - sn * xq
-        X[q, i] = sn * xp + c * xq
+def _partner(k2, r, i):
+    """Round r's i-th pair (a, b) of the round-robin order on k2 (even) rows: row 0 stays, the others
+    turn one place per round (each pair of rows meets once in k2 − 1 rounds)."""
+    a, b = i - 1 + r, k2 - 2 - i + r
+    a, b = a - (k2 - 1) if a >= k2 - 1 else a, b - (k2 - 1) if b >= k2 - 1 else b
+    return (0 if i == 0 else 1 + a), 1 + b
 
 
 @njit
-def jacobi_sweeps(Bt, Qt, k, length):
-    """One-sided Jacobi: rotate the rows of Bt (and Qt with them) until they are orthogonal to 1e-15.
+def jacobi_sweeps(X, k, length):
+    """One-sided Jacobi: rotate the k rows of X[:, :length] (and the rest of each row with them: the
+    rotation so far, `_columns`) until they are orthogonal to 1e-15.
     The squared norms are recomputed each sweep and updated in between (α − tγ, β + tγ: Hestenes's
-    identities), so a pair costs one dot product, not three. Convergence is quadratic: a sweep whose
-    largest cosine was below 1e-8 leaves them below about 1e-16, so no sweep follows it to confirm.
-    A row shorter than NEGLIGIBLE × the longest is rounding (a rank-deficient J: pinned joints, a
-    stretched arm): the angles between such rows never settle, and turning one against a long row moves
-    that by less than NEGLIGIBLE, so those pairs are left alone. Returns the number of sweeps."""
+    identities), so a pair costs one dot product, not three. The pairs go in round-robin order: the k/2
+    pairs of a round share no row, so the processor overlaps their chains of square roots and divisions
+    (each pair waits on the last in the cyclic order), and the sweeps are as many or fewer. Convergence is
+    quadratic: a sweep whose largest cosine was below 1e-8 leaves them below about 1e-16, so no sweep
+    follows it to confirm. A row shorter than NEGLIGIBLE × the longest is rounding (a rank-deficient J:
+    pinned joints, a stretched arm): the angles between such rows never settle, and turning one against a
+    long row moves that by less than NEGLIGIBLE, so those pairs are left alone. Returns the number of
+    sweeps."""
+    width, k2 = X.shape[1], k + (k & 1)  # an odd k: a row k that is not there sits out each round
     norm2 = np.empty(k)
     for sweep in range(60):
         big = 0.0
         for p in range(k):
             acc = 0.0
             for i in range(length):
-                acc += Bt[p, i] * Bt[p, i]
+                acc += X[p, i] * X[p, i]
             norm2[p] = acc
             big = max(big, acc)
         tiny = NEGLIGIBLE * NEGLIGIBLE * big
         off2 = 0.0  # the largest squared cosine met in this sweep
-        for p in range(k - 1):
-            for q in range(p + 1, k):
+        for r in range(k2 - 1):
+            for i in range(k2 // 2):
+                a, b = _partner(k2, r, i)
+                p, q = min(a, b), max(a, b)
+                if q >= k:
+                    continue
                 alpha, beta, gamma = norm2[p], norm2[q], 0.0
                 if alpha <= tiny or beta <= tiny:
                     continue
-                for i in range(length):
-                    gamma += Bt[p, i] * Bt[q, i]
+                for j in range(length):
+                    gamma += X[p, j] * X[q, j]
                 if gamma == 0.0 or gamma * gamma <= 1e-30 * (alpha * beta):
                     continue
                 off2 = max(off2, gamma * gamma / (alpha * beta))
@@ -246,8 +258,10 @@ def jacobi_sweeps(Bt, Qt, k, length):
                 w = abs(d) + math.sqrt(d * d + g * g)
                 h = math.sqrt(w * w + g * g)
                 c, sn = w / h, math.copysign(1.0, d) * g / h
-                _rotate(Bt, p, q, c, sn, length)
-                _rotate(Qt, p, q, c, sn, k)
+                for j in range(width):
+                    xp, xq = X[p, j], X[q, j]
+                    X[p, j] = c * xp - sn * xq
+                    X[q, j] = sn * xp + c * xq
                 t = sn / c
                 norm2[p], norm2[q] = max(alpha - t * gamma, 0.0), max(beta + t * gamma, 0.0)
         if off2 < 1e-16:
@@ -287,13 +301,14 @@ def svd_from(J, m, free, Qt):
     n = free.size
     wide = m <= n
     length, k = (n, m) if wide else (m, n)
-    Bt = _columns(J, m, free, wide, k, length, Qt)
-    jacobi_sweeps(Bt, Qt, k, length)
+    X = _columns(J, m, free, wide, k, length, Qt)
+    jacobi_sweeps(X, k, length)
+    Qt[:, :] = X[:, length:]
     s = np.zeros(k)
     for p in range(k):
         acc = 0.0
         for i in range(length):
-            acc += Bt[p, i] * Bt[p, i]
+            acc += X[p, i] * X[p, i]
         s[p] = math.sqrt(acc)
     order = _descending(s)
     U, Vt, ss = np.zeros((m, k)), np.zeros((k, n)), np.zeros(k)
@@ -303,9 +318,9 @@ def svd_from(J, m, free, Qt):
         inv = 1.0 / s[p] if s[p] > 0.0 else 0.0
         for i in range(length):  # the normalised column: V's (wide) or U's (tall)
             if wide:
-                Vt[o, i] = Bt[p, i] * inv
+                Vt[o, i] = X[p, i] * inv
             else:
-                U[i, o] = Bt[p, i] * inv
+                U[i, o] = X[p, i] * inv
         for i in range(k):  # Qt's row: U's column (wide) or V's (tall)
             if wide:
                 U[i, o] = Qt[p, i]
