@@ -128,6 +128,12 @@ def test_round_robin_meets_every_pair_once_a_sweep(k2):
         assert sorted(rows) == list(range(k2))
 
 
+@pytest.mark.parametrize("k", range(2, 9))
+def test_the_sweep_table_holds_every_pair_once(k):
+    flat = linalg.ROUND_ROBIN[k, :k * (k - 1)]
+    assert sorted(zip(flat[::2], flat[1::2], strict=True)) == [(a, b) for a in range(k) for b in range(a + 1, k)]
+
+
 @pytest.mark.parametrize("m", range(1, 7))
 def test_jacobi_svd_of_every_shape_equals_numpy(m):
     """Every k = min(m, n) the arms give (odd ones sit a row out each round), wide and tall."""

@@ -360,7 +360,7 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch, near, b
     Returns (dq, its largest |component| rad, settled: the null-space step has become negligible, the
     least arm-body distance m at q (inf without a body))."""
     W, Iv, lo, hi = c[0], c[1], c[9], c[10]
-    e_step, A, y, dq, low, high, d, dn, normal, A2 = scratch
+    e_step, A, y, dq, low, high, d, dn, normal, A2, A3 = scratch
     m, n = J.shape
     rules.clamp_error(e, m, merit, W[F.CLAMP], e_step)
     (G, dists), rows, clear = body, 0, math.inf  # the body rows' gradients and distances
@@ -377,7 +377,8 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch, near, b
     for j in range(n):
         pinned = pinned or q[j] <= lo[j] or q[j] >= hi[j]
     for it in range(n if pinned else 0):  # clamping: drop the joint pushed hardest, one at a time
-        if it > 0:  # A2: a scratch of its own, so that each solve's SVD starts from its own last rotations
+        if it > 0:  # A2 here, A3 in the null step: each use of a scratch of its own, so `sdls`'s SVD in A and
+            # in A2 starts from the rotations of the last iteration's (a warm start)
             dispatch.step(code, J, m, free, e_step, p0, W[F.P1], W[F.KAPPA], A2, y, dq)
         worst = rules.pushed_hardest(free, q, lo, hi, dq)
         if worst < 0:
@@ -389,7 +390,7 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch, near, b
     settled = False
     if Iv[I.SECONDARY] > 0:
         _objective(c, q, d)
-        null_step_compiled(J, m, free, d, A, y, dn)
+        null_step_compiled(J, m, free, d, A3, y, dn)
         peak_null = 0.0
         for j in range(n):
             dn[j] *= W[F.SWEIGHT]
@@ -469,12 +470,12 @@ def _attempt(c, tgt, q0, rows, st):
     m = td + 3 * c[1][I.HAS_QUAT]
     size = rules.ring_size(c[1][I.STALL_WINDOW])
     npairs = c[1][I.PAIRS]
-    buf = np.zeros(8 * n + 9 + 5 * m + 2 * m * m + m * n + 2 * size + 1 + 9 * npairs + npairs * (n + 1))
+    buf = np.zeros(8 * n + 9 + 5 * m + 3 * m * m + m * n + 2 * size + 1 + 9 * npairs + npairs * (n + 1))
     ints, flags = np.zeros(size, dtype=np.int64), np.ones(n, dtype=np.bool_)
     a = buf.ctypes.data
     b = a + 8 * (2 * n + 3 + m + m * n)
     s = b + 8 * (n + 3 + m)
-    r = s + 8 * (2 * m + 2 * m * m + 5 * n + 3)
+    r = s + 8 * (2 * m + 3 * m * m + 5 * n + 3)
     g = r + 8 * (2 * size + 1 + 9 * npairs)
     views = (_f64(a, n), _f64(a + 8 * n, n), _f64(a + 16 * n, 3), _f64(a + 8 * (2 * n + 3), m),
              _f64_2d(a + 8 * (2 * n + 3 + m), m, n),
@@ -482,7 +483,8 @@ def _attempt(c, tgt, q0, rows, st):
              (_f64(s, m), _f64_2d(s + 8 * m, m, m), _f64(s + 8 * (m + m * m), m), _f64(s + 8 * (2 * m + m * m), n),
               _f64(s + 8 * (2 * m + m * m + n), n), _f64(s + 8 * (2 * m + m * m + 2 * n), n),
               _f64(s + 8 * (2 * m + m * m + 3 * n), n), _f64(s + 8 * (2 * m + m * m + 4 * n), n),
-              _f64(s + 8 * (2 * m + m * m + 5 * n), 3), _f64_2d(s + 8 * (2 * m + m * m + 5 * n + 3), m, m)),
+              _f64(s + 8 * (2 * m + m * m + 5 * n), 3), _f64_2d(s + 8 * (2 * m + m * m + 5 * n + 3), m, m),
+              _f64_2d(s + 8 * (2 * m + 2 * m * m + 5 * n + 3), m, m)),
              _f64(r, size), _f64(r + 8 * size, size), numba.carray(_voidptr(ints.ctypes.data), (size,), np.int64),
              numba.carray(_voidptr(flags.ctypes.data), (n,), np.bool_), _f64(r + 16 * size, 1 + 9 * npairs),
              (_f64_2d(g, npairs, n), _f64(g + 8 * npairs * n, npairs)))

@@ -173,18 +173,16 @@ def _columns(J, m, free, wide, k, length, Qt):
     (contiguous: the sweeps run along them)."""
     X = np.zeros((k, length + k))
     for p in range(k):
-        for r in range(m):
-            if wide:
-                qpr = Qt[p, r]
+        for i in range(length):  # wide: column i of J_f against Q's column p; tall: row i of J_f
+            acc = 0.0
+            if wide and free[i]:
+                for r in range(m):
+                    acc += Qt[p, r] * J[r, i]
+            elif not wide:
                 for j in range(free.size):
                     if free[j]:
-                        X[p, j] += qpr * J[r, j]
-            else:
-                acc = 0.0
-                for j in range(free.size):
-                    if free[j]:
-                        acc += Qt[p, j] * J[r, j]
-                X[p, r] = acc
+                        acc += Qt[p, j] * J[i, j]
+            X[p, i] = acc
         for i in range(k):
             X[p, length + i] = Qt[p, i]
     return X
@@ -203,13 +201,28 @@ def is_rotation(Qt, k):
     return True
 
 
-@inline
-def _partner(k2, r, i):
+def _partner(k2: int, r: int, i: int) -> tuple[int, int]:
     """Round r's i-th pair (a, b) of the round-robin order on k2 (even) rows: row 0 stays, the others
     turn one place per round (each pair of rows meets once in k2 − 1 rounds)."""
-    a, b = i - 1 + r, k2 - 2 - i + r
-    a, b = a - (k2 - 1) if a >= k2 - 1 else a, b - (k2 - 1) if b >= k2 - 1 else b
+    a, b = (i - 1 + r) % (k2 - 1), (k2 - 2 - i + r) % (k2 - 1)
     return (0 if i == 0 else 1 + a), 1 + b
+
+
+def _round_robin(k_max: int) -> np.ndarray:
+    """ROUND_ROBIN: row k (2 ≤ k ≤ k_max) holds the k(k − 1)/2 pairs (p, q), p < q, of one sweep over k
+    rows, flat, a round's pairs (sharing no row) one after another; an odd k leaves out the pairs of the
+    row it does not have."""
+    table = np.zeros((k_max + 1, k_max * (k_max - 1)), dtype=np.int64)
+    for k in range(2, k_max + 1):
+        k2 = k + k % 2
+        pairs = [sorted(_partner(k2, r, i)) for r in range(k2 - 1) for i in range(k2 // 2)]
+        flat = [x for p, q in pairs if q < k for x in (p, q)]
+        table[k, :len(flat)] = flat
+    return table
+
+
+ROUND_ROBIN = _round_robin(8)
+"""The pair order of `jacobi_sweeps` for k ≤ 8 rows (a task has at most 6)."""
 
 
 @njit
@@ -225,7 +238,7 @@ def jacobi_sweeps(X, k, length):
     pinned joints, a stretched arm): the angles between such rows never settle, and turning one against a
     long row moves that by less than NEGLIGIBLE, so those pairs are left alone. Returns the number of
     sweeps."""
-    width, k2 = X.shape[1], k + (k & 1)  # an odd k: a row k that is not there sits out each round
+    width, order = X.shape[1], ROUND_ROBIN[k]
     norm2 = np.empty(k)
     for sweep in range(60):
         big = 0.0
@@ -237,33 +250,29 @@ def jacobi_sweeps(X, k, length):
             big = max(big, acc)
         tiny = NEGLIGIBLE * NEGLIGIBLE * big
         off2 = 0.0  # the largest squared cosine met in this sweep
-        for r in range(k2 - 1):
-            for i in range(k2 // 2):
-                a, b = _partner(k2, r, i)
-                p, q = min(a, b), max(a, b)
-                if q >= k:
-                    continue
-                alpha, beta, gamma = norm2[p], norm2[q], 0.0
-                if alpha <= tiny or beta <= tiny:
-                    continue
-                for j in range(length):
-                    gamma += X[p, j] * X[q, j]
-                if gamma == 0.0 or gamma * gamma <= 1e-30 * (alpha * beta):
-                    continue
-                off2 = max(off2, gamma * gamma / (alpha * beta))
-                # the rotation that zeroes γ: tan θ = t = sign(ζ)/(|ζ| + √(1 + ζ²)), ζ = (β − α)/2γ, taken as
-                # cos θ = w/h, sin θ = sign(β − α)·2γ/h with w = |β − α| + √((β − α)² + 4γ²), h = √(w² + 4γ²)
-                # (the same angle with two divisions fewer in the chain each pair waits on)
-                d, g = beta - alpha, 2.0 * gamma
-                w = abs(d) + math.sqrt(d * d + g * g)
-                h = math.sqrt(w * w + g * g)
-                c, sn = w / h, math.copysign(1.0, d) * g / h
-                for j in range(width):
-                    xp, xq = X[p, j], X[q, j]
-                    X[p, j] = c * xp - sn * xq
-                    X[q, j] = sn * xp + c * xq
-                t = sn / c
-                norm2[p], norm2[q] = max(alpha - t * gamma, 0.0), max(beta + t * gamma, 0.0)
+        for pair in range(k * (k - 1) // 2):
+            p, q = order[2 * pair], order[2 * pair + 1]
+            alpha, beta, gamma = norm2[p], norm2[q], 0.0
+            if alpha <= tiny or beta <= tiny:
+                continue
+            for j in range(length):
+                gamma += X[p, j] * X[q, j]
+            if gamma == 0.0 or gamma * gamma <= 1e-30 * (alpha * beta):
+                continue
+            off2 = max(off2, gamma * gamma / (alpha * beta))
+            # the rotation that zeroes γ: tan θ = t = sign(ζ)/(|ζ| + √(1 + ζ²)), ζ = (β − α)/2γ, taken as
+            # cos θ = w/h, sin θ = sign(β − α)·2γ/h with w = |β − α| + √((β − α)² + 4γ²), h = √(w² + 4γ²)
+            # (the same angle with two divisions fewer in the chain each pair waits on)
+            d, g = beta - alpha, 2.0 * gamma
+            w = abs(d) + math.sqrt(d * d + g * g)
+            h = math.sqrt(w * w + g * g)
+            c, sn = w / h, math.copysign(1.0, d) * g / h
+            for j in range(width):
+                xp, xq = X[p, j], X[q, j]
+                X[p, j] = c * xp - sn * xq
+                X[q, j] = sn * xp + c * xq
+            t = sn / c
+            norm2[p], norm2[q] = max(alpha - t * gamma, 0.0), max(beta + t * gamma, 0.0)
         if off2 < 1e-16:
             return sweep + 1
     return 60
