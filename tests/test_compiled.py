@@ -59,7 +59,7 @@ def compiled_step(method, J, e, free, options):
     p0, p1, kappa = METHOD_INFO[method].kernel_params({**METHOD_INFO[method].options, **options})
     dq = np.empty(n)
     dispatch.step(METHOD_INFO[method].code, np.ascontiguousarray(J), m, free, e.copy(), p0, p1, kappa,
-                  np.empty((6, 6)), np.empty(6), dq)
+                  np.zeros((6, 6)), np.empty(6), dq)
     return dq
 
 

@@ -46,13 +46,13 @@ def kernel_params(options: dict[str, Any]) -> tuple[float, float, float]:
 @njit
 def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     """Compiled Δθ: σ_min from the smallest eigenvalue of J_f J_fᵀ, then the closed-form damped solve."""
-    gram(J, m, free, A)
-    if m > free.size or m > 3:  # no closed form of σ_min here: the SVD gives it
-        svd_filter_step(J, m, free, e, 3, p0, p1, dq)
+    if m > free.size or m > 3:  # no closed form of σ_min here: the SVD gives it (warm-started from A)
+        svd_filter_step(J, m, free, e, 3, p0, p1, dq, A)
         return
+    gram(J, m, free, A)
     smin = math.sqrt(max(eig_min(A, m), 0.0))
     lam = 0.0 if smin >= p1 else p0 * math.sqrt(1.0 - (smin / p1) ** 2)
     if not sym_solve(A, m, e, lam * lam, kappa, y):
-        svd_filter_step(J, m, free, e, 3, p0, p1, dq)
+        svd_filter_step(J, m, free, e, 3, p0, p1, dq, A)
         return
     jt(J, m, free, y, dq)

@@ -46,6 +46,6 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     """Compiled Δθ: the closed-form solve of (J_f J_fᵀ + λ²I) y = e, else the filter form."""
     gram(J, m, free, A)
     if not sym_solve(A, m, e, p0 * p0, kappa, y):
-        svd_filter_step(J, m, free, e, 2, p0, p1, dq)
+        svd_filter_step(J, m, free, e, 2, p0, p1, dq, A)
         return
     jt(J, m, free, y, dq)

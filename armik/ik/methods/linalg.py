@@ -339,6 +339,18 @@ def svd_from(J, m, free, Qt):
 
 
 @njit
+def warm_svd(J, m, free, A):
+    """`svd_from` started from the rotations A[:k, :k] holds (the last SVD's, kept there: a loop's J
+    changes a little per step), written back there; a cold start when A holds no rotation (a new attempt's
+    zeros, or a Gram matrix)."""
+    k = min(m, free.size)
+    Qt = A[:k, :k]
+    if not is_rotation(Qt, k):
+        Qt[:, :] = np.eye(k)
+    return svd_from(J, m, free, Qt)
+
+
+@njit
 def filtered(U, f, Vt, e, m, dq):
     """dq = V diag(f) Uᵀ e (rad) for the thin SVD of J."""
     k = f.size
@@ -355,14 +367,15 @@ def filtered(U, f, Vt, e, m, dq):
 
 
 @njit
-def svd_filter_step(J, m, free, e, filt_kind, p0, p1, dq):
-    """dq = V diag(f(σ)) Uᵀ e on J_f: the SVD form that every pseudo-inverse and DLS falls back to.
+def svd_filter_step(J, m, free, e, filt_kind, p0, p1, dq, A):
+    """dq = V diag(f(σ)) Uᵀ e on J_f: the SVD form that every pseudo-inverse and DLS falls back to; the
+    SVD warm-started from A (`warm_svd`).
 
     filt_kind: 0 σ⁻¹ for σ > p0·σ_max (svd, p0 = rcond); 1 σ⁻¹ for σ ≥ p0·σ_max and σ > RANK_EPS·σ_max
     (truncated, p0 = threshold); 2 σ/(σ² + p0²) for σ > RANK_EPS·σ_max (dls, p0 = λ); 3 σ/(σ² + λ²)
     for σ > RANK_EPS·σ_max with Chiaverini's λ from σ_min (adaptive_dls, p0 = λ_max, p1 = ε).
     """
-    U, s, Vt = svd(J, m, free)
+    U, s, Vt = warm_svd(J, m, free, A)
     smax = s[0] if s.size else 0.0
     lam = p0
     if filt_kind == 3:

@@ -48,6 +48,6 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     lam2 = p0 * 0.5 * energy + p1 * p1
     gram(J, m, free, A)
     if not sym_solve(A, m, e, lam2, kappa, y):
-        svd_filter_step(J, m, free, e, 2, math.sqrt(lam2), 0.0, dq)
+        svd_filter_step(J, m, free, e, 2, math.sqrt(lam2), 0.0, dq, A)
         return
     jt(J, m, free, y, dq)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from armik.ik.methods.linalg import clamp_max_abs, is_rotation, svd_from
+from armik.ik.methods.linalg import clamp_max_abs, warm_svd
 from armik.ik.rules import KAPPA_MAX, RANK_EPS, njit
 
 OPTIONS: dict[str, Any] = {"gamma_max": float(np.pi / 4)}
@@ -60,13 +60,9 @@ def _block_norm(X, j, lo, hi):
 @njit
 def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     """Compiled Δθ on J_f; p0 = γ_max, p1 = effectors. A carries the SVD's rotations from the last
-    step to the next (a warm start: J changes a little per step); anything else in it, a cold start."""
+    step to the next (`linalg.warm_svd`)."""
     n = free.size
-    k = min(m, n)
-    Qt = A[:k, :k]
-    if not is_rotation(Qt, k):
-        Qt[:, :] = np.eye(k)
-    U, s, Vt = svd_from(J, m, free, Qt)
+    U, s, Vt = warm_svd(J, m, free, A)
     split = m if p1 == 1.0 else m - 3
     rho = np.zeros(n)
     for j in range(n):

@@ -36,8 +36,11 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     """Compiled Δθ: the right inverse at a well-conditioned full row rank, else the SVD form. Above three
     rows (a pose) always the SVD form: there the solve's condition test is a lower bound of cond(JJᵀ)
     (`linalg.sym_solve`), and a σᵢ under rcond·σ_max could pass uncut."""
+    if m > 3 or m > free.size:  # A keeps the SVD's rotations from one step to the next (`linalg.warm_svd`)
+        svd_filter_step(J, m, free, e, 0, p0, p1, dq, A)
+        return
     gram(J, m, free, A)
-    if m > 3 or m > free.size or not sym_solve(A, m, e, 0.0, kappa, y):
-        svd_filter_step(J, m, free, e, 0, p0, p1, dq)
+    if not sym_solve(A, m, e, 0.0, kappa, y):
+        svd_filter_step(J, m, free, e, 0, p0, p1, dq, A)
         return
     jt(J, m, free, y, dq)

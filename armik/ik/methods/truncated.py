@@ -38,8 +38,11 @@ def step(J, m, free, e, p0, p1, kappa, A, y, dq):
     """Compiled Δθ: the right inverse while nothing would be truncated, else the SVD form. Above three
     rows (a pose) always the SVD form: there the solve's condition test is a lower bound of cond(JJᵀ)
     (`linalg.sym_solve`), which let a σ_min at 0.9967 of the threshold through untruncated."""
+    if m > 3 or m > free.size:  # A keeps the SVD's rotations from one step to the next (`linalg.warm_svd`)
+        svd_filter_step(J, m, free, e, 1, p0, p1, dq, A)
+        return
     gram(J, m, free, A)
-    if m > 3 or m > free.size or not sym_solve(A, m, e, 0.0, kappa, y):
-        svd_filter_step(J, m, free, e, 1, p0, p1, dq)
+    if not sym_solve(A, m, e, 0.0, kappa, y):
+        svd_filter_step(J, m, free, e, 1, p0, p1, dq, A)
         return
     jt(J, m, free, y, dq)
