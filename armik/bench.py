@@ -12,10 +12,11 @@ Sections, per arm (planar and human), each written to the JSON as soon as it is 
 - methods:    every armik method and mink on the same `n` random reachable targets (FK of seeded
               random postures within the ranges, from q_home: `armik.compare`'s "reachable" suite):
               success rate (converged), iterations per solve, µs per iteration = total solve time /
-              total iterations (per-solve overheads count) and its ratio to the floor measured just
-              before, median and p95 solve time per target, and mink's median over the method's.
-              Times are medians over `repeats` passes. `path`: the share of solves that ran compiled
-              (`armik.jit`); `kernel_us_per_iter`: the time inside the compiled kernel per iteration.
+              total iterations (per-solve overheads count) and its ratio to the Python floor measured
+              just before each pass (the median over passes of each pass's ratio), median and p95 solve
+              time per target, and mink's median over the method's. Times are medians over `repeats`
+              passes. `path`: the share of solves that ran compiled (`armik.ik.compiled`);
+              `kernel_us_per_iter`: the time inside the compiled kernel per iteration.
 - simulate:   a 1 s reach (dt = 2 ms, computed torque, IK at every control step: `simulate_reach`),
               × real time, median of repeats; with `solve` called at every step even where the warm
               start has already converged; and the two halves alone (IK: `joint_trajectory`;
@@ -43,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import functools
 import json
 import math
 import os
@@ -110,13 +112,17 @@ def floor_us(arm: Arm, calls: int = 5000, repeats: int = 7, rotation: bool = Fal
 
 
 def time_method(arm: Arm, targets: np.ndarray, method: str, repeats: int, tick: Callable[[], None] = lambda: None,
-                **options) -> dict[str, Any]:
-    """Solve every target `repeats` times; success, iterations and times (see the module docstring)."""
+                floor: Callable[[], float] | None = None, **options) -> dict[str, Any]:
+    """Solve every target `repeats` times; success, iterations and times (see the module docstring).
+    floor: measured just before each pass (µs), so that `x_floor`, the median over passes of each pass's
+    µs per iteration over its own floor, sees the load that pass saw."""
     per_target = np.zeros((repeats, len(targets)))
-    totals, iterations, converged = [], 0, 0
+    totals, floors, iterations, converged = [], [], 0, 0
     interrupts.install()
     start = interrupts.mark()
     for rep in range(repeats):
+        if floor is not None:
+            floors.append(floor())
         its = 0
         for i, t in enumerate(targets):
             t0 = time.perf_counter()
@@ -137,6 +143,8 @@ def time_method(arm: Arm, targets: np.ndarray, method: str, repeats: int, tick: 
         "us_per_iter": statistics.median(totals) / max(iterations, 1) * 1e6,
         "median_us": float(np.median(times)), "p95_us": float(np.percentile(times, 95)),
         "compiled_share": 1.0 if compiled_method else 0.0,
+        **({"floor_us": statistics.median(floors), "x_floor": statistics.median(
+            t / max(iterations, 1) * 1e6 / f for t, f in zip(totals, floors, strict=True))} if floors else {}),
     }
 
 
@@ -522,11 +530,10 @@ def run(arms: Sequence[str] = ARMS, n: int | None = None, seed: int = 0, repeats
                 rows = []
                 for method in methods:
                     reps = 1 if method == "mink" else settings["repeats"]
-                    fl = floor_us(arm)
                     with bar(total=reps * len(targets), desc=f"{name} {method}") as b:
-                        row = time_method(arm, targets, method, reps, tick=lambda: b.update(1))
-                    row.update(arm=name, floor_us=fl, x_floor=row["us_per_iter"] / fl,
-                               kernel_us_per_iter=kernel_us_per_iter(arm, targets, method))
+                        row = time_method(arm, targets, method, reps, tick=lambda: b.update(1),
+                                          floor=functools.partial(floor_us, arm, calls=2000, repeats=5))
+                    row.update(arm=name, kernel_us_per_iter=kernel_us_per_iter(arm, targets, method))
                     rows.append(row)
                 mink = next((r for r in rows if r["method"] == "mink"), None)
                 for row in rows:
@@ -652,8 +659,9 @@ def format_table(f: dict[str, Any]) -> str:
         lines += [f"{r['arm']:<8}{r['python_us']:>12.2f}{_f(r.get('python_with_rotation_us'), '.2f'):>14}"
                   f"{_f(r['compiled_us'], '.2f'):>10}" for r in f["floor"]]
     if f["methods"]:
-        lines += ["", "IK on the same targets (us/iter = total solve time / total iterations; x floor: over the "
-                      "Python floor measured just before; mink/armik: mink's median solve time over the method's)",
+        lines += ["", "IK on the same targets (us/iter = total solve time / total iterations; x floor: each pass's "
+                      "us/iter over the Python floor measured just before it, median over passes; mink/armik: mink's "
+                      "median solve time over the method's)",
                   f"{'arm':<8}{'method':<14}{'success':>8}{'it/solve':>9}{'us/iter':>9}{'x floor':>8}"
                   f"{'median us':>10}{'p95 us':>9}{'mink/armik':>11}{'compiled':>9}{'kernel us/it':>13}"]
         for r in f["methods"]:
