@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import math
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -405,6 +406,12 @@ class Arm:
         mujoco.mj_kinematics(m, d)
         return c, reach_in_range, self.task_dims
 
+    @property
+    def length_scale(self) -> float:
+        """The arm's size (m) where a rule needs one (the reversal guard's least damping, how far a target
+        may be): `max_reach`, or 1 m where a slide without limits leaves the reach unbounded (inf)."""
+        return self.max_reach if math.isfinite(self.max_reach) else 1.0
+
     def reach(self, limits: bool = True) -> float:
         """The farthest the endpoint gets from `base` (m), within the joint ranges or without them.
 
@@ -590,7 +597,7 @@ class Arm:
 
         Raises:
             ArmikError: for anything but 3 (or, planar, 2) finite numbers, a target off a planar
-                arm's plane, or one more than `MAX_TARGET_REACHES` reaches away.
+                arm's plane, or one more than `MAX_TARGET_REACHES` reaches away (`length_scale`, at least 1 m).
         """
         t = real_array(target, "target", "numbers (m)").reshape(-1)
         if self.task_dims == 2 and t.shape == (2,):
@@ -601,10 +608,11 @@ class Arm:
         if not np.all(np.isfinite(t)):
             raise ArmikError(f"target must be finite, got {t}")
         far = float(np.max(np.abs(t - self.base)))  # (no overflow for huge coordinates)
-        if far > MAX_TARGET_REACHES * max(self.max_reach, 1.0):
+        if far > MAX_TARGET_REACHES * max(self.length_scale, 1.0):
+            reach = (f"{self.max_reach:.3g} m" if math.isfinite(self.max_reach) else
+                     "unbounded: a slide joint without limits")
             raise ArmikError(f"target is {far:.3g} m from the shoulder, more than {MAX_TARGET_REACHES:.0e} times the "
-                             f"arm's reach ({self.max_reach:.3g} m, at least 1 m counted): give a target in metres "
-                             "near the arm")
+                             f"arm's reach ({reach}; at least 1 m counted): give a target in metres near the arm")
         if self.task_dims == 2 and abs(t[2] - self.plane_z) > 1e-9:
             raise ArmikError(f"this planar arm reaches in the plane z = {self.plane_z:g} m; got z = {t[2]:g} "
                              "(give (x, y) only)")

@@ -155,7 +155,7 @@ def check_batch(arm: Arm, targets: Any, q0: Any, limits: bool = True) -> tuple[n
         raise ArmikError(f"targets must be an (N, {' or '.join(map(str, dims[::-1]))}) array in m, got shape {T.shape}")
     bad = ~np.all(np.isfinite(T), axis=1)
     if not bad.any():
-        far = np.max(np.abs(T - arm.base[: T.shape[1]]), axis=1) > MAX_TARGET_REACHES * max(arm.max_reach, 1.0)
+        far = np.max(np.abs(T - arm.base[: T.shape[1]]), axis=1) > MAX_TARGET_REACHES * max(arm.length_scale, 1.0)
         off = np.abs(T[:, 2] - arm.plane_z) > 1e-9 if arm.task_dims == 2 and T.shape[1] == 3 else far & False
         bad = far | off
     if bad.any():

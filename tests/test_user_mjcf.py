@@ -387,3 +387,33 @@ def test_velocity_ik_names_only_the_methods_it_takes():
         with pytest.raises(ArmikError, match=r"armik methods only \(transpose.*\), got") as e:
             armik.velocity_ik(arm, arm.q_home, [0.1, 0.0, 0.0], method=bad)
         assert "mink" not in str(e.value).split("got")[0]
+
+
+UNBOUNDED = """<mujoco><worldbody><body name="cart"><joint name="x" type="slide" axis="1 0 0"/>
+  <joint name="z" type="slide" axis="0 0 1"/><geom type="box" size=".1 .1 .05"/>
+  <body name="link" pos="0 0 .05"><joint name="pitch" axis="0 1 0" range="-90 90"/>
+    <geom type="capsule" fromto="0 0 0 .3 0 0" size=".02"/><site name="tip" pos=".3 0 0"/></body>
+</body></worldbody></mujoco>"""
+
+
+def test_an_arm_on_slides_without_limits_has_an_unbounded_reach_and_honest_targets():
+    """A cart on two slides without limits (dm_control's ball_in_cup and hopper are such): max_reach is inf,
+    so every length taken from the reach (the reversal guard's least damping, how far a target may be) uses
+    `length_scale`, 1 m; an infinite or absurd target is a clear error, as an array too (it slipped past
+    the cheap check once, and the reference loop's SVD raised LinAlgError on it)."""
+    arm = armik.Arm.load(mujoco.MjSpec.from_string(UNBOUNDED), site="tip")
+    assert arm.max_reach == np.inf and arm.length_scale == 1.0
+    for bad in (np.array([np.inf, np.inf, np.inf]), np.array([1e300, 0.0, 0.0]), [np.inf, 0.0, 0.0]):
+        for fast in (True, False):
+            with pytest.raises(ArmikError, match="finite|times the arm's reach"):
+                armik.solve(arm, bad, fast=fast)
+        with pytest.raises(ArmikError, match="finite|times the arm's reach"):
+            armik.solve_many(arm, np.array([bad, [0.1, 0.0, 0.0]], dtype=float))
+    from armik.ik import compiled, options
+    from armik.ik.options import F
+    W, _ = compiled.workspace(arm).blocks(arm, options.check_keywords("dls", {}))
+    assert np.isfinite(W[F.BOOST_FLOOR]) and W[F.BOOST_FLOOR] == pytest.approx(1e-3)
+    for target in ([2.0, 0.0, -1.0], [40.0, 0.0, 25.0], [0.1, 0.0, 0.4]):  # far along the rails: reachable
+        a, b = armik.solve(arm, target), armik.solve(arm, target, fast=False)
+        assert a.status == b.status == Status.CONVERGED, (a, b)
+        assert a.iterations == b.iterations and np.allclose(a.q, b.q, atol=1e-8)

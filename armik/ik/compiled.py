@@ -855,7 +855,7 @@ def kernel_floats(arm: Arm, opts: Options) -> np.ndarray:
     # jacr, scratch
     W[[F.P0, F.P1, F.KAPPA, F.TOL, F.CAP, F.CLAMP, F.BOOST_FLOOR, F.RTOL, F.QTOL, F.OTOL, F.OWEIGHT, F.SWEIGHT,
        F.SINGULAR_TOL, F.MAX_REACH, F.CLOSEST_TOL, F.TIME_LIMIT]] = (
-        p0, p1, kappa, opts.tol, opts.cap, clamp_of(arm, opts), 1e-3 * arm.max_reach, opts.stall_rtol,
+        p0, p1, kappa, opts.tol, opts.cap, clamp_of(arm, opts), 1e-3 * arm.length_scale, opts.stall_rtol,
         opts.stall_qtol, opts.orientation_tol, opts.orientation_weight, opts.secondary_weight, opts.singular_tol,
         arm.reach(opts.limits), rules.closest_tolerance(opts.tol, arm.reach(opts.limits)),
         math.inf if opts.time_limit is None else opts.time_limit)

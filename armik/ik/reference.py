@@ -226,7 +226,7 @@ class Loop:
         name = self.info.damping_option
         if boost == 1.0 or name is None:
             return self.inverse
-        params = {**self.opts.params, name: max(self.opts.params[name], 1e-3 * self.arm.max_reach) * boost}
+        params = {**self.opts.params, name: max(self.opts.params[name], 1e-3 * self.arm.length_scale) * boost}
         return lambda J, e: self.info.inverse(J, e, **params)
 
     def direction(self, q: np.ndarray, e: np.ndarray, merit: float, J: np.ndarray, boost: float, trust: float,

@@ -49,11 +49,11 @@ def checked_target(arm: Arm, target: Any) -> np.ndarray:
     """`arm.check_target(target)` (a new (3,) array, m), with a cheap path for a valid target."""
     if type(target) is np.ndarray and target.shape == (3,) and target.dtype is _F64 and arm.task_dims == 3:
         x, y, z = target.tolist()
-        b = 1e3 * max(arm.max_reach, 1e-9)
+        b = 1e3 * max(arm.length_scale, 1e-9)  # (finite: an unbounded reach counts 1 m)
         if -b <= x <= b and -b <= y <= b and -b <= z <= b:  # (false for NaN and inf: they take the checks below)
             return target.copy()
     t = _floats(target)
-    if t is not None and t and all(map(math.isfinite, t)) and max(map(abs, t)) <= 1e3 * max(arm.max_reach, 1e-9):
+    if t is not None and t and all(map(math.isfinite, t)) and max(map(abs, t)) <= 1e3 * max(arm.length_scale, 1e-9):
         if arm.task_dims == 2 and len(t) == 2:
             return np.array([t[0], t[1], arm.plane_z])
         if len(t) == 3 and (arm.task_dims == 3 or abs(t[2] - arm.plane_z) <= 1e-9):
