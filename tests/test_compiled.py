@@ -128,7 +128,7 @@ def test_round_robin_meets_every_pair_once_a_sweep(k2):
         assert sorted(rows) == list(range(k2))
 
 
-@pytest.mark.parametrize("k", range(2, 9))
+@pytest.mark.parametrize("k", range(2, 13))
 def test_the_sweep_table_holds_every_pair_once(k):
     flat = linalg.ROUND_ROBIN[k, :k * (k - 1)]
     assert sorted(zip(flat[::2], flat[1::2], strict=True)) == [(a, b) for a in range(k) for b in range(a + 1, k)]

@@ -221,8 +221,8 @@ def _round_robin(k_max: int) -> np.ndarray:
     return table
 
 
-ROUND_ROBIN = _round_robin(8)
-"""The pair order of `jacobi_sweeps` for k ≤ 8 rows (a task has at most 6)."""
+ROUND_ROBIN = _round_robin(12)
+"""The pair order of `jacobi_sweeps` for k ≤ 12 rows (a task has at most 6)."""
 
 
 @njit
@@ -238,6 +238,8 @@ def jacobi_sweeps(X, k, length):
     pinned joints, a stretched arm): the angles between such rows never settle, and turning one against a
     long row moves that by less than NEGLIGIBLE, so those pairs are left alone. Returns the number of
     sweeps."""
+    if k >= ROUND_ROBIN.shape[0]:
+        raise ValueError("jacobi_sweeps: more rows than linalg.ROUND_ROBIN orders")
     width, order = X.shape[1], ROUND_ROBIN[k]
     norm2 = np.empty(k)
     for sweep in range(60):
