@@ -119,12 +119,21 @@ def _i64(addr, n):
 
 @njit
 def _context(W, Iv):
-    """The arrays every kernel function reads (see `Workspace`): (W, Iv, qpos, site_xpos, site_xmat,
-    qadr, dofs, jacp, jacr, lo, hi, range_lo, range_hi, posture, table, scratch, the couplings' int and
-    float tables (`armik.couplings.Couplings.int_table`, `float_table`), the coupled ranges, the body
-    pairs (`armik.constraints`), geom_xpos, geom_xmat, geom_aabb). All are views without a
-    reference count (numba counts references atomically, and a tuple of counted arrays passed to
-    every helper cost more than MuJoCo's kinematics); W and Iv, which own them, outlive the call."""
+    """The context every kernel function takes: (W, Iv) as views without a reference count (numba counts
+    references atomically). Two arrays, not the views of all the arrays they hold: numba passes an array
+    as seven words, and the 24 views, passed to every helper, cost more pushes than the helper's work
+    (`_views` rebuilds, in each function, the ones it reads). W and Iv outlive the call."""
+    return _f64(W.ctypes.data, W.size), _i64(Iv.ctypes.data, Iv.size)
+
+
+@inline
+def _views(c):
+    """The arrays a kernel function reads, from the context c = (W, Iv) (see `Workspace`): (W, Iv, qpos,
+    site_xpos, site_xmat, qadr, dofs, jacp, jacr, lo, hi, range_lo, range_hi, posture, table, scratch,
+    the couplings' int and float tables (`armik.couplings.Couplings.int_table`, `float_table`), the
+    coupled ranges, the body pairs (`armik.constraints`), geom_xpos, geom_xmat, geom_aabb, geom shapes).
+    Compiled into each caller, where the views it does not use cost nothing."""
+    W, Iv = c
     n, nv, a, nc = Iv[I.N], Iv[I.NV], F.ARRAYS, Iv[I.COUPLINGS]
     nsite = Iv[I.SITE] + 1
     w, iv = W.ctypes.data, Iv.ctypes.data
@@ -133,7 +142,7 @@ def _context(W, Iv):
     nr = Iv[I.RANGES]
     end = W.size - 6 * nv - 16 - 7 * nc - nr  # the couplings' floats, the coupled ranges, jacp, jacr, scratch
     b, t = I.ARRAYS * 8, (end - a - 5 * n)
-    return (_f64(w, W.size), _i64(iv, Iv.size), qpos, xpos, xmat, _i64(iv + b, n), _i64(iv + b + 8 * n, n),
+    return (W, Iv, qpos, xpos, xmat, _i64(iv + b, n), _i64(iv + b + 8 * n, n),
             _f64(w + 8 * (W.size - 6 * nv - 16), 3 * nv), _f64(w + 8 * (W.size - 3 * nv - 16), 3 * nv),
             _f64(w + 8 * a, n), _f64(w + 8 * (a + n), n), _f64(w + 8 * (a + 2 * n), n),
             _f64(w + 8 * (a + 3 * n), n), _f64(w + 8 * (a + 4 * n), n), _f64(w + 8 * (a + 5 * n), t),
@@ -147,7 +156,8 @@ def _context(W, Iv):
 def _rotation_error(c):
     """The site's orientation error as a world-frame rotation vector (rad): q_target · q_site⁻¹, in the
     context's scratch s[12:15] (the quaternions on the way in s[0:12])."""
-    W, Iv, xmat, s = c[0], c[1], c[4], c[15]
+    v = _views(c)
+    W, Iv, xmat, s = v[0], v[1], v[4], v[15]
     site = Iv[I.SITE]
     p = s.ctypes.data
     _mat2quat(p, xmat[9 * site:].ctypes.data)  # s[0:4] current
@@ -160,7 +170,8 @@ def _rotation_error(c):
 def _evaluate(c, tgt, q, x, e):
     """Forward kinematics at q: x = the site (m), e = the task error (weighted rotation rows after the
     position rows); returns (merit = ‖e‖, position error m, rotation error rad)."""
-    W, Iv, qpos, xpos, qadr = c[0], c[1], c[2], c[3], c[5]
+    v = _views(c)
+    W, Iv, qpos, xpos, qadr = v[0], v[1], v[2], v[3], v[5]
     for i in range(q.size):
         qpos[qadr[i]] = q[i]
     if Iv[I.COUPLINGS] > 0:
@@ -177,7 +188,7 @@ def _evaluate(c, tgt, q, x, e):
     if Iv[I.HAS_QUAT] == 0:
         return pos, pos, 0.0
     _rotation_error(c)
-    rot, w, r2 = c[15][12:15], W[F.OWEIGHT], 0.0
+    rot, w, r2 = v[15][12:15], W[F.OWEIGHT], 0.0
     for k in range(3):
         e[td + k] = w * rot[k]
         r2 += rot[k] * rot[k]
@@ -187,7 +198,8 @@ def _evaluate(c, tgt, q, x, e):
 @leaf
 def _couple(c):
     """Set the dependent joints in qpos from their drivers, in the table's order (`Couplings.apply`)."""
-    qpos, ti, tf = c[2], c[16], c[17]
+    v = _views(c)
+    qpos, ti, tf = v[2], v[16], v[17]
     for k in range(ti.size // 4):
         x = qpos[ti[4 * k + 1]] - tf[7 * k + 1] if ti[4 * k + 1] >= 0 else 0.0
         f = tf[7 * k:]
@@ -198,7 +210,8 @@ def _couple(c):
 def _chain_rule(c, rows, pose):
     """Fold the dependents' Jacobian columns into their drivers', last coupling first
     (`Couplings.chain_rule`), in jacp (the first `rows` rows) and, for a pose, jacr."""
-    qpos, jacp, jacr, ti, tf, nv = c[2], c[7], c[8], c[16], c[17], c[1][I.NV]
+    v = _views(c)
+    qpos, jacp, jacr, ti, tf, nv = v[2], v[7], v[8], v[16], v[17], v[1][I.NV]
     for k in range(ti.size // 4 - 1, -1, -1):
         drv = ti[4 * k + 3]
         if drv < 0:
@@ -217,7 +230,8 @@ def _chain_rule(c, rows, pose):
 @leaf
 def _jacobian(c, J):
     """J = the task Jacobian at the posture last evaluated (position rows, then weighted rotation rows)."""
-    W, Iv, dofs, jacp, jacr = c[0], c[1], c[6], c[7], c[8]
+    v = _views(c)
+    W, Iv, dofs, jacp, jacr = v[0], v[1], v[6], v[7], v[8]
     _com(Iv[I.MP], Iv[I.DP])
     pose = Iv[I.HAS_QUAT] != 0
     _jac(Iv[I.MP], Iv[I.DP], jacp.ctypes.data, jacr.ctypes.data if pose else 0, Iv[I.SITE])
@@ -267,14 +281,15 @@ def _log_manipulability_at(c, q, J):
 @njit
 def _objective(c, q, d):
     """d = the direction (rad) that improves the secondary objective at q (`armik.ik.redundancy`)."""
-    Iv, lo, hi = c[1], c[9], c[10]
+    v = _views(c)
+    Iv, lo, hi = v[1], v[9], v[10]
     code = Iv[I.SECONDARY]
     if code == 1:
-        posture = c[13]
+        posture = v[13]
         for i in range(q.size):
             d[i] = posture[i] - q[i]
     elif code == 2:
-        d[:] = limits_direction(q, c[11], c[12])
+        d[:] = limits_direction(q, v[11], v[12])
     else:
         Jt = np.empty((Iv[I.TASK_DIMS] + 3 * Iv[I.HAS_QUAT], q.size))
         qq = q.copy()
@@ -295,7 +310,8 @@ def _clearance(c, near, limit):
     pair). near (1 + 9·pairs,) out: [count, then (pair, distance m, nearest points (6,)) of each pair nearer
     than margin + BODY_ZONE_M], which `_body_rows` reuses at the same posture (left unset, -1, after a stop);
     its last `pairs` values hold the pairs the broad phase passes."""
-    W, Iv, pairs, gx, gm, box, shape = c[0], c[1], c[19], c[20], c[21], c[22], c[23]
+    v = _views(c)
+    W, Iv, pairs, gx, gm, box, shape = v[0], v[1], v[19], v[20], v[21], v[22], v[23]
     reach = W[F.MARGIN] + BODY_ZONE_M
     npairs, found = Iv[I.PAIRS], 0
     passed = near[1 + 8 * npairs:]
@@ -331,7 +347,8 @@ def _body_rows(c, G, d, near, normal):
     line search found there (near, `_clearance`; computed here if it holds none: near[0] < 0). Returns
     (their count, the least distance m, capped at margin + BODY_ZONE_M: the clearance the line search
     starts from); near is left empty (-1) for the next posture. normal (3,): scratch."""
-    W, Iv, dofs, jacp, pairs = c[0], c[1], c[6], c[7], c[19]
+    v = _views(c)
+    W, Iv, dofs, jacp, pairs = v[0], v[1], v[6], v[7], v[19]
     reach, nv, count = W[F.MARGIN] + BODY_ZONE_M, Iv[I.NV], 0
     stale = near[0] < 0  # q's distances not known: q was not the last trial (a rejected step), nor its com
     least = _clearance(c, near, -math.inf) if stale else reach
@@ -359,7 +376,8 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch, near, b
     dropped, plus the null-space step of the secondary objective, capped at `trust` rad.
     Returns (dq, its largest |component| rad, settled: the null-space step has become negligible, the
     least arm-body distance m at q (inf without a body))."""
-    W, Iv, lo, hi = c[0], c[1], c[9], c[10]
+    v = _views(c)
+    W, Iv, lo, hi = v[0], v[1], v[9], v[10]
     e_step, A, y, dq, low, high, d, dn, normal, A2, A3 = scratch
     m, n = J.shape
     rules.clamp_error(e, m, merit, W[F.CLAMP], e_step)
@@ -371,7 +389,7 @@ def _direction(c, q, e, merit, J, boost, trust, polished, free, scratch, near, b
     free[:] = True
     dispatch.step(code, J, m, free, e_step, p0, W[F.P1], W[F.KAPPA], A, y, dq)
     if Iv[I.RANGES] > 0:  # the bounds at q, coupled ranges included
-        range_bounds(q, c[9], c[10], c[18], low, high)
+        range_bounds(q, v[9], v[10], v[18], low, high)
         lo, hi = low, high
     pinned = False
     for j in range(n):
@@ -421,7 +439,8 @@ def _line_search(c, tgt, q, dq, peak, merit, e, J, polished, trial, clear, near)
     rotation errors, peak) of the step; trial = (q, x, e) there. A `leaf`, not inlined: the loop's own
     code counts the references of each array it names (as views without a count, each count is a call
     that does nothing), and this part of it (half the iteration's calls) then counts none."""
-    W, Iv, lo, hi = c[0], c[1], c[9], c[10]
+    v = _views(c)
+    W, Iv, lo, hi = v[0], v[1], v[9], v[10]
     q_try, x_try, e_try = trial
     m, n = J.shape
     slope = 0.0
@@ -435,7 +454,7 @@ def _line_search(c, tgt, q, dq, peak, merit, e, J, polished, trial, clear, near)
         for j in range(n):
             q_try[j] = min(max(q[j] + dq[j], lo[j]), hi[j])
         if Iv[I.RANGES] > 0:
-            clip_posture(q_try, lo, hi, c[18], q_try)
+            clip_posture(q_try, lo, hi, v[18], q_try)
         merit_try, pos_try, rot_try = _evaluate(c, tgt, q_try, x_try, e_try)
         if polished > 0:
             ok = _done(pos_try, rot_try, W, Iv)
@@ -498,7 +517,8 @@ def _iterate(c, tgt, q0, rows, st, views):
     """The loop of `_attempt` on its arrays (views: q, prev, x, e, J, trial, scratch, and the stall
     test's rings merits, steps, revs; the free-joint mask; the arm-body distances at q, `_clearance`; the
     body rows' gradients and distances, `_body_rows`)."""
-    W, Iv = c[0], c[1]
+    v = _views(c)
+    W, Iv = v[0], v[1]
     n, td = q0.size, Iv[I.TASK_DIMS]
     q, prev, x, e, J, trial, scratch, merits, steps, revs, free, near, body = views
     near[0] = -1.0
@@ -506,7 +526,7 @@ def _iterate(c, tgt, q0, rows, st, views):
     size = merits.size
     q[:] = q0
     if Iv[I.RANGES] > 0:
-        clip_posture(q0, c[9], c[10], c[18], q)
+        clip_posture(q0, v[9], v[10], v[18], q)
     floor, beyond = st[5], st[6] != 0.0
     max_iter, cap = Iv[I.MAX_ITER], W[F.CAP]
     merit, pos, rot = _evaluate(c, tgt, q, x, e)
@@ -577,17 +597,19 @@ def _keep(rows, st, q, x, pos, rot, merit, J, td):
 @inline
 def _bounds_at(c, q):
     """The joints' bounds (rad) at q: the clip bounds narrowed by the coupled ranges."""
+    v = _views(c)
     lo, hi = np.empty(q.size), np.empty(q.size)
-    range_bounds(q, c[9], c[10], c[18], lo, hi)
+    range_bounds(q, v[9], v[10], v[18], lo, hi)
     return lo, hi
 
 
 @inline
 def _gradient_at(c, Jp, e, q):
     """(lo, hi, g) at q for the stationarity test (the reference's `Loop.gradient_at`)."""
+    v = _views(c)
     low, high = _bounds_at(c, q)
     g = np.empty(q.size)
-    reduced_gradient(Jp, e, q, low, high, c[18], g)
+    reduced_gradient(Jp, e, q, low, high, v[18], g)
     return low, high, g
 
 
@@ -608,8 +630,9 @@ def _task_at(c, tgt, q, Jp, e):
 def _solve_one(c, tgt, q0, rows, st):
     """Every attempt of one solve (restarts from the table), then its status. Returns (status code,
     error m, rotation error rad, rows); st as in `_attempt` (st[2] moves past this solve's rows)."""
-    W, Iv = c[0], c[1]
-    n, td, lo, hi, table = q0.size, Iv[I.TASK_DIMS], c[9], c[10], c[14]
+    v = _views(c)
+    W, Iv = v[0], v[1]
+    n, td, lo, hi, table = q0.size, Iv[I.TASK_DIMS], v[9], v[10], v[14]
     d = 0.0
     for k in range(td):
         d += (tgt[k] - W[F.BASE + k]) ** 2
@@ -641,7 +664,7 @@ def _solve_one(c, tgt, q0, rows, st):
             break
         st[1] += 1
         q = np.empty(n)
-        clip_posture(table[(int(st[1]) - 1) * n:int(st[1]) * n], lo, hi, c[18], q)
+        clip_posture(table[(int(st[1]) - 1) * n:int(st[1]) * n], lo, hi, v[18], q)
     stalled = status < 0  # every attempt stalled: the status is decided at the best posture
     best = rules.returns_best(st[3], int(st[4]), int(st[2]) - 1)
     if status < 0 or (status != rules.S_CONVERGED and best):
@@ -719,11 +742,12 @@ def _probe_gain(c, tgt, q):
 def _probe_try(c, tgt, q, step, d, q_try, x, e, near, clear):
     """The error (m) at q + step·d clipped into the ranges (q_try, x, e there), inf where it does not keep
     clear of the body as the line search's (`clear_enough` from the clearance `clear` m at q)."""
-    W, Iv, lo, hi = c[0], c[1], c[9], c[10]
+    v = _views(c)
+    W, Iv, lo, hi = v[0], v[1], v[9], v[10]
     for j in range(q.size):
         q_try[j] = min(max(q[j] + step * d[j], lo[j]), hi[j])
     if Iv[I.RANGES] > 0:
-        clip_posture(q_try, lo, hi, c[18], q_try)
+        clip_posture(q_try, lo, hi, v[18], q_try)
     merit = _evaluate(c, tgt, q_try, x, e)[0]
     if Iv[I.PAIRS] > 0 and not clear_enough(_clearance(c, near, clear_limit(clear, W[F.MARGIN])), clear, W[F.MARGIN]):
         return math.inf
