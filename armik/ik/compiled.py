@@ -254,13 +254,14 @@ def _record(rows, k, q, x, pos, rot, attempt, J, td):
         grown[:k] = rows[:k]
         rows = grown
     n = q.size
-    row = rows[k]
-    row[:n] = q
-    row[n:n + 3] = x
-    row[n + 3], row[n + 4], row[n + 5] = pos, rot, attempt
+    for j in range(n):  # (element by element: a view of rows would count a reference, atomically)
+        rows[k, j] = q[j]
+    for j in range(3):
+        rows[k, n + j] = x[j]
+    rows[k, n + 3], rows[k, n + 4], rows[k, n + 5] = pos, rot, attempt
     for r in range(td):
         for j in range(n):
-            row[n + 6 + r * n + j] = J[r, j]
+            rows[k, n + 6 + r * n + j] = J[r, j]
     return rows
 
 
